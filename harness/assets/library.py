@@ -1,0 +1,84 @@
+"""One door to every asset a scene needs: targets and occluders by id, procedural or from disk.
+
+The world code asks this module, never the generators directly, so a user folder (a real
+PartNet-Mobility object, a directory of meshes) and a procedural shape are the same to it.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from harness.assets.types import OccluderShape
+
+
+@functools.lru_cache(maxsize=256)
+def target_model(category: str, shape_id: int, folder: str | None = None):
+    """The :class:`~harness.assets.loaders.TargetModel` of a procedural id or a user folder."""
+    from harness.assets.loaders import load_target_folder
+    from harness.assets.targets import target_folder
+
+    path = Path(folder) if folder else target_folder(category, shape_id)
+    return load_target_folder(path)
+
+
+@functools.lru_cache(maxsize=16)
+def _directory_shapes(directory: str) -> tuple[OccluderShape, ...]:
+    from harness.assets.occluders import load_mesh_directory
+
+    return tuple(load_mesh_directory(Path(directory)))
+
+
+def occluder_candidates(
+    *, source: str, categories: list[str], split: str
+) -> list[tuple[str, int]]:
+    """Every (category, shape_id) a scene may draw, in a fixed order.
+
+    For a mesh directory the shape id is the index in the directory's sorted listing and the
+    category is the folder name of the mesh (scenario categories do not filter it).
+    """
+    if source != "procedural":
+        return [(shape.category, i) for i, shape in enumerate(_directory_shapes(source))]
+    from harness.assets.occluders import shape_ids
+
+    return [(c, i) for c in categories for i in shape_ids(c, split)]
+
+
+def occluder_shape(category: str, shape_id: int, source: str = "procedural") -> OccluderShape:
+    """The normalised occluder shape of a placement."""
+    if source != "procedural":
+        return _directory_shapes(source)[shape_id]
+    from harness.assets.occluders import occluder_shape as procedural
+
+    return procedural(category, shape_id)
+
+
+def cache_root() -> Path:
+    """Root of the on-disk asset cache (``$ENVAWARE_CACHE`` or ``~/.cache/envaware``)."""
+    import os
+
+    return Path(os.environ.get("ENVAWARE_CACHE", Path.home() / ".cache" / "envaware"))
+
+
+def occluder_part_files(shape: OccluderShape) -> list[Path]:
+    """The shape's convex parts as OBJ files (SAPIEN builds convex shapes from files), cached.
+
+    Files are keyed by a hash of the vertices, so a changed generator never reuses stale parts.
+    """
+    digest = hashlib.sha1()
+    for part in shape.parts:
+        digest.update(np.ascontiguousarray(part.vertices, dtype=np.float64).tobytes())
+    folder = cache_root() / "occluder_parts" / f"{shape.category}_{shape.shape_id}_{digest.hexdigest()[:12]}"
+    files = [folder / f"part_{k:03d}.obj" for k in range(len(shape.parts))]
+    if all(f.exists() for f in files):
+        return files
+    folder.mkdir(parents=True, exist_ok=True)
+    for part, path in zip(shape.parts, files, strict=True):
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(trimesh.exchange.obj.export_obj(part, include_normals=False, include_texture=False))
+        tmp.replace(path)
+    return files

@@ -1,0 +1,481 @@
+"""The occluder library: 12 procedural categories (SPEC.md section 2) and a loader of mesh folders.
+
+Built-in shapes are generated on demand from ``(category, shape_id)``: the id seeds the category's
+generator, so a shape never changes between runs or machines. Every shape comes back in the
+normalised frame of :class:`~harness.assets.types.OccluderShape` (stands on z = 0, xy bounding-box
+centre at the origin, bounding-box diagonal 1) as a list of convex, watertight parts.
+"""
+
+from __future__ import annotations
+
+import difflib
+import functools
+import hashlib
+import importlib
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from harness.assets.types import OccluderShape
+
+SPLITS: tuple[str, ...] = ("train", "test", "novel")
+"""Split names: train categories have ``train`` and ``test`` shapes, novel ones only ``novel``."""
+
+
+@dataclass(frozen=True)
+class CategoryInfo:
+    """One occluder category of the library table."""
+
+    name: str
+    """Category name in snake_case (``trash_can``)."""
+    module: str
+    """Dotted name of the generator module (imported on first use)."""
+    counts: dict[str, int]
+    """Number of shapes per split (``train`` / ``test``, or ``novel``)."""
+    novel: bool
+    """Whether the category is held out of training (its shapes are in split ``novel``)."""
+
+    @property
+    def total(self) -> int:
+        """Number of shapes over all splits."""
+        return sum(self.counts.values())
+
+
+def _info(name: str, train: int = 0, test: int = 0, novel: int = 0) -> CategoryInfo:
+    counts = {"novel": novel} if novel else {"train": train, "test": test}
+    return CategoryInfo(name=name, module=f"{__name__}.{name}", counts=counts, novel=bool(novel))
+
+
+CATEGORIES: dict[str, CategoryInfo] = {
+    info.name: info
+    for info in (
+        _info("basket", train=77, test=31),
+        _info("bottle", train=16, test=4),
+        _info("bowl", train=128, test=44),
+        _info("box", train=17, test=5),
+        _info("bucket", train=27, test=9),
+        _info("chair", train=61, test=20),
+        _info("pot", train=16, test=5),
+        _info("trash_can", train=25, test=10),
+        _info("dispenser", novel=9),
+        _info("jar", novel=528),
+        _info("kettle", novel=26),
+        _info("folding_chair", novel=26),
+    )
+}
+"""The library table: shape counts per category and split, as in SPEC.md section 2."""
+
+TRAIN_CATEGORIES: tuple[str, ...] = tuple(n for n, c in CATEGORIES.items() if not c.novel)
+"""The 8 categories with train / test shapes."""
+NOVEL_CATEGORIES: tuple[str, ...] = tuple(n for n, c in CATEGORIES.items() if c.novel)
+"""The 4 categories never seen in training."""
+
+
+def _category(name: str) -> CategoryInfo:
+    try:
+        return CATEGORIES[name]
+    except (KeyError, TypeError):
+        close = difflib.get_close_matches(str(name), list(CATEGORIES), n=3)
+        hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
+        raise ValueError(
+            f"unknown occluder category {name!r}{hint}; allowed: {', '.join(CATEGORIES)}"
+        ) from None
+
+
+def shape_ids(category: str, split: str) -> range:
+    """The shape ids of ``category`` in ``split`` (train ids first, then test ids; novel from 0)."""
+    info = _category(category)
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; allowed: {', '.join(SPLITS)}")
+    if split not in info.counts:
+        have = ", ".join(info.counts)
+        raise ValueError(f"category {category!r} has no {split!r} split (it has: {have})")
+    start = 0
+    for name, count in info.counts.items():
+        if name == split:
+            return range(start, start + count)
+        start += count
+    raise AssertionError("unreachable")
+
+
+def split_of(category: str, shape_id: int) -> str:
+    """The split that holds shape ``shape_id`` of ``category``."""
+    info = _category(category)
+    _check_id(info, shape_id)
+    start = 0
+    for name, count in info.counts.items():
+        if shape_id < start + count:
+            return name
+        start += count
+    raise AssertionError("unreachable")
+
+
+def _check_id(info: CategoryInfo, shape_id: int) -> None:
+    if isinstance(shape_id, bool) or not isinstance(shape_id, int | np.integer):
+        raise ValueError(f"shape_id must be an integer, got {shape_id!r}")
+    if not 0 <= shape_id < info.total:
+        raise ValueError(
+            f"shape_id {shape_id} out of range for category {info.name!r}: valid ids are 0..{info.total - 1}"
+        )
+
+
+def category_seed(category: str) -> int:
+    """The stable integer that, with a shape id, seeds a category's generator (CRC-32 of the name)."""
+    return zlib.crc32(category.encode("utf-8"))
+
+
+def generator(category: str) -> Callable[[np.random.Generator], list[trimesh.Trimesh]]:
+    """The ``generate(rng)`` function of a category's module (imported lazily)."""
+    return importlib.import_module(_category(category).module).generate
+
+
+def normalise_parts(parts: list[trimesh.Trimesh]) -> list[trimesh.Trimesh]:
+    """New parts moved and uniformly scaled into the normalised frame.
+
+    The frame: the bounding box of all parts has its xy centre at the origin and its bottom at
+    z = 0, and its diagonal is 1.
+    """
+    if not parts:
+        raise ValueError("a shape needs at least one part")
+    lo = np.min([p.bounds[0] for p in parts], axis=0)
+    hi = np.max([p.bounds[1] for p in parts], axis=0)
+    diagonal = float(np.linalg.norm(hi - lo))
+    if not np.isfinite(diagonal) or diagonal <= 0:
+        raise ValueError("a shape with an empty or infinite bounding box cannot be normalised")
+    shift = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2]])
+    out = []
+    for p in parts:
+        v = (np.asarray(p.vertices, dtype=float) - shift) / diagonal
+        out.append(trimesh.Trimesh(vertices=v, faces=np.asarray(p.faces).copy(), process=False))
+    # Pin the invariants exactly (the division can leave the bottom at -1e-17).
+    lo = np.min([p.vertices.min(axis=0) for p in out], axis=0)
+    for p in out:
+        p.vertices[:, 2] -= lo[2]
+    return out
+
+
+@functools.lru_cache(maxsize=2048)
+def _built(category: str, shape_id: int) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """Cached normalised parts as read-only (vertices, faces) arrays."""
+    rng = np.random.default_rng(np.random.SeedSequence([category_seed(category), shape_id]))
+    parts = normalise_parts(generator(category)(rng))
+    out = []
+    for p in parts:
+        v = np.array(p.vertices, dtype=np.float64)
+        f = np.array(p.faces, dtype=np.int64)
+        v.flags.writeable = False
+        f.flags.writeable = False
+        out.append((v, f))
+    return tuple(out)
+
+
+def occluder_shape(category: str, shape_id: int) -> OccluderShape:
+    """Built-in shape ``shape_id`` of ``category`` in the normalised frame (deterministic).
+
+    Generation is cached; every call returns fresh part meshes, so a caller may move or scale them
+    in place without changing the cache.
+    """
+    info = _category(category)
+    _check_id(info, shape_id)
+    parts = [
+        trimesh.Trimesh(vertices=v.copy(), faces=f.copy(), process=False)
+        for v, f in _built(info.name, int(shape_id))
+    ]
+    return OccluderShape(category=info.name, shape_id=int(shape_id), parts=parts)
+
+
+def occluder_shapes(split: str, categories: tuple[str, ...] | None = None) -> list[OccluderShape]:
+    """All built-in shapes of ``split`` (optionally of some categories), in table order."""
+    names = categories if categories is not None else tuple(CATEGORIES)
+    out = []
+    for name in names:
+        info = _category(name)
+        if split in info.counts:
+            out.extend(occluder_shape(name, i) for i in shape_ids(name, split))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# User-supplied mesh folders
+# ----------------------------------------------------------------------------------------------
+
+MESH_EXTENSIONS: tuple[str, ...] = (".obj", ".stl", ".ply", ".glb")
+"""Mesh file types loaded by :func:`load_mesh_directory` (besides ``.urdf``)."""
+CACHE_DIRNAME = ".envaware_cache"
+"""Name of the convex-decomposition cache folder inside a mesh folder."""
+COACD_PARAMS: dict[str, float | int | str] = {
+    "threshold": 0.08,
+    "max_convex_hull": 32,
+    "preprocess_mode": "auto",
+    "resolution": 2000,
+    "mcts_iterations": 100,
+    "seed": 0,
+}
+"""CoACD settings for user meshes (part of the cache key)."""
+_CACHE_VERSION = "occluder-coacd-v1"
+
+
+def load_mesh_directory(
+    path: str | os.PathLike[str], *, cache_dir: str | os.PathLike[str] | None = None
+) -> list[OccluderShape]:
+    """User occluders: every mesh and URDF file under ``path``, normalised and convex-decomposed.
+
+    Files with the extensions in :data:`MESH_EXTENSIONS` and ``.urdf`` files are found recursively
+    (sorted by path); meshes named by a URDF in the folder belong to that URDF and are not loaded on
+    their own. Each shape is normalised like the built-ins and split into convex parts with CoACD
+    (skipped when the mesh is already convex). Decompositions are cached as ``.npz`` files in
+    ``cache_dir`` (default ``<path>/.envaware_cache``, or ``~/.cache/envaware/coacd`` when that is
+    not writable), keyed by the file bytes and the CoACD settings.
+
+    A shape's category is the first folder below ``path`` that holds it (``custom`` for files at
+    the top), and its ``shape_id`` is its index within that category.
+
+    Raises ``FileNotFoundError`` if ``path`` is not a folder, ``ValueError`` if it holds no usable
+    file or if a file cannot be loaded.
+    """
+    root = Path(path)
+    if not root.is_dir():
+        raise FileNotFoundError(f"occluder mesh folder {str(root)!r} does not exist or is not a folder")
+    wanted = set(MESH_EXTENSIONS) | {".urdf"}
+    files = sorted(
+        p
+        for p in root.rglob("*")
+        if p.is_file() and p.suffix.lower() in wanted and CACHE_DIRNAME not in p.relative_to(root).parts
+    )
+    urdfs = [p for p in files if p.suffix.lower() == ".urdf"]
+    claimed: set[Path] = set()
+    parsed: dict[Path, list[_UrdfGeometry]] = {}
+    for urdf in urdfs:
+        parsed[urdf] = _parse_urdf(urdf)
+        claimed.update(g.filename.resolve() for g in parsed[urdf] if g.filename is not None)
+    sources = [p for p in files if p.suffix.lower() == ".urdf" or p.resolve() not in claimed]
+    if not sources:
+        raise ValueError(
+            f"no occluder meshes in {str(root)!r}: looked for {', '.join(MESH_EXTENSIONS + ('.urdf',))} files"
+        )
+    cache = _cache_directory(root, cache_dir)
+    shapes = []
+    per_category: dict[str, int] = {}
+    for src in sources:
+        rel = src.relative_to(root).parts
+        category = rel[0] if len(rel) > 1 else "custom"
+        if src.suffix.lower() == ".urdf":
+            mesh = _urdf_mesh(src, parsed[src])
+            key_files = [src] + sorted({g.filename for g in parsed[src] if g.filename is not None})
+        else:
+            mesh = _load_mesh_file(src)
+            key_files = [src]
+        parts = _decompose_cached(mesh, key_files, cache)
+        shape_id = per_category.get(category, 0)
+        per_category[category] = shape_id + 1
+        shapes.append(OccluderShape(category=category, shape_id=shape_id, parts=parts, source=str(src)))
+    return shapes
+
+
+def _load_mesh_file(file: Path) -> trimesh.Trimesh:
+    """One mesh file as a single mesh; ``ValueError`` naming the file if it is unusable."""
+    try:
+        mesh = trimesh.load(file, force="mesh")
+    except Exception as err:  # trimesh raises many kinds of errors for bad files
+        raise ValueError(f"cannot load occluder mesh {str(file)!r}: {type(err).__name__}: {err}") from err
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ValueError(f"cannot load occluder mesh {str(file)!r}: it has no triangles")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise ValueError(f"cannot load occluder mesh {str(file)!r}: it has non-finite vertices")
+    if float(np.linalg.norm(mesh.extents)) <= 0:
+        raise ValueError(f"cannot load occluder mesh {str(file)!r}: its bounding box is empty")
+    return mesh
+
+
+@dataclass(frozen=True)
+class _UrdfGeometry:
+    """One collision (or visual) geometry of a URDF, placed in the root link frame."""
+
+    transform: np.ndarray
+    filename: Path | None = None
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    primitive: str = ""
+    size: tuple[float, ...] = ()
+
+
+def _origin(element: ET.Element | None) -> np.ndarray:
+    """The 4 x 4 transform of a URDF ``<origin xyz rpy>`` element (identity when absent)."""
+    matrix = np.eye(4)
+    if element is None:
+        return matrix
+    xyz = [float(x) for x in element.get("xyz", "0 0 0").split()]
+    rpy = [float(x) for x in element.get("rpy", "0 0 0").split()]
+    matrix[:3, :3] = trimesh.transformations.euler_matrix(*rpy, axes="sxyz")[:3, :3]
+    matrix[:3, 3] = xyz
+    return matrix
+
+
+def _parse_urdf(urdf: Path) -> list[_UrdfGeometry]:
+    """The geometries of every link of a URDF at the zero joint configuration.
+
+    A link's collision geometries are used; a link without any falls back to its visual ones.
+    """
+    try:
+        tree = ET.parse(urdf)
+    except (ET.ParseError, OSError) as err:
+        raise ValueError(f"cannot load occluder URDF {str(urdf)!r}: {err}") from err
+    robot = tree.getroot()
+    links = {link.get("name", ""): link for link in robot.iter("link")}
+    parent_of: dict[str, tuple[str, np.ndarray]] = {}
+    for joint in robot.iter("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is not None and child is not None:
+            parent_of[child.get("link", "")] = (parent.get("link", ""), _origin(joint.find("origin")))
+
+    @functools.cache
+    def link_pose(name: str) -> np.ndarray:
+        if name not in parent_of:
+            return np.eye(4)
+        parent, joint_origin = parent_of[name]
+        return link_pose(parent) @ joint_origin
+
+    geometries = []
+    for name, link in links.items():
+        elements = link.findall("collision") or link.findall("visual")
+        for element in elements:
+            geom = element.find("geometry")
+            if geom is None or len(geom) == 0:
+                continue
+            pose = link_pose(name) @ _origin(element.find("origin"))
+            shape = geom[0]
+            if shape.tag == "mesh":
+                filename = _resolve_urdf_filename(urdf, shape.get("filename", ""))
+                scale = tuple(float(s) for s in shape.get("scale", "1 1 1").split())
+                if len(scale) == 1:
+                    scale = scale * 3
+                geometries.append(_UrdfGeometry(pose, filename=filename, scale=scale))  # type: ignore[arg-type]
+            elif shape.tag == "box":
+                size = tuple(float(s) for s in shape.get("size", "").split())
+                geometries.append(_UrdfGeometry(pose, primitive="box", size=size))
+            elif shape.tag == "cylinder":
+                size = (float(shape.get("radius", "0")), float(shape.get("length", "0")))
+                geometries.append(_UrdfGeometry(pose, primitive="cylinder", size=size))
+            elif shape.tag == "sphere":
+                geometries.append(
+                    _UrdfGeometry(pose, primitive="sphere", size=(float(shape.get("radius", "0")),))
+                )
+            else:
+                raise ValueError(
+                    f"cannot load occluder URDF {str(urdf)!r}: unsupported geometry <{shape.tag}>"
+                )
+    if not geometries:
+        raise ValueError(f"cannot load occluder URDF {str(urdf)!r}: it has no collision or visual geometry")
+    return geometries
+
+
+def _resolve_urdf_filename(urdf: Path, filename: str) -> Path:
+    """A URDF mesh filename as a path: relative to the URDF; ``package://pkg/`` and ``file://`` stripped."""
+    if not filename:
+        raise ValueError(f"cannot load occluder URDF {str(urdf)!r}: a <mesh> has no filename")
+    if filename.startswith("file://"):
+        filename = filename[len("file://") :]
+    candidates = []
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        candidates += [urdf.parent / rest.split("/", 1)[-1], urdf.parent / rest]
+    else:
+        candidates.append(urdf.parent / filename)
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise ValueError(f"cannot load occluder URDF {str(urdf)!r}: mesh file {filename!r} not found")
+
+
+def _urdf_mesh(urdf: Path, geometries: list[_UrdfGeometry]) -> trimesh.Trimesh:
+    """All geometries of a URDF combined into one mesh in the root link frame."""
+    meshes = []
+    for g in geometries:
+        if g.filename is not None:
+            mesh = _load_mesh_file(g.filename).copy()
+            mesh.apply_scale(np.asarray(g.scale))
+        elif g.primitive == "box":
+            mesh = trimesh.creation.box(extents=g.size)
+        elif g.primitive == "cylinder":
+            mesh = trimesh.creation.cylinder(radius=g.size[0], height=g.size[1], sections=24)
+        else:
+            mesh = trimesh.creation.icosphere(subdivisions=2, radius=g.size[0])
+        mesh.apply_transform(g.transform)
+        meshes.append(mesh)
+    return trimesh.util.concatenate(meshes)
+
+
+def _cache_directory(root: Path, cache_dir: str | os.PathLike[str] | None) -> Path:
+    """The folder for decomposition caches: ``cache_dir``, else in the mesh folder, else in ``~/.cache``."""
+    if cache_dir is not None:
+        out = Path(cache_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        return out
+    for candidate in (root / CACHE_DIRNAME, Path.home() / ".cache" / "envaware" / "coacd"):
+        try:
+            candidate.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=candidate):
+                pass
+            return candidate
+        except OSError:
+            continue
+    raise OSError(f"no writable cache folder for convex decompositions (tried {root / CACHE_DIRNAME})")
+
+
+def _cache_key(files: list[Path]) -> str:
+    """A hash of the files' bytes and of the decomposition settings."""
+    h = hashlib.sha256(_CACHE_VERSION.encode())
+    h.update(repr(sorted(COACD_PARAMS.items())).encode())
+    for f in files:
+        h.update(f.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()[:32]
+
+
+def _decompose_cached(mesh: trimesh.Trimesh, key_files: list[Path], cache: Path) -> list[trimesh.Trimesh]:
+    """Normalised convex parts of ``mesh``, from the cache when the same files were seen before."""
+    normalised = normalise_parts([mesh])[0]
+    cache_file = cache / f"{_cache_key(key_files)}.npz"
+    if cache_file.is_file():
+        try:
+            with np.load(cache_file) as data:
+                n = int(data["count"])
+                return [trimesh.Trimesh(data[f"v{i}"], data[f"f{i}"], process=False) for i in range(n)]
+        except (OSError, KeyError, ValueError):
+            pass  # a broken cache entry is recomputed and overwritten
+    parts = _decompose(normalised)
+    arrays: dict[str, np.ndarray] = {"count": np.array(len(parts))}
+    for i, p in enumerate(parts):
+        arrays[f"v{i}"] = np.asarray(p.vertices, dtype=np.float64)
+        arrays[f"f{i}"] = np.asarray(p.faces, dtype=np.int64)
+    # Write then rename, so a concurrent reader never sees half a file.
+    tmp = cache_file.with_suffix(f".{os.getpid()}.tmp.npz")
+    np.savez_compressed(tmp, **arrays)
+    os.replace(tmp, cache_file)
+    return parts
+
+
+def _decompose(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
+    """Convex parts of a normalised mesh: itself if convex, else CoACD's hulls (re-normalised)."""
+    if mesh.is_convex:
+        return [trimesh.convex.convex_hull(mesh.vertices)]
+    import coacd
+
+    coacd.set_log_level("error")
+    result = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)), **COACD_PARAMS)
+    parts = []
+    for vertices, _faces in result:
+        try:
+            parts.append(trimesh.convex.convex_hull(np.asarray(vertices)))
+        except Exception:  # noqa: BLE001 - qhull rejects a flat sliver; dropping it loses no volume
+            continue
+    if not parts:
+        parts = [trimesh.convex.convex_hull(mesh.vertices)]
+    # CoACD's hulls can poke a little past the mesh; pin the frame on the parts themselves.
+    return normalise_parts(parts)

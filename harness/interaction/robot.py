@@ -1,0 +1,134 @@
+"""The robot's kinematics: the Panda at R (or Where2Act's flying gripper) through Pinocchio.
+
+Both robots are ManiSkill agents; this module wraps the SAPIEN Pinocchio model of the agent's
+articulation with what the primitives need: forward kinematics, inverse kinematics of the
+tool-centre point (``panda_hand_tcp``, between the fingertips, its z axis the approach direction)
+within joint limits, and the link classes the contact rule uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sapien
+
+TCP_LINK = "panda_hand_tcp"
+HAND_LINKS = frozenset(
+    {"panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger", "panda_leftfinger_pad",
+     "panda_rightfinger_pad"}
+)
+"""Links that may touch the target link (SPEC.md section 3); every other robot link is 'arm'."""
+FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
+IK_ITERATIONS = 300
+IK_TOLERANCE = 2e-3
+
+
+def look_rotation(approach: np.ndarray, closing_hint: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the TCP: z along ``approach``, y (finger closing axis) near ``closing_hint``."""
+    z = approach / np.linalg.norm(approach)
+    y = closing_hint - z * float(closing_hint @ z)
+    if np.linalg.norm(y) < 1e-6:
+        y = np.cross(z, [1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.cross(z, [0.0, 1.0, 0.0])
+    y /= np.linalg.norm(y)
+    x = np.cross(y, z)
+    return np.stack([x, y, z], axis=1)
+
+
+def pose_from(position: np.ndarray, rotation: np.ndarray) -> sapien.Pose:
+    """A sapien Pose from a position and a rotation matrix."""
+    m = np.eye(4)
+    m[:3, :3] = rotation
+    m[:3, 3] = position
+    return sapien.Pose(m)
+
+
+@dataclass
+class IKResult:
+    """The outcome of an inverse-kinematics query."""
+
+    qpos: np.ndarray | None
+    """Full joint vector (arm and fingers) or None when no solution within limits was found."""
+    error: float
+    """Residual of the best attempt (metres + radians)."""
+    tries: int
+    """Seeds tried."""
+
+
+class RobotModel:
+    """Kinematics of the agent of a World (Panda with a fixed base, or the flying gripper)."""
+
+    def __init__(self, agent, *, gripper: bool):
+        self.agent = agent
+        self.gripper = gripper
+        self.articulation = agent.robot._objs[0]
+        self.pinocchio = self.articulation.create_pinocchio_model()
+        self.link_names = [link.name for link in agent.robot.get_links()]
+        self.joint_names = [j.name for j in agent.robot.get_active_joints()]
+        self.tcp = self.link_names.index(TCP_LINK)
+        limits = self.articulation.get_qlimits()
+        self.lower, self.upper = limits[:, 0].astype(float), limits[:, 1].astype(float)
+        self.finger_index = [self.joint_names.index(n) for n in FINGER_JOINTS]
+        self.arm_index = [i for i in range(len(self.joint_names)) if i not in self.finger_index]
+        self.active_mask = np.zeros(len(self.joint_names), dtype=np.int32)
+        self.active_mask[self.arm_index] = 1
+        self.rest = np.asarray(agent.keyframes["rest"].qpos, dtype=float).copy()
+        if gripper:
+            self.rest[:] = 0.0
+        self.rest[self.finger_index] = 0.04
+
+    @property
+    def dof(self) -> int:
+        """Number of controlled (non-finger) joints."""
+        return len(self.arm_index)
+
+    def root_pose(self) -> sapien.Pose:
+        """Pose of the robot's root in the world."""
+        return self.articulation.root_pose
+
+    def link_poses(self, qpos: np.ndarray) -> list[np.ndarray]:
+        """4x4 world poses of every link at ``qpos``."""
+        self.pinocchio.compute_forward_kinematics(np.asarray(qpos, dtype=float))
+        root = self.root_pose().to_transformation_matrix()
+        return [root @ self.pinocchio.get_link_pose(i).to_transformation_matrix()
+                for i in range(len(self.link_names))]
+
+    def tcp_pose(self, qpos: np.ndarray) -> np.ndarray:
+        """4x4 world pose of the TCP at ``qpos``."""
+        self.pinocchio.compute_forward_kinematics(np.asarray(qpos, dtype=float))
+        root = self.root_pose().to_transformation_matrix()
+        return root @ self.pinocchio.get_link_pose(self.tcp).to_transformation_matrix()
+
+    def within_limits(self, qpos: np.ndarray) -> bool:
+        """Whether the controlled joints of ``qpos`` lie within their limits."""
+        q = qpos[self.arm_index]
+        return bool(np.all(q >= self.lower[self.arm_index] - 1e-6) and np.all(q <= self.upper[self.arm_index] + 1e-6))
+
+    def ik(self, target: sapien.Pose, seed: np.ndarray, rng: np.random.Generator | None = None,
+           *, tries: int = 6) -> IKResult:
+        """TCP inverse kinematics within joint limits: from ``seed``, then from perturbed seeds.
+
+        SAPIEN's Pinocchio IK ignores joint limits (STACK.md), so each solution is checked and a
+        failure retried from a random seed drawn by ``rng``.
+        """
+        local = self.root_pose().inv() * target
+        best = np.inf
+        start = np.asarray(seed, dtype=float).copy()
+        for attempt in range(tries):
+            q, ok, err = self.pinocchio.compute_inverse_kinematics(
+                self.tcp, local, initial_qpos=start, active_qmask=self.active_mask,
+                max_iterations=IK_ITERATIONS,
+            )
+            residual = float(np.abs(err).sum())
+            best = min(best, residual)
+            q = np.asarray(q, dtype=float)
+            q[self.finger_index] = seed[self.finger_index]
+            if ok and residual < IK_TOLERANCE and self.within_limits(q):
+                return IKResult(q, residual, attempt + 1)
+            if rng is None:
+                break
+            start = np.asarray(seed, dtype=float).copy()
+            lo, hi = self.lower[self.arm_index], self.upper[self.arm_index]
+            start[self.arm_index] = rng.uniform(lo, hi) if attempt % 2 else np.clip(
+                seed[self.arm_index] + rng.normal(0.0, 0.5, len(self.arm_index)), lo, hi)
+        return IKResult(None, best, tries)

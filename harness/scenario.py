@@ -1,0 +1,412 @@
+"""The scenario language: strict YAML files that say which scenes to build and what to measure.
+
+A scenario names the target objects, the occluders (how many, which categories and shape split,
+where they stand), where the robot stands, the camera, the evaluation sizes and the methods. Every
+field has a default from ../shared/SPEC.md, so a scenario only says what differs. ``include:``
+inherits from another scenario file (paths relative to the including file); mappings merge
+key by key, everything else is replaced.
+
+Errors name the file, the field path and what is allowed, with "did you mean" for near misses.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from harness.errors import ScenarioError, did_you_mean, unknown
+
+Task = Literal["push", "pull"]
+TASKS: tuple[Task, ...] = ("push", "pull")
+
+UnitFraction = Annotated[float, Field(ge=0.0, le=1.0)]
+PositiveInt = Annotated[int, Field(gt=0)]
+NonNegativeInt = Annotated[int, Field(ge=0)]
+
+
+class StrictModel(BaseModel):
+    """Base of every scenario section: unknown keys are errors, with a "did you mean"."""
+
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _unknown_keys(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            allowed = set(cls.model_fields)
+            for key in data:
+                if key not in allowed:
+                    raise ValueError(unknown("key", key, allowed))
+        return data
+
+
+def _range(value: Any, *, name: str, low: float | None = None) -> tuple[float, float]:
+    """Validate a [min, max] pair (a scalar means [v, v])."""
+    if isinstance(value, int | float):
+        value = (value, value)
+    lo, hi = value
+    if lo > hi:
+        raise ValueError(f"{name} range [{lo}, {hi}] has min > max; write [min, max]")
+    if low is not None and lo < low:
+        raise ValueError(f"{name} range [{lo}, {hi}] goes below {low}")
+    return (lo, hi)
+
+
+class JointInit(StrictModel):
+    """How each joint of the target starts (released code of the paper)."""
+
+    random_fraction: UnitFraction = 0.5
+    """Probability that a joint starts uniformly anywhere in its range."""
+    nearly_closed_fraction: UnitFraction = 0.9
+    """Of the remaining joints, the probability of starting nearly closed (else fully closed)."""
+    nearly_closed_extent: UnitFraction = 0.1
+    """'Nearly closed' means uniformly within this fraction of the range from closed."""
+
+
+class TargetConfig(StrictModel):
+    """The articulated target objects: cabinets and tables with doors and drawers."""
+
+    categories: list[str] = ["cabinet", "table"]
+    """Target categories to draw from."""
+    split: Literal["train", "test"] = "train"
+    """Shape split of the target objects."""
+    joint_init: JointInit = Field(default_factory=JointInit)
+    """Initial joint state distribution."""
+    shape_ids: list[NonNegativeInt] | None = None
+    """Explicit shape ids to cycle through (default: every id of the split, drawn at random)."""
+
+    @field_validator("categories")
+    @classmethod
+    def _known(cls, value: list[str]) -> list[str]:
+        from harness.assets.targets import TARGET_CATEGORIES
+
+        if not value:
+            raise ValueError("at least one target category is needed")
+        for name in value:
+            if name not in TARGET_CATEGORIES:
+                raise ValueError(unknown("target category", name, TARGET_CATEGORIES))
+        return value
+
+
+class DirectorySource(StrictModel):
+    """Occluders read from a directory of meshes (.obj .stl .ply .glb) or URDFs."""
+
+    directory: Path
+    """The directory; a relative path is relative to the scenario file that names it."""
+
+    @field_validator("directory")
+    @classmethod
+    def _exists(cls, path: Path) -> Path:
+        if not path.is_dir():
+            raise ValueError(f"mesh directory '{path}' does not exist; point it at a folder of meshes")
+        return path.resolve()
+
+
+class OccluderConfig(StrictModel):
+    """The occluders standing between the robot and the target."""
+
+    count: NonNegativeInt | tuple[NonNegativeInt, NonNegativeInt] = 1
+    """Occluders per scene: an integer, or [min, max] drawn uniformly per scene."""
+    categories: list[str] | None = None
+    """Occluder categories (default: the 8 train categories, or the 4 novel ones for split novel)."""
+    split: Literal["train", "test", "novel"] = "train"
+    """Shape split: train / test shapes of the train categories, or the novel categories."""
+    band: tuple[float, float] = (1.01, 1.1)
+    """x band in front of the target, as multiples of (target min x - occluder half depth)."""
+    lateral: Annotated[float, Field(gt=0)] = 1.05
+    """Occluder y within this multiple of the target's half width."""
+    yaw_deg: tuple[float, float] = (0.0, 0.0)
+    """Random yaw range of each occluder, degrees."""
+    scale: tuple[float, float] = (0.35, 0.35)
+    """Scale range (bounding-box diagonal in metres of the normalised shape)."""
+    scale_by_category: dict[str, tuple[float, float]] = {"chair": (0.50, 0.58), "folding_chair": (0.50, 0.58)}
+    """Per-category scale ranges that replace ``scale``."""
+    source: Literal["procedural"] | DirectorySource = "procedural"
+    """``procedural`` (the built-in library) or ``{directory: PATH}``."""
+    placement_retries: PositiveInt = 100
+    """Tries to place each occluder without overlap before giving up on it."""
+
+    @field_validator("count", mode="before")
+    @classmethod
+    def _count(cls, value: Any) -> Any:
+        if isinstance(value, list | tuple):
+            if len(value) != 2 or not all(isinstance(v, int) for v in value):
+                raise ValueError(f"count must be an integer or [min, max] of integers, got {value}")
+            _range(value, name="count", low=0)
+            return tuple(value)
+        return value
+
+    @field_validator("band", "yaw_deg", "scale", mode="before")
+    @classmethod
+    def _ranges(cls, value: Any, info: ValidationInfo) -> Any:
+        return _range(value, name=info.field_name, low=0.0 if info.field_name != "yaw_deg" else None)
+
+    @model_validator(mode="after")
+    def _categories(self) -> OccluderConfig:
+        if self.categories is None:
+            return self
+        from harness.assets.occluders import CATEGORIES
+
+        if not self.categories:
+            raise ValueError("categories: at least one occluder category is needed")
+        for i, name in enumerate(self.categories):
+            if name not in CATEGORIES:
+                raise ValueError(f"categories[{i}]: " + unknown("occluder category", name, CATEGORIES))
+            if isinstance(self.source, DirectorySource):
+                continue
+            info = CATEGORIES[name]
+            if self.split not in info.counts:
+                raise ValueError(
+                    f"categories[{i}]: '{name}' has no '{self.split}' split "
+                    f"(it has {', '.join(info.counts)}); pick another split or category"
+                )
+        for name in self.scale_by_category:
+            if name not in CATEGORIES:
+                raise ValueError(
+                    "scale_by_category: " + unknown("occluder category", name, CATEGORIES)
+                )
+        return self
+
+    def category_list(self) -> list[str]:
+        """The categories in use (the defaults resolved by split)."""
+        from harness.assets.occluders import NOVEL_CATEGORIES, TRAIN_CATEGORIES
+
+        if self.categories is not None:
+            return list(self.categories)
+        return list(NOVEL_CATEGORIES if self.split == "novel" else TRAIN_CATEGORIES)
+
+    def count_range(self) -> tuple[int, int]:
+        """(min, max) occluders per scene."""
+        return (self.count, self.count) if isinstance(self.count, int) else self.count
+
+    def scale_range(self, category: str) -> tuple[float, float]:
+        """The scale range that applies to ``category``."""
+        return self.scale_by_category.get(category, self.scale)
+
+
+class RobotConfig(StrictModel):
+    """Where the Panda's base stands (released code: in front of the target, facing it)."""
+
+    x_range: tuple[float, float] = (2.3, 2.6)
+    """Base x as multiples of the target's min x (its front face, negative)."""
+    y_range: tuple[float, float] = (-0.75, 0.75)
+    """Base y as multiples of the target's half width."""
+    per_scene: PositiveInt = 1
+    """Robot positions drawn per scene."""
+    positions: list[tuple[float, float]] | None = None
+    """Explicit (x, y) base positions in metres; replaces the ranges."""
+    redraw_retries: PositiveInt = 100
+    """Redraws of a position that falls inside an occluder's box before the scene is discarded."""
+
+    @field_validator("x_range", "y_range", mode="before")
+    @classmethod
+    def _ranges(cls, value: Any, info: ValidationInfo) -> Any:
+        return _range(value, name=info.field_name)
+
+
+class CameraConfig(StrictModel):
+    """The depth camera (ray cast; SPEC.md section 2)."""
+
+    width: PositiveInt = 448
+    """Image width in pixels."""
+    height: PositiveInt = 448
+    """Image height in pixels."""
+    fov_deg: Annotated[float, Field(gt=0, lt=180)] = 35.0
+    """Vertical field of view, degrees."""
+    near: Annotated[float, Field(gt=0)] = 0.1
+    """Near clipping distance, metres."""
+    far: Annotated[float, Field(gt=0)] = 100.0
+    """Far clipping distance, metres."""
+    distance: Annotated[float, Field(gt=0)] = 5.0
+    """Distance from the camera to the target's centre, metres."""
+    elevation_deg: float = 18.0
+    """Elevation above the horizontal, degrees (released code: pi/10)."""
+    azimuth_deg: float = 0.0
+    """Azimuth around z; 0 puts the camera on the -x side, looking at +x."""
+    points: PositiveInt = 10000
+    """Points kept by furthest-point sampling."""
+
+    @model_validator(mode="after")
+    def _clip(self) -> CameraConfig:
+        if self.near >= self.far:
+            raise ValueError(f"near ({self.near}) must be smaller than far ({self.far})")
+        return self
+
+
+class EvaluationConfig(StrictModel):
+    """How much each scene contributes to the metrics (SPEC.md section 6)."""
+
+    points_per_scene: PositiveInt = 40
+    """Labelled target points per scene and task for F-score / AP (before class balancing)."""
+    handle_fraction: UnitFraction = 0.5
+    """Fraction of labelled pull points drawn on handles (SPEC.md section 3)."""
+    sma_proposals_per_scene: NonNegativeInt = 4
+    """SMA interactions per scene, method and task."""
+    confidence_threshold: UnitFraction = 0.5
+    """SMA draws among points scored above this (falls back to the best point)."""
+    bootstrap: PositiveInt = 1000
+    """Bootstrap resamples over scenes for the 95% confidence intervals."""
+
+
+class Scenario(StrictModel):
+    """One benchmark scenario: the scenes to build and what to measure on them."""
+
+    name: str
+    """Short identifier; results go to results/<name>/."""
+    version: PositiveInt = 1
+    """Bumped when the scenario's meaning changes; recorded with every result."""
+    description: str = ""
+    """What the scenario measures, in a sentence or two."""
+    task: Literal["push", "pull", "both"] = "both"
+    """Which interaction tasks to evaluate."""
+    seed: NonNegativeInt = 0
+    """The one seed every scene, robot placement, interaction and proposal derives from."""
+    scenes: PositiveInt = 10
+    """Number of scenes."""
+    target: TargetConfig = Field(default_factory=TargetConfig)
+    """The articulated target objects."""
+    occluders: OccluderConfig = Field(default_factory=OccluderConfig)
+    """The occluders."""
+    robot: RobotConfig = Field(default_factory=RobotConfig)
+    """Robot base placements."""
+    camera: CameraConfig = Field(default_factory=CameraConfig)
+    """The depth camera."""
+    evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
+    """Evaluation sizes and thresholds."""
+    methods: Literal["all"] | list[str] = "all"
+    """Methods to run: ``all`` or a list of registry names."""
+    source_file: Path | None = Field(default=None, exclude=True)
+    """The file the scenario was read from (set by the loader, not written in YAML)."""
+
+    @field_validator("methods")
+    @classmethod
+    def _methods(cls, value: Any) -> Any:
+        from harness.errors import HarnessError
+        from methods.registry import canonical_name
+
+        if value == "all":
+            return value
+        try:
+            return [canonical_name(name) for name in value]
+        except HarnessError as exc:
+            raise ValueError(str(exc)) from None
+
+    def tasks(self) -> tuple[Task, ...]:
+        """The tasks as a tuple."""
+        return TASKS if self.task == "both" else (self.task,)
+
+    def method_names(self) -> list[str]:
+        """The methods resolved to registry names."""
+        from methods.registry import METHODS
+
+        return list(METHODS) if self.methods == "all" else list(self.methods)
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ScenarioError(f"{where}: YAML syntax error: {problem}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: a scenario must be a mapping of keys, got {type(data).__name__}")
+    return data
+
+
+def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _resolve(path: Path, stack: tuple[Path, ...]) -> dict[str, Any]:
+    path = path.resolve()
+    if path in stack:
+        chain = " -> ".join(str(p) for p in (*stack, path))
+        raise ScenarioError(f"{stack[-1]}: include: cycle {chain}; remove one of the includes")
+    data = _read_yaml(path)
+    source = (data.get("occluders") or {}).get("source") if isinstance(data.get("occluders"), dict) else None
+    if isinstance(source, dict) and isinstance(source.get("directory"), str):
+        # Relative mesh directories are relative to the file that names them, not to the includer.
+        source["directory"] = str(path.parent / source["directory"])
+    parent = data.pop("include", None)
+    if parent is None:
+        return data
+    if not isinstance(parent, str):
+        raise ScenarioError(f"{path}: include: must be a file path, got {parent!r}")
+    parent_path = path.parent / parent
+    if not parent_path.is_file():
+        raise ScenarioError(f"{path}: include: '{parent}' not found (looked at {parent_path})")
+    return _merge(_resolve(parent_path, (*stack, path)), data)
+
+
+def _field_path(loc: tuple[Any, ...]) -> str:
+    parts: list[str] = []
+    for item in loc:
+        if isinstance(item, int):
+            parts.append(f"[{item}]")
+        elif item in ("function-after", "function-before", "function-wrap") or "[" in str(item):
+            continue
+        elif str(item) in ("int", "tuple[int,int]", "literal['procedural']", "DirectorySource"):
+            continue
+        else:
+            parts.append(("." if parts else "") + str(item))
+    return "".join(parts) or "(top level)"
+
+
+def _format(path: Path, exc: ValidationError) -> str:
+    lines = []
+    seen: set[str] = set()
+    for err in exc.errors():
+        where = _field_path(tuple(err["loc"]))
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            msg = f"unknown key '{err['loc'][-1]}'"
+        elif err["type"] == "literal_error":
+            msg = f"got {err.get('input')!r}; {msg}{did_you_mean(err.get('input'), _expected(err))}"
+        line = f"{path}: {where}: {msg}"
+        if line not in seen:
+            seen.add(line)
+            lines.append(line)
+    return "\n".join(lines)
+
+
+def _expected(err: Any) -> list[str]:
+    expected = (err.get("ctx") or {}).get("expected", "")
+    return [part.strip(" '\"") for part in expected.replace(" or ", ",").split(",") if part.strip()]
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read, resolve ``include:`` and validate one scenario file; raises :class:`ScenarioError`."""
+    path = Path(path)
+    data = _resolve(path, ())
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(_format(path, exc)) from None
+    except Exception as exc:  # a registry or library lookup raised outside pydantic's wrapping
+        raise ScenarioError(f"{path}: {exc}") from None
+    return scenario.model_copy(update={"source_file": path})

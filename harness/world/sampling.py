@@ -1,0 +1,221 @@
+"""Drawing a scene specification from a scenario (pure numpy: no simulation here).
+
+What is randomised, each from its own seed stream ``(scenario seed, purpose, scene index, draft)``:
+- ``target``: the target category and shape;
+- ``joints``: each movable joint's start (SPEC.md: 50% uniform in range, else 90% nearly closed
+  within 10% of the range, else fully closed);
+- ``occluders``: their count, shapes, scales, yaws and positions in the band in front of the
+  target (no two xy boxes overlap; up to ``placement_retries`` tries each);
+- ``robot``: the base positions in front of the target, redrawn while inside an occluder's box.
+A draft that cannot be completed (too few occluders placed, no free robot position) is
+discarded with its reason and the next draft of the same index is drawn.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from harness import seeding
+from harness.assets import library
+from harness.scenario import Scenario
+from harness.world.spec import CameraSpec, OccluderPlacement, SceneSpec, TargetPlacement
+
+ROBOT_BASE_RADIUS = 0.11
+"""Half-extent of the Panda's base link in the ground plane; occluder boxes are inflated by it."""
+
+
+class DraftDiscarded(Exception):
+    """A draft of a scene that cannot be completed; ``reason`` says why."""
+
+    def __init__(self, reason: str, detail: str = ""):
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+        self.reason = reason
+        self.detail = detail
+
+
+@dataclass(frozen=True)
+class Box2D:
+    """An axis-aligned box in the ground plane."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+
+    def overlaps(self, other: Box2D) -> bool:
+        """Whether the interiors intersect."""
+        return self.x0 < other.x1 and other.x0 < self.x1 and self.y0 < other.y1 and other.y0 < self.y1
+
+    def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
+        """Whether (x, y) lies inside the box grown by ``margin``."""
+        return self.x0 - margin <= x <= self.x1 + margin and self.y0 - margin <= y <= self.y1 + margin
+
+
+def yaw_quaternion(yaw: float) -> list[float]:
+    """(w, x, y, z) of a rotation by ``yaw`` radians about +z."""
+    return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+def footprint(vertices: np.ndarray, yaw: float) -> tuple[float, float, float, float]:
+    """xy bounds (x0, x1, y0, y1) of vertices rotated by ``yaw`` about z."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    x = c * vertices[:, 0] - s * vertices[:, 1]
+    y = s * vertices[:, 0] + c * vertices[:, 1]
+    return float(x.min()), float(x.max()), float(y.min()), float(y.max())
+
+
+def occluder_box(placement: OccluderPlacement) -> Box2D:
+    """The xy box of a placed occluder (from its yaw; settled tilts are ignored)."""
+    shape = library.occluder_shape(placement.category, placement.shape_id, placement.source)
+    w, _, _, z = placement.quaternion
+    yaw = 2.0 * math.atan2(z, w)
+    verts = np.concatenate([p.vertices for p in shape.parts]) * placement.scale
+    x0, x1, y0, y1 = footprint(verts, yaw)
+    px, py = placement.position[:2]
+    return Box2D(px + x0, px + x1, py + y0, py + y1)
+
+
+def camera_spec(scenario: Scenario, centre: np.ndarray) -> CameraSpec:
+    """The camera looking at ``centre`` from the scenario's distance, elevation and azimuth."""
+    cam = scenario.camera
+    el, az = math.radians(cam.elevation_deg), math.radians(cam.azimuth_deg)
+    direction = np.array([-math.cos(el) * math.cos(az), -math.cos(el) * math.sin(az), math.sin(el)])
+    eye = centre + cam.distance * direction
+    return CameraSpec(
+        width=cam.width, height=cam.height, fov_deg=cam.fov_deg, near=cam.near, far=cam.far,
+        eye=[float(v) for v in eye], look_at=[float(v) for v in centre], points=cam.points,
+    )
+
+
+def draw_joint_positions(model, scenario: Scenario, rng: np.random.Generator) -> dict[str, float]:
+    """Initial joint positions of the target's movable joints (SPEC.md section 2)."""
+    init = scenario.target.joint_init
+    out: dict[str, float] = {}
+    for name in sorted(model.joints):
+        joint = model.joints[name]
+        if joint.type not in ("revolute", "prismatic", "continuous"):
+            continue
+        lo, hi = float(joint.lower), float(joint.upper)
+        u, v, w = rng.random(3)
+        if u < init.random_fraction:
+            value = lo + w * (hi - lo)
+        elif v < init.nearly_closed_fraction:
+            value = lo + w * init.nearly_closed_extent * (hi - lo)
+        else:
+            value = lo
+        out[name] = float(value)
+    return out
+
+
+def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
+    """Draw draft ``draft`` of scene ``index``; raises :class:`DraftDiscarded` if it cannot be completed."""
+    seed = scenario.seed
+    t_rng = seeding.rng(seed, "target", index, draft)
+    cfg = scenario.target
+    category = cfg.categories[int(t_rng.integers(len(cfg.categories)))]
+    if cfg.shape_ids:
+        shape_id = int(cfg.shape_ids[(index + draft) % len(cfg.shape_ids)])
+    else:
+        from harness.assets.targets import target_shape_ids
+
+        ids = target_shape_ids(category, cfg.split)
+        shape_id = int(ids[int(t_rng.integers(len(ids)))])
+    model = library.target_model(category, shape_id)
+    joints = draw_joint_positions(model, scenario, seeding.rng(seed, "joints", index, draft))
+    lo, hi = np.asarray(model.bounds, dtype=float)
+    min_x = float(lo[0])
+    half_width = float(hi[1] - lo[1]) / 2.0
+    y_mid = float(hi[1] + lo[1]) / 2.0
+
+    occ_rng = seeding.rng(seed, "occluders", index, draft)
+    occluders, discarded = _place_occluders(
+        scenario, occ_rng, min_x=min_x, half_width=half_width, y_mid=y_mid
+    )
+    cmin, _ = scenario.occluders.count_range()
+    if len(occluders) < cmin:
+        raise DraftDiscarded("occluder_placement_failed", f"placed {len(occluders)} of at least {cmin}")
+    boxes = [occluder_box(o) for o in occluders]
+    robots = _place_robots(
+        scenario, seeding.rng(seed, "robot", index, draft), boxes, min_x=min_x, half_width=half_width,
+        y_mid=y_mid,
+    )
+    return SceneSpec(
+        scenario=scenario.name,
+        scenario_version=scenario.version,
+        seed=seed,
+        index=index,
+        draft=draft,
+        target=TargetPlacement(category=category, shape_id=shape_id, joint_positions=joints),
+        occluders=occluders,
+        robots=robots,
+        camera=camera_spec(scenario, (lo + hi) / 2.0),
+        discarded=discarded,
+    )
+
+
+def _place_occluders(
+    scenario: Scenario, rng: np.random.Generator, *, min_x: float, half_width: float, y_mid: float
+) -> tuple[list[OccluderPlacement], list[dict]]:
+    cfg = scenario.occluders
+    source = "procedural" if cfg.source == "procedural" else str(cfg.source.directory)
+    candidates = library.occluder_candidates(source=source, categories=cfg.category_list(), split=cfg.split)
+    cmin, cmax = cfg.count_range()
+    count = int(rng.integers(cmin, cmax + 1))
+    placed: list[OccluderPlacement] = []
+    boxes: list[Box2D] = []
+    discarded: list[dict] = []
+    for slot in range(count):
+        category, shape_id = candidates[int(rng.integers(len(candidates)))]
+        shape = library.occluder_shape(category, shape_id, source)
+        verts = np.concatenate([p.vertices for p in shape.parts])
+        scale = float(rng.uniform(*cfg.scale_range(category)))
+        for _ in range(cfg.placement_retries):
+            yaw = math.radians(float(rng.uniform(*cfg.yaw_deg)))
+            x0, x1, y0, y1 = footprint(verts * scale, yaw)
+            half_depth = (x1 - x0) / 2.0
+            # Released code: centre x in [1.01, 1.1] x (min_x - half depth), i.e. just in front.
+            cx = float(rng.uniform(*cfg.band)) * (min_x - half_depth)
+            cy = y_mid + float(rng.uniform(-1.0, 1.0)) * cfg.lateral * half_width
+            # Place the footprint's centre at (cx, cy): the origin goes where that puts it.
+            ox, oy = cx - (x0 + x1) / 2.0, cy - (y0 + y1) / 2.0
+            box = Box2D(ox + x0, ox + x1, oy + y0, oy + y1)
+            if any(box.overlaps(b) for b in boxes):
+                continue
+            boxes.append(box)
+            placed.append(
+                OccluderPlacement(
+                    category=category, shape_id=int(shape_id), scale=scale,
+                    position=[ox, oy, 0.001], quaternion=yaw_quaternion(yaw), source=source,
+                )
+            )
+            break
+        else:
+            discarded.append({"what": "occluder", "slot": slot, "category": category,
+                              "shape_id": int(shape_id), "reason": "no_room"})
+    return placed, discarded
+
+
+def _place_robots(
+    scenario: Scenario, rng: np.random.Generator, boxes: list[Box2D], *, min_x: float, half_width: float,
+    y_mid: float,
+) -> list[list[float]]:
+    cfg = scenario.robot
+    if cfg.positions is not None:
+        for x, y in cfg.positions:
+            if any(b.contains(x, y, ROBOT_BASE_RADIUS) for b in boxes):
+                raise DraftDiscarded("robot_in_occluder", f"explicit robot position ({x}, {y})")
+        return [[float(x), float(y), 0.0] for x, y in cfg.positions]
+    robots = []
+    for _ in range(cfg.per_scene):
+        for _ in range(cfg.redraw_retries):
+            x = float(rng.uniform(*cfg.x_range)) * min_x
+            y = y_mid + float(rng.uniform(*cfg.y_range)) * half_width
+            if not any(b.contains(x, y, ROBOT_BASE_RADIUS) for b in boxes):
+                robots.append([x, y, 0.0])
+                break
+        else:
+            raise DraftDiscarded("robot_placement_failed", f"{cfg.redraw_retries} draws inside occluders")
+    return robots

@@ -1,0 +1,1 @@
+"""Affordance methods compared by the harness; see ``methods.registry`` for the table."""

@@ -1,0 +1,13 @@
+include: base.yaml
+name: novel
+description: >-
+  Generalisation to unseen occluder categories: 1-5 occluders of the 4 novel categories
+  (dispenser, jar, kettle, folding chair) in front of test-split cabinets and tables. The demo.
+seed: 4000
+scenes: 40
+target:
+  split: test
+occluders:
+  count: [1, 5]
+  split: novel
+  yaw_deg: [-180, 180]

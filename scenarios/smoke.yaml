@@ -1,0 +1,20 @@
+include: base.yaml
+name: smoke
+description: >-
+  A tiny end-to-end check for tests and CI: two scenes with 1-2 novel occluders, a small camera
+  and few points. Numbers from it mean nothing; it proves every stage runs.
+seed: 7
+scenes: 2
+target:
+  split: test
+occluders:
+  count: [1, 2]
+  split: novel
+camera:
+  width: 160
+  height: 160
+  points: 2000
+evaluation:
+  points_per_scene: 8
+  sma_proposals_per_scene: 2
+  bootstrap: 100

@@ -1,0 +1,13 @@
+include: base.yaml
+name: test
+description: >-
+  Generalisation to clutter: 1-5 occluders of held-out test shapes of the 8 train categories, in
+  front of test-split cabinets and tables. Measures F-score / AP on labelled points and SMA.
+seed: 3000
+scenes: 40
+target:
+  split: test
+occluders:
+  count: [1, 5]
+  split: test
+  yaw_deg: [-180, 180]

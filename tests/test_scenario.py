@@ -1,0 +1,135 @@
+"""The scenario language: shipped scenarios validate, every bad input gets a precise error."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from harness.errors import ScenarioError
+from harness.scenario import load_scenario
+from tests.conftest import ROOT, SCENARIOS
+
+
+@pytest.mark.parametrize("name", ["train", "train_multi", "test", "novel", "smoke", "base"])
+def test_shipped_scenarios_validate(name):
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    assert scenario.name == name
+    assert scenario.description
+
+
+def test_include_inherits_and_overrides():
+    novel = load_scenario(SCENARIOS / "novel.yaml")
+    assert novel.camera.width == 448 and novel.camera.points == 10000  # from base.yaml
+    assert novel.occluders.count_range() == (1, 5)
+    assert novel.occluders.category_list() == ["dispenser", "jar", "kettle", "folding_chair"]
+    assert novel.target.split == "test"
+    smoke = load_scenario(SCENARIOS / "smoke.yaml")
+    assert smoke.camera.fov_deg == 35 and smoke.camera.width == 160
+
+
+def test_defaults_follow_spec(write_yaml):
+    s = load_scenario(write_yaml("a.yaml", "name: a\n"))
+    assert s.occluders.band == (1.01, 1.1)
+    assert s.occluders.scale_range("chair") == (0.50, 0.58)
+    assert s.occluders.scale_range("bowl") == (0.35, 0.35)
+    assert s.robot.x_range == (2.3, 2.6) and s.robot.y_range == (-0.75, 0.75)
+    assert (s.camera.width, s.camera.fov_deg, s.camera.near, s.camera.far) == (448, 35, 0.1, 100)
+    assert s.tasks() == ("push", "pull")
+    assert len(s.method_names()) == 9
+
+
+def _error(write_yaml, text: str, name: str = "bad.yaml") -> str:
+    path = write_yaml(name, text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert str(path) in message
+    return message
+
+
+def test_unknown_key_did_you_mean(write_yaml):
+    msg = _error(write_yaml, "name: a\noccluder:\n  count: 2\n")
+    assert "unknown key 'occluder'" in msg and "did you mean 'occluders'" in msg
+    msg = _error(write_yaml, "name: a\noccluders:\n  cuont: 2\n")
+    assert "occluders" in msg and "did you mean 'count'" in msg
+
+
+def test_unknown_category_did_you_mean(write_yaml):
+    msg = _error(write_yaml, "name: a\noccluders:\n  split: novel\n  categories: [jar, kettel]\n")
+    assert "occluders" in msg and "categories[1]" in msg and "did you mean 'kettle'" in msg
+    msg = _error(write_yaml, "name: a\ntarget:\n  categories: [cabinett]\n")
+    assert "target.categories" in msg and "did you mean 'cabinet'" in msg
+
+
+def test_category_split_mismatch(write_yaml):
+    msg = _error(write_yaml, "name: a\noccluders:\n  split: novel\n  categories: [bowl]\n")
+    assert "'bowl' has no 'novel' split" in msg
+
+
+@pytest.mark.parametrize("count", ["[3, 1]", "[-1, 2]", "-2", "[1, 2, 3]"])
+def test_bad_count_range(write_yaml, count):
+    msg = _error(write_yaml, f"name: a\noccluders:\n  count: {count}\n")
+    assert "occluders.count" in msg
+
+
+def test_missing_mesh_directory(write_yaml, tmp_path):
+    msg = _error(write_yaml, "name: a\noccluders:\n  source:\n    directory: no_such_dir\n")
+    assert "no_such_dir" in msg and "does not exist" in msg and "occluders.source" in msg
+
+
+def test_mesh_directory_relative_to_including_file(write_yaml, tmp_path):
+    (tmp_path / "meshes").mkdir()
+    write_yaml("parent.yaml", "name: p\noccluders:\n  source:\n    directory: meshes\n")
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    child = sub / "child.yaml"
+    child.write_text("include: ../parent.yaml\nname: c\n")
+    s = load_scenario(child)
+    assert s.occluders.source.directory == (tmp_path / "meshes").resolve()
+
+
+def test_include_cycle(write_yaml):
+    write_yaml("a.yaml", "include: b.yaml\nname: a\n")
+    path = write_yaml("b.yaml", "include: a.yaml\nname: b\n")
+    with pytest.raises(ScenarioError, match="cycle"):
+        load_scenario(path)
+
+
+def test_missing_include(write_yaml):
+    msg = _error(write_yaml, "include: nowhere.yaml\nname: a\n")
+    assert "nowhere.yaml" in msg and "not found" in msg
+
+
+def test_yaml_syntax_error_has_line(write_yaml):
+    msg = _error(write_yaml, "name: a\noccluders:\n  count: [1, 2\nseed: 3\n")
+    assert "YAML syntax error" in msg
+    assert ":4:" in msg or ":3:" in msg
+
+
+def test_bad_literal_and_method(write_yaml):
+    msg = _error(write_yaml, "name: a\ntask: psuh\n")
+    assert "task" in msg and "did you mean 'push'" in msg
+    msg = _error(write_yaml, "name: a\nmethods: [ours, o2oo]\n")
+    assert "methods" in msg and "did you mean 'o2o'" in msg
+
+
+def test_camera_near_far(write_yaml):
+    msg = _error(write_yaml, "name: a\ncamera:\n  near: 5\n  far: 1\n")
+    assert "camera" in msg and "near" in msg
+
+
+def test_cli_validate_exit_codes(write_yaml):
+    ok = subprocess.run(
+        [sys.executable, "-m", "harness", "validate", *sorted(str(p) for p in SCENARIOS.glob("*.yaml"))],
+        capture_output=True, text=True, cwd=ROOT,
+    )
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout.count(": ok (") == len(list(SCENARIOS.glob("*.yaml")))
+    bad = write_yaml("bad.yaml", "name: a\noccluders:\n  categories: [kettel]\n  split: novel\n")
+    out = subprocess.run(
+        [sys.executable, "-m", "harness", "validate", str(bad)], capture_output=True, text=True, cwd=ROOT
+    )
+    assert out.returncode == 2
+    assert "kettle" in out.stderr and str(bad) in out.stderr
