@@ -55,6 +55,74 @@ def cmd_methods(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_assets(args: argparse.Namespace) -> int:
+    """Print the asset library's categories x splits with shape counts (the paper's Table 1)."""
+    from harness.assets.occluders import CATEGORIES, SPLITS
+    from harness.assets.targets import SPLIT_COUNTS, TARGET_SPLITS
+
+    occluders = {name: dict(info.counts) for name, info in CATEGORIES.items()}
+    targets = {name: dict(counts) for name, counts in SPLIT_COUNTS.items()}
+    if args.json:
+        print(json.dumps({"occluders": occluders, "targets": targets}))
+        return 0
+    print(f"{'occluder category':<18}" + "".join(f"{s:>8}" for s in SPLITS) + f"{'total':>8}")
+    for name, counts in occluders.items():
+        print(f"{name:<18}" + "".join(f"{counts.get(s, 0) or '-':>8}" for s in SPLITS)
+              + f"{sum(counts.values()):>8}")
+    totals = [sum(c.get(s, 0) for c in occluders.values()) for s in SPLITS]
+    print(f"{'all':<18}" + "".join(f"{t:>8}" for t in totals) + f"{sum(totals):>8}")
+    print()
+    print(f"{'target category':<18}" + "".join(f"{s:>8}" for s in TARGET_SPLITS) + f"{'total':>8}")
+    for name, counts in targets.items():
+        print(f"{name:<18}" + "".join(f"{counts[s]:>8}" for s in TARGET_SPLITS) + f"{sum(counts.values()):>8}")
+    return 0
+
+
+def cmd_scene(args: argparse.Namespace) -> int:
+    """Build, settle and observe one scene; print a summary; optionally save and record it."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from harness.scenario import load_scenario
+    from harness.world.observation import SEGMENT_NAMES
+    from harness.world.scene import scene_spec
+
+    scenario = load_scenario(args.scenario)
+    spec, world = scene_spec(scenario, args.index, keep_world=True)
+    obs = world.observe()
+    t = world.timings
+    print(f"scene {scenario.name}#{args.index} (draft {spec.draft}, seed {spec.seed})")
+    print(f"  target    {spec.target.category} #{spec.target.shape_id}: "
+          + ", ".join(f"{k}={v:.3f}" for k, v in spec.target.joint_positions.items()))
+    print(f"  occluders {len(spec.occluders)}: "
+          + ", ".join(f"{o.category}#{o.shape_id} (scale {o.scale:.2f})" for o in spec.occluders))
+    print("  robots    " + ", ".join(f"({x:.3f}, {y:.3f})" for x, y, _ in spec.robots))
+    counts = np.bincount(obs.segment, minlength=len(SEGMENT_NAMES))
+    print(f"  points    {len(obs)}: " + ", ".join(f"{n} {c}" for n, c in zip(SEGMENT_NAMES, counts, strict=True)))
+    if spec.discarded:
+        reasons = sorted({d["reason"] for d in spec.discarded})
+        print(f"  discarded {len(spec.discarded)} on the way: {', '.join(reasons)}")
+    print(f"  seconds   build {t.build:.3f}, settle {t.settle:.3f} ({t.settle_steps} steps), "
+          f"ray cast {t.ray_cast:.3f}, sampling {t.sampling:.3f}")
+    if args.save:
+        out = Path(args.save)
+        out.mkdir(parents=True, exist_ok=True)
+        spec.save(out / "scene.json")
+        obs.save(out / "cloud.npz")
+        print(f"  saved     {out / 'scene.json'}, {out / 'cloud.npz'}")
+    if args.rerun:
+        from harness import recording
+
+        rec = recording.open_recording(Path(args.rerun))
+        recording.log_observation(rec, args.index, obs, spec.robots)
+        recording.log_target_parts(rec, args.index, world.labelled_meshes())
+        rec.flush()
+        print(f"  recording {args.rerun}")
+    world.close()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -70,6 +138,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("methods", help="list the registered methods")
     p.add_argument("--json", action="store_true", help="print a JSON list")
     p.set_defaults(func=cmd_methods)
+
+    p = sub.add_parser("assets", help="the asset library's categories and shape counts")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_assets)
+
+    p = sub.add_parser("scene", help="build, settle and observe one scene")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--index", type=int, default=0, help="scene index")
+    p.add_argument("--save", metavar="DIR", help="write DIR/scene.json and DIR/cloud.npz")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
+    p.set_defaults(func=cmd_scene)
 
     return parser
 

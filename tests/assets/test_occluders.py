@@ -220,6 +220,17 @@ def test_load_mesh_directory_default_cache(mesh_folder: Path) -> None:
     assert list((mesh_folder / occluders.CACHE_DIRNAME).glob("*.npz"))
 
 
+def test_load_mesh_directory_falls_back_to_home_cache(
+    mesh_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (mesh_folder / "angle.stl").unlink()
+    # A plain file where the cache folder would go makes the mesh folder's cache unusable.
+    (mesh_folder / occluders.CACHE_DIRNAME).write_text("not a folder")
+    monkeypatch.setattr(Path, "home", classmethod(lambda cls: tmp_path / "home"))
+    load_mesh_directory(mesh_folder)
+    assert list((tmp_path / "home" / ".cache" / "envaware" / "coacd").glob("*.npz"))
+
+
 def test_load_urdf(tmp_path: Path) -> None:
     root = tmp_path / "urdfs"
     (root / "stool" / "meshes").mkdir(parents=True)

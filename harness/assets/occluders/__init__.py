@@ -42,6 +42,9 @@ class CategoryInfo:
     novel: bool
     """Whether the category is held out of training (its shapes are in split ``novel``)."""
 
+    def __hash__(self) -> int:
+        return hash(self.name)
+
     @property
     def total(self) -> int:
         """Number of shapes over all splits."""

@@ -17,17 +17,16 @@ def generate(rng: np.random.Generator) -> list[trimesh.Trimesh]:
     height = r * uniform(rng, 1.0, 2.6)
     neck_r = r * uniform(rng, 0.62, 0.9)
     shoulder = height * uniform(rng, 0.08, 0.25)
-    belly = uniform(rng, 0.97, 1.08) if rng.random() < 0.6 else 1.0
-    base = r * uniform(rng, 0.85, 0.98)
-    body = [
-        (base, 0.0),
-        (r * 0.98, 0.05 * height),
-        (r * belly, 0.5 * (height - shoulder)),
-        (r, height - shoulder),
-        (neck_r, height),
-    ]
-    profile = smooth_profile(body, 6)
-    profile[0] = (base, 0.0)
+    belly = uniform(rng, 1.02, 1.1) if rng.random() < 0.4 else 1.0
+    bevel = min(0.06 * height, 0.15 * r)
+    # Straight (or slightly bellied) sides on a small bevel, then a rounded shoulder into the neck.
+    side_top = height - shoulder
+    body = [(r * 0.9, 0.0), (r, bevel)]
+    if belly > 1.0:
+        body.append((r * belly, 0.5 * (bevel + side_top)))
+    round_ = uniform(rng, 0.6, 0.9)
+    shoulder_mid = (neck_r + round_ * (r - neck_r), side_top + 0.6 * shoulder)
+    profile = body + [tuple(p) for p in smooth_profile([(r, side_top), shoulder_mid, (neck_r, height)], 4)]
     parts = solid_revolution(profile, sections, phase=phase)
     neck_h = height * uniform(rng, 0.04, 0.1)
     if square:
