@@ -194,7 +194,8 @@ def _geometry(elem: ET.Element, urdf: Path, link: str, cache: dict[Path, trimesh
             raise TargetFolderError(f"{where}: <mesh> without filename")
         path = _resolve_mesh(fname, urdf)
         if not path.is_file():
-            raise FileNotFoundError(f"{where} references mesh {fname!r}, which is missing (looked for {path})")
+            raise FileNotFoundError(f"{where} references mesh {fname!r}, which is missing "
+                                    f"(looked for {path})")
         mesh = _load_mesh(path, cache)
         scale = _floats(shape.get("scale"), 3, (1, 1, 1), "mesh scale", where)
         if not np.allclose(scale, 1.0):
@@ -277,6 +278,8 @@ def read_semantics(path: Path) -> dict[str, tuple[str, str]]:
 
 
 def _find_urdf(folder: Path) -> Path:
+    if folder.suffix == ".urdf" and folder.is_file():
+        return folder
     if not folder.exists():
         raise FileNotFoundError(f"target folder {folder} does not exist")
     if not folder.is_dir():
@@ -295,11 +298,13 @@ def _find_urdf(folder: Path) -> Path:
 def load_target_folder(path: Path | str) -> TargetModel:
     """Read a target folder (ours or real PartNet-Mobility) into a :class:`TargetModel`.
 
+    ``path`` is the folder, or a URDF file inside it.
+
     Raises FileNotFoundError for a missing folder, URDF or mesh, and :class:`TargetFolderError`
     (a ValueError) for a malformed URDF (XML syntax, unknown links, cycles), each naming the file.
     """
-    folder = Path(path)
-    urdf = _find_urdf(folder)
+    urdf = _find_urdf(Path(path))
+    folder = urdf.parent
     try:
         robot = ET.parse(urdf).getroot()
     except ET.ParseError as exc:

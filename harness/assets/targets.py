@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 """Bumped whenever the geometry of any shape changes; cached folders of another version are rebuilt."""
 
 TARGET_CATEGORIES: tuple[str, ...] = ("cabinet", "table")
@@ -63,6 +63,13 @@ HANDLE_DENSITY = 2700.0
 """kg / m^3 of handles (aluminium)."""
 JOINT_DAMPING = 10.0
 """Damping of every door and drawer joint (SPEC.md section 2; stiffness 0)."""
+FLIP_DOOR_FRICTION = 0.5
+"""Joint friction that holds a flip-down door where it is put (gravity opens it otherwise).
+
+SAPIEN 3.0.3's URDF loader reads ``<dynamics friction>`` but never applies it (PhysX keeps its
+default coefficient 0.05), so a scene builder must call ``joint.set_friction`` with the value that
+meta.json lists per link (``joint_friction``).
+"""
 
 _DOOR_RANGE = (1.4, 1.9)
 _FLIP_RANGE = (1.3, math.pi / 2)
@@ -162,6 +169,11 @@ class Part:
     def movable(self) -> bool:
         """Whether the part moves (a door or a drawer)."""
         return self.joint_type != "fixed"
+
+    @property
+    def friction(self) -> float:
+        """Joint friction coefficient meant for this part's joint."""
+        return FLIP_DOOR_FRICTION if self.kind == "flip_door" else 0.0
 
     @property
     def semantic(self) -> str:
@@ -296,7 +308,8 @@ def _handle_pieces(style: _HandleStyle, xf: float, cy: float, cz: float, along: 
         meshes.append(_box((out, lo[1], lo[2]), (out + s_, hi[1], hi[2])))
         for sgn in (-1, 1):
             c = centre + sgn * d * (length / 2 - s_ / 2)
-            meshes.append(_box((out + s_ - 0.001, c[1] - s_ / 2, c[2] - s_ / 2), (back, c[1] + s_ / 2, c[2] + s_ / 2)))
+            lo_leg = (out + s_ - 0.001, c[1] - s_ / 2, c[2] - s_ / 2)
+            meshes.append(_box(lo_leg, (back, c[1] + s_ / 2, c[2] + s_ / 2)))
     return [Piece(m, "handle") for m in meshes]
 
 
@@ -523,7 +536,8 @@ def _cabinet_layout(rng: np.random.Generator, iw: float, ih: float) -> tuple[str
         n = int(np.clip(round(ih / _u(rng, 0.15, 0.25)), 1, 5))
         grad = _u(rng, 0.0, 0.35)
         sizes = [1.0 + grad * (n - 1 - i) / max(1, n - 1) for i in range(n)]
-        rows = [_drawer_row(rng, iw) if i == n - 1 or rng.random() < 0.3 else _Leaf("drawer") for i in range(n)]
+        rows = [_drawer_row(rng, iw) if i == n - 1 or rng.random() < 0.3 else _Leaf("drawer")
+                for i in range(n)]
         return kind, _Split("z", sizes, rows) if n > 1 else rows[0]
     if kind == "doors":
         if ih > 0.7 and rng.random() < 0.4:
@@ -569,7 +583,8 @@ def _make_cabinet(rng: np.random.Generator) -> tuple[list[Part], str, dict[str, 
     if base == "plinth":
         zp = _u(rng, 0.04, 0.1)
         recess = _u(rng, 0.02, 0.05)
-        body.pieces.append(Piece(_box((x_front + recess, y0 + 0.01, 0.0), (x_back - 0.01, y1 - 0.01, zp)), "plinth"))
+        plinth = _box((x_front + recess, y0 + 0.01, 0.0), (x_back - 0.01, y1 - 0.01, zp))
+        body.pieces.append(Piece(plinth, "plinth"))
     elif base == "feet":
         zp = _u(rng, 0.03, 0.1)
         r = _u(rng, 0.015, 0.025)
@@ -637,7 +652,9 @@ def _make_table(rng: np.random.Generator) -> tuple[list[Part], str, dict[str, fl
             body.pieces.append(Piece(_box((x_front, a, za), (x_front + ta, b, z_under)), "board"))
     cw = case_y1 - case_y0
     n = int(np.clip(rng.integers(1, 4), 1, max(1, int(cw // 0.3))))
-    drawers = _Split("y", _equalish(rng, n, 0.05), [_Leaf("drawer") for _ in range(n)]) if n > 1 else _Leaf("drawer")
+    drawers: _Split | _Leaf = _Leaf("drawer")
+    if n > 1:
+        drawers = _Split("y", _equalish(rng, n, 0.05), [_Leaf("drawer") for _ in range(n)])
     builder = _CaseBuilder(rng, style, body, parts)
     builder.build(x_front, x_back, case_y0, case_y1, z_under - hz, z_under, drawers, top=False)
     layout_name = f"table_{n}drawer"
@@ -774,12 +791,12 @@ def _inertial(pieces: list[Piece], origin: np.ndarray) -> tuple[float, np.ndarra
 
 def _urdf_text(spec: TargetSpec, objs: dict[int, list[str]]) -> str:
     name = target_name(spec.category, spec.shape_id)
-    out = [f'<?xml version="1.0"?>', f'<robot name="{name}">', '  <link name="base"/>']
+    out = ['<?xml version="1.0"?>', f'<robot name="{name}">', '  <link name="base"/>']
     for i, part in enumerate(spec.parts):
         link = f"link_{i}"
         org = part.anchor
         out.append(f'  <link name="{link}">')
-        for piece, fname in zip(part.pieces, objs[i], strict=True):
+        for fname in objs[i]:
             stem = Path(fname).stem
             tag = stem[len(link) + 1:].replace("_", "-")  # e.g. handle-3, front-0
             geo = (f'<origin xyz="{_vec(-org)}" rpy="0 0 0"/>'
@@ -805,7 +822,7 @@ def _urdf_text(spec: TargetSpec, objs: dict[int, list[str]]) -> str:
             effort, vel = (100, 1.0) if jtype == "prismatic" else (100, 3.0)
             out.append(f'    <limit lower="{_fmt(part.lower)}" upper="{_fmt(part.upper)}" '
                        f'effort="{effort}" velocity="{vel}"/>')
-            out.append(f'    <dynamics damping="{_fmt(JOINT_DAMPING)}" friction="0"/>')
+            out.append(f'    <dynamics damping="{_fmt(JOINT_DAMPING)}" friction="{_fmt(part.friction)}"/>')
         out.append("  </joint>")
     out.append("</robot>")
     return "\n".join(out) + "\n"
@@ -825,6 +842,8 @@ def _meta(spec: TargetSpec, objs: dict[int, list[str]]) -> dict:
             "axis": [round(float(a), 6) for a in part.axis] if part.movable else None,
             "origin": [round(float(a), 6) for a in part.anchor],
             "hinge_side": part.hinge_side,
+            "joint_damping": JOINT_DAMPING if part.movable else 0.0,
+            "joint_friction": part.friction,
             "objs": objs[i],
             "handle_objs": [f for f, p in zip(objs[i], part.pieces, strict=True) if p.handle],
         }
@@ -914,6 +933,7 @@ def default_cache_root() -> Path:
 
 
 def target_folder(category: str, shape_id: int, cache_root: Path | None = None) -> Path:
-    """The folder of a target in the cache (``cache_root``, default :func:`default_cache_root`), made on demand."""
+    """The folder of a target in the cache (``cache_root``, default :func:`default_cache_root`), made on
+    demand."""
     root = Path(cache_root) if cache_root is not None else default_cache_root()
     return generate_target(category, shape_id, root)

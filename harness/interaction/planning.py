@@ -231,7 +231,10 @@ def plan(checker, robot: RobotModel, start: np.ndarray, goal: np.ndarray, *, see
         path = _densify(np.stack([start[arm], goal[arm]]))
         return PlanResult(path, "ok", checker.stats.checks - checks0, time.perf_counter() - t0)
 
-    ou.setLogLevel(ou.LOG_ERROR)
+    # setSeed re-seeds OMPL's seed generator, so every RNG created below (planner, samplers,
+    # simplifier) is a function of `seed` alone; OMPL logs an error when RNGs existed before
+    # (they do, from earlier plans, and are never used again), hence the silenced log.
+    ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
     dof = len(arm)
     space = ob.RealVectorStateSpace(dof)

@@ -20,6 +20,12 @@ HAND_LINKS = frozenset(
 )
 """Links that may touch the target link (SPEC.md section 3); every other robot link is 'arm'."""
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
+READY_ARM_QPOS = (0.0, -1.5, 0.0, -2.9, 0.0, 1.5, 0.785)
+"""The Panda's start configuration: folded up over its own base (TCP 0.16 m forward, 0.38 m up).
+
+ManiSkill's 'rest' keyframe reaches 0.6 m forward, which at the paper's robot distances
+(2.3-2.6 x the target's front) puts the hand inside the occluder band or the target itself.
+"""
 IK_ITERATIONS = 300
 IK_TOLERANCE = 2e-3
 
@@ -72,9 +78,9 @@ class RobotModel:
         self.arm_index = [i for i in range(len(self.joint_names)) if i not in self.finger_index]
         self.active_mask = np.zeros(len(self.joint_names), dtype=np.int32)
         self.active_mask[self.arm_index] = 1
-        self.rest = np.asarray(agent.keyframes["rest"].qpos, dtype=float).copy()
-        if gripper:
-            self.rest[:] = 0.0
+        self.rest = np.zeros(len(self.joint_names))
+        if not gripper:
+            self.rest[self.arm_index] = READY_ARM_QPOS
         self.rest[self.finger_index] = 0.04
 
     @property

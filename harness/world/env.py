@@ -33,8 +33,11 @@ ENV_ID = "EnvAware-v1"
 SIM_FREQ = 500
 CONTROL_FREQ = 50
 JOINT_DAMPING = 10.0
-PARK_POSITION = (-30.0, 0.0, 0.0)
-"""Where the robot waits while the scene settles and is observed (far outside every scene)."""
+DEFAULT_JOINT_FRICTION = 0.05
+"""PhysX's own default joint friction, used for targets whose folder names none (real PartNet-Mobility)."""
+PARK_POSITION = (-10.0, 0.0, 0.0)
+"""Where the robot waits while the scene settles and is observed (outside every scene, yet within
+the +-20 m reach of the flying gripper's free joints)."""
 
 
 @register_agent()
@@ -116,8 +119,12 @@ class EnvAwareEnv(BaseEnv):
             link_builder.visual_records = []  # no render device here (STACK.md)
         builder.initial_pose = sapien.Pose()
         self.target = builder.build(name="target")
+        # SAPIEN 3.0.3 reads URDF <dynamics friction> but never applies it; without friction a
+        # flip-down door falls open under gravity and the scene never settles.
+        friction = float(model.meta.get("joint_friction", DEFAULT_JOINT_FRICTION))
         for joint in self.target.get_active_joints():
             joint.set_drive_properties(stiffness=0.0, damping=JOINT_DAMPING)
+            joint.set_friction(friction)
         self.target_model = model
 
         self.occluders = []

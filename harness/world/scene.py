@@ -68,7 +68,9 @@ class World:
             render_backend="none",
             sim_backend="physx_cpu",
             obs_mode="state",
-            control_mode="pd_joint_pos",
+            # Position + velocity targets: with the paper's heavy arm damping (400) a position-only
+            # drive lags a moving target by v * 0.4 s; the velocity feed-forward removes that lag.
+            control_mode="pd_joint_pos" if gripper else "pd_joint_pos_vel",
         )
         self.env: EnvAwareEnv = self.gym_env.unwrapped
         self.gym_env.reset(seed=0)

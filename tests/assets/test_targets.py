@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import shutil
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -122,6 +123,24 @@ def test_cache_reuse_and_version(tmp_path, monkeypatch):
     assert target_folder("table", 3, cache_root=tmp_path / "other").parent == tmp_path / "other"
 
 
+def test_interrupted_write_leaves_nothing(tmp_path, monkeypatch):
+    def interrupted(spec, folder):
+        (Path(folder) / "mobility.urdf").write_text("<robot")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(targets, "write_target", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        generate_target("cabinet", 5, tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_concurrent_writers(tmp_path):
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda _: generate_target("cabinet", 5, tmp_path), range(4)))
+    assert len(set(got)) == 1 and [p.name for p in tmp_path.iterdir()] == ["cabinet_005"]
+    load_target_folder(got[0])
+
+
 # -- geometry of every shape (in memory, no files)
 
 
@@ -226,11 +245,12 @@ def test_no_interpenetration(models):
             dist = min(body_cm.min_distance_single(m) for m in mine)
             assert dist >= 0.002, (cat, i, name, dist)
             joint = model.joint_of(name)
+            moving = _manager(model.links[name].parts)  # link frame; posed per joint value below
             for q in np.linspace(0.0, joint.upper, 25):
                 pose = model.link_transforms({joint.name: q})[name]
-                for part in model.links[name].parts:
-                    moved = part.copy().apply_transform(pose)
-                    assert not others.in_collision_single(moved), (cat, i, name, q)
+                for k in range(len(model.links[name].parts)):
+                    moving.set_transform(f"p{k}", pose)
+                assert not others.in_collision_other(moving), (cat, i, name, q)
 
 
 def test_open_drawers_stay_in_their_opening(models):
@@ -258,21 +278,32 @@ def _write(folder: Path, urdf: str, objs: dict[str, trimesh.Trimesh] | None = No
     return folder
 
 
-PARTNET_LIKE = """<?xml version="1.0"?>
+def _mesh_xml(tag: str, name: str | None, obj: str, xyz: str = "0 0 0", scale: str | None = None) -> str:
+    attr = f' name="{name}"' if name else ""
+    sc = f' scale="{scale}"' if scale else ""
+    return (f'<{tag}{attr}><origin xyz="{xyz}"/>'
+            f'<geometry><mesh filename="textured_objs/{obj}.obj"{sc}/></geometry></{tag}>')
+
+
+# PartNet-Mobility style: unnamed collisions, handles named only in the visuals (or in result.json),
+# the movable link listed before its parent, primitives, mesh scale, rpy origins.
+PARTNET_LIKE = f"""<?xml version="1.0"?>
 <robot name="pm">
   <link name="base"/>
   <link name="link_1">
-    <visual name="frame-1"><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/original-1.obj"/></geometry></visual>
-    <collision><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/original-1.obj"/></geometry></collision>
-    <collision><origin xyz="0 0 1" rpy="0 0 1.5707963"/><geometry><box size="0.2 0.4 0.1"/></geometry></collision>
+    {_mesh_xml("visual", "frame-1", "original-1")}
+    {_mesh_xml("collision", None, "original-1")}
+    <collision><origin xyz="0 0 1" rpy="0 0 1.5707963"/><geometry><box size="0.2 0.4 0.1"/></geometry>
+    </collision>
   </link>
-  <joint name="joint_1" type="fixed"><origin xyz="0 0 0.5"/><parent link="base"/><child link="link_1"/></joint>
+  <joint name="joint_1" type="fixed"><origin xyz="0 0 0.5"/><parent link="base"/><child link="link_1"/>
+  </joint>
   <link name="link_0">
-    <visual name="handle-2"><origin xyz="-0.1 0 0"/><geometry><mesh filename="textured_objs/original-2.obj" scale="2 2 2"/></geometry></visual>
-    <collision><origin xyz="-0.1 0 0"/><geometry><mesh filename="textured_objs/original-2.obj" scale="2 2 2"/></geometry></collision>
+    {_mesh_xml("visual", "handle-2", "original-2", "-0.1 0 0", "2 2 2")}
+    {_mesh_xml("collision", None, "original-2", "-0.1 0 0", "2 2 2")}
     <collision><origin xyz="0 0.3 0"/><geometry><cylinder radius="0.05" length="0.2"/></geometry></collision>
     <collision><geometry><sphere radius="0.05"/></geometry></collision>
-    <collision><origin xyz="0 -0.3 0"/><geometry><mesh filename="textured_objs/original-3.obj"/></geometry></collision>
+    {_mesh_xml("collision", None, "original-3", "0 -0.3 0")}
   </link>
   <joint name="joint_0" type="revolute"><origin xyz="-0.5 0 0" rpy="0 0 0"/><axis xyz="0 0 2"/>
     <parent link="link_1"/><child link="link_0"/><limit lower="-0.5" upper="1.0"/></joint>
@@ -385,18 +416,13 @@ def test_sapien_loads_and_settles(key, sample_root, models):
             impulse = sum(np.linalg.norm(p.impulse) for p in contact.points)
             assert impulse < 1e-4, [b.name for b in bodies]
 
-    # a drawer (and a vertical-axis door) left half open stays there: damping 10, no stiffness, no gravity pull
-    half = np.zeros(art.dof)
-    picked = []
-    for k, j in enumerate(joints):
-        kind = model.meta["links"][j.child_link.name]["kind"]
-        if kind in ("drawer", "door") and kind not in [model.meta["links"][joints[p].child_link.name]["kind"]
-                                                       for p in picked]:
-            half[k] = 0.5 * (j.limit[0][0] + j.limit[0][1])
-            picked.append(k)
+    # Every joint left half open stays there: damping 10, no stiffness; flip-down doors need the
+    # joint friction that meta.json lists, which the URDF loader does not apply.
+    for j in joints:
+        j.set_friction(model.meta["links"][j.child_link.name]["joint_friction"])
+    half = np.array([0.5 * (j.limit[0][0] + j.limit[0][1]) for j in joints])
     art.qpos = half
     for _ in range(500):
         scene.step()
-    for k in picked:
-        span = joints[k].limit[0][1] - joints[k].limit[0][0]
-        assert abs(art.qpos[k] - half[k]) < 0.02 * span, (joints[k].name, art.qpos[k], half[k])
+    span = np.array([j.limit[0][1] - j.limit[0][0] for j in joints])
+    assert np.all(np.abs(art.qpos - half) < 0.02 * span), (art.qpos, half)

@@ -1,0 +1,68 @@
+"""What one interaction is asked to do (Attempt) and what happened (Record), as plain data."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+REASONS = (
+    "success", "ik_fail", "plan_fail", "occluder_collision", "arm_collision", "ground_collision",
+    "grasp_fail", "no_motion", "wrong_direction", "unstable_sim",
+)
+"""Every label reason (SPEC.md section 3)."""
+
+
+@dataclass
+class Attempt:
+    """One interaction to simulate: push or pull the target point p along its normal n."""
+
+    task: str
+    """``push`` or ``pull``."""
+    point: list[float]
+    """Target point p (world frame) on a movable link."""
+    normal: list[float]
+    """Outward unit normal n at p."""
+    link: str
+    """Name of the target link p lies on."""
+    robot: list[float] | None
+    """Robot base position R, or None for Where2Act's flying gripper."""
+    planner: str = "oracle"
+    """Geometry the planner avoids: ``oracle`` (simulator meshes) or ``cloud`` (observed points)."""
+    seed: int = 0
+    """Seed of every random choice of the attempt (IK restarts, OMPL)."""
+    handle: bool = False
+    """Whether p lies on a handle."""
+
+
+@dataclass
+class Record:
+    """The outcome of an Attempt."""
+
+    attempt: Attempt
+    """What was tried."""
+    label: int
+    """1 on success, 0 otherwise."""
+    reason: str
+    """One of REASONS."""
+    joint: str | None = None
+    """The joint of the touched link."""
+    joint_delta: float = 0.0
+    """Signed change of that joint (m or rad)."""
+    direction_cosine: float | None = None
+    """Cosine between the motion of p and the intended direction (-n push, n pull)."""
+    point_motion: float = 0.0
+    """Distance p moved (m)."""
+    contact: dict[str, Any] | None = None
+    """The first forbidden contact: reason, robot link, other body, point, time."""
+    grasp_opening: float | None = None
+    """Finger opening after closing on the handle (pull)."""
+    sim_steps: int = 0
+    """Physics steps simulated."""
+    timings: dict[str, float] = field(default_factory=dict)
+    """Seconds per stage: ik, plan, execute, contacts, total; also plan_checks."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """A flat JSON-friendly dict (attempt fields prefixed by nothing, timings kept nested)."""
+        out = asdict(self)
+        out.update(out.pop("attempt"))
+        return out
