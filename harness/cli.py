@@ -123,6 +123,65 @@ def cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_interact(args: argparse.Namespace) -> int:
+    """Run K interactions at random target points of one scene; one line (or JSON object) each."""
+    from pathlib import Path
+
+    from harness import seeding
+    from harness.interaction.points import attempt_at, draw_point
+    from harness.interaction.primitives import Interactor
+    from harness.scenario import load_scenario
+    from harness.world.scene import build_world, scene_spec
+
+    scenario = load_scenario(args.scenario)
+    spec = scene_spec(scenario, args.index)
+    world = build_world(spec, gripper=args.gripper)
+    obs = world.observe()
+    interactor = Interactor(world)
+    rec = None
+    if args.rerun:
+        from harness import recording
+
+        rec = recording.open_recording(Path(args.rerun))
+        recording.log_observation(rec, args.index, obs, spec.robots)
+        robot_bodies = [(link.name, link._objs[0]) for link in world.env.agent.robot.get_links()]
+        target_bodies = [(link.name, link._objs[0]) for link in world.env.target.get_links()]
+        loggers = [recording.BodyLogger(rec, "world/robot", robot_bodies, [230, 230, 230]),
+                   recording.BodyLogger(rec, "world/target", target_bodies, [60, 120, 230])]
+        interactor.observers.extend(loggers)
+    for k in range(args.n):
+        rng = seeding.rng(scenario.seed, f"interact/{args.task}", args.index, k)
+        point = draw_point(obs, args.task, rng, handle_fraction=scenario.evaluation.handle_fraction)
+        if point < 0:
+            raise HarnessError(f"scene {scenario.name}#{args.index} shows no movable point to {args.task}")
+        robot = None if args.gripper else spec.robots[k % len(spec.robots)]
+        attempt = attempt_at(obs, point, task=args.task, robot=robot,
+                             seed=seeding.int_seed(scenario.seed, f"attempt/{args.task}", args.index, k))
+        if rec is not None:
+            for logger in loggers:
+                logger.offset = 10.0 * k  # each attempt gets its own 10 s stretch of sim_time
+        record = interactor.run(attempt)
+        if rec is not None:
+            recording.log_attempt(rec, f"world/interactions/{k}", record)
+        if args.json:
+            row = {"index": k, "point": attempt.point, "normal": attempt.normal, "link": attempt.link,
+                   "handle": attempt.handle, "robot": attempt.robot, "label": record.label,
+                   "reason": record.reason, "joint_delta": record.joint_delta,
+                   "direction_cosine": record.direction_cosine, "contact": record.contact,
+                   "sim_steps": record.sim_steps, "seconds": record.timings.get("total"),
+                   "timings": record.timings}
+            print(json.dumps(row), flush=True)
+        else:
+            x, y, z = attempt.point
+            print(f"{k:>3} {args.task} ({x:+.3f}, {y:+.3f}, {z:+.3f}) {attempt.link:<8} "
+                  f"{'handle' if attempt.handle else '      '} label {record.label} {record.reason:<18} "
+                  f"dq {record.joint_delta:+.3f}  {record.timings.get('total', 0):.2f}s", flush=True)
+    if rec is not None:
+        rec.flush()
+    world.close()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -149,6 +208,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save", metavar="DIR", help="write DIR/scene.json and DIR/cloud.npz")
     p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
     p.set_defaults(func=cmd_scene)
+
+    p = sub.add_parser("interact", help="simulate interactions at random target points of a scene")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--index", type=int, default=0, help="scene index")
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--n", type=int, default=5, help="number of interactions")
+    p.add_argument("--gripper", action="store_true", help="Where2Act's flying gripper instead of the Panda")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
+    p.add_argument("--json", action="store_true", help="one JSON object per line")
+    p.set_defaults(func=cmd_interact)
 
     return parser
 

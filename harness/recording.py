@@ -80,3 +80,71 @@ def entity_paths(path: Path) -> set[str]:
     from rerun.chunk import RrdReader
 
     return {str(chunk.entity_path) for chunk in RrdReader(str(path)).stream()}
+
+
+def _shape_mesh(shape):
+    """A trimesh of one PhysX collision shape in its body frame (None for planes)."""
+    import sapien
+    import trimesh
+
+    physx = sapien.physx
+    local = shape.local_pose.to_transformation_matrix()
+    if isinstance(shape, physx.PhysxCollisionShapeConvexMesh | physx.PhysxCollisionShapeTriangleMesh):
+        verts = np.asarray(shape.get_vertices(), float) * np.asarray(shape.get_scale(), float)
+        mesh = trimesh.Trimesh(verts, np.asarray(shape.get_triangles()), process=False)
+    elif isinstance(shape, physx.PhysxCollisionShapeBox):
+        mesh = trimesh.creation.box(extents=2.0 * np.asarray(shape.half_size, float))
+    else:
+        return None
+    return mesh.apply_transform(local)
+
+
+class BodyLogger:
+    """Logs rigid bodies (robot links, target links) as static meshes plus per-step transforms.
+
+    The meshes go once under ``<base>/<name>``; each call logs every body's Transform3D on the
+    ``sim_time`` timeline, so a viewer plays the interaction back.
+    """
+
+    def __init__(self, rec, base: str, bodies: list[tuple[str, object]], color: list[int]):
+        import rerun as rr
+        import trimesh
+
+        self.rec = rec
+        self.bodies = []
+        for name, component in bodies:
+            meshes = [m for m in (_shape_mesh(s) for s in component.get_collision_shapes()) if m is not None]
+            if not meshes:
+                continue
+            path = f"{base}/{name}"
+            mesh = trimesh.util.concatenate(meshes)
+            rec.log(path, rr.Mesh3D(vertex_positions=mesh.vertices.astype(np.float32),
+                                    triangle_indices=mesh.faces.astype(np.uint32), albedo_factor=color),
+                    static=True)
+            self.bodies.append((path, component))
+        self.offset = 0.0
+
+    def __call__(self, sim_time: float) -> None:
+        """Log every body's current pose at ``sim_time`` (plus the logger's time offset)."""
+        import rerun as rr
+
+        self.rec.set_time("sim_time", duration=self.offset + sim_time)
+        for path, component in self.bodies:
+            pose = component.entity_pose
+            w, x, y, z = (float(v) for v in pose.q)
+            self.rec.log(path, rr.Transform3D(translation=pose.p, quaternion=rr.Quaternion(xyzw=[x, y, z, w])))
+
+
+def log_attempt(rec, base: str, record) -> None:
+    """The target point, its normal (approach arrow), the outcome and the first forbidden contact."""
+    import rerun as rr
+
+    a = record.attempt
+    color = [40, 200, 90] if record.label else [230, 60, 60]
+    rec.log(f"{base}/point", rr.Points3D([a.point], colors=[color], radii=0.01,
+                                         labels=[f"{a.task}: {record.reason}"]))
+    rec.log(f"{base}/normal", rr.Arrows3D(origins=[a.point], vectors=[np.asarray(a.normal) * 0.15],
+                                          colors=[color]))
+    if record.contact and "point" in record.contact:
+        rec.log(f"{base}/contact", rr.Points3D([record.contact["point"]], colors=[[255, 0, 255]], radii=0.015,
+                                               labels=[f"{record.contact['robot_link']} x {record.contact['other']}"]))

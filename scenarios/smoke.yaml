@@ -11,8 +11,8 @@ occluders:
   count: [1, 2]
   split: novel
 camera:
-  width: 160
-  height: 160
+  width: 256
+  height: 256
   points: 2000
 evaluation:
   points_per_scene: 8

@@ -26,7 +26,7 @@ def test_include_inherits_and_overrides():
     assert novel.occluders.category_list() == ["dispenser", "jar", "kettle", "folding_chair"]
     assert novel.target.split == "test"
     smoke = load_scenario(SCENARIOS / "smoke.yaml")
-    assert smoke.camera.fov_deg == 35 and smoke.camera.width == 160
+    assert smoke.camera.fov_deg == 35 and smoke.camera.width == 256
 
 
 def test_defaults_follow_spec(write_yaml):

@@ -63,6 +63,8 @@ class Interactor:
         self.robot = RobotModel(self.env.agent, gripper=self.gripper)
         self.dt = 1.0 / SIM_FREQ
         self.sim_per_control = SIM_FREQ // CONTROL_FREQ
+        self.observers: list = []
+        """Callables run after every control step with the simulated time (recording)."""
         self._oracle: planning.MeshChecker | None = None
         self._cloud: tuple[int, planning.CloudChecker] | None = None
 
@@ -95,6 +97,8 @@ class Interactor:
         for _ in range(steps):
             self.env.step(action)
             self.sim_steps += self.sim_per_control
+            for observer in self.observers:
+                observer(self.sim_steps * self.dt)
 
     def _follow(self, waypoints: list[np.ndarray], grip: float, monitor: ContactMonitor | None = None) -> None:
         """Track joint waypoints one control step apart, with velocity feed-forward, then hold."""
@@ -169,9 +173,12 @@ class Interactor:
         grip = GRIP_CLOSED if attempt.task == "push" else GRIP_OPEN
         goal[self.robot.finger_index] = 0.0 if attempt.task == "push" else 0.04
         if self.gripper:
-            self._set_robot(goal)  # Where2Act: teleport the flying gripper to the start pose
-            self._control(goal, grip, SETTLE_STEPS)
-            timings["plan"], timings["plan_checks"] = 0.0, 0
+            # Where2Act: teleport the flying gripper to the start pose, unless it would be in collision.
+            if not self.oracle_checker().valid(goal):
+                return done(0, "plan_fail", contact={"planner": "goal_invalid"})
+            self._set_robot(goal)
+            self._hold(goal, grip)
+            timings["plan"], timings["plan_checks"] = 0.0, 1
         else:
             checker = self.oracle_checker() if attempt.planner == "oracle" else self.cloud_checker(cloud_xyz)
             start = self.robot.rest.copy()

@@ -1,0 +1,71 @@
+"""Scene drafts: deterministic, JSON round trip, occluders in the band without overlap, robots free."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harness.scenario import load_scenario
+from harness.world.sampling import ROBOT_BASE_RADIUS, DraftDiscarded, draft_scene, occluder_box
+from harness.world.spec import SceneSpec
+from tests.conftest import SCENARIOS
+
+
+@pytest.fixture(scope="module")
+def test_scenario():
+    return load_scenario(SCENARIOS / "test.yaml")
+
+
+def _drafts(scenario, n=12):
+    out = []
+    for index in range(n):
+        try:
+            out.append(draft_scene(scenario, index))
+        except DraftDiscarded:
+            continue
+    return out
+
+
+def test_draft_is_deterministic_and_round_trips(test_scenario):
+    a = draft_scene(test_scenario, 3)
+    b = draft_scene(test_scenario, 3)
+    assert a.to_json() == b.to_json()
+    again = SceneSpec.from_json(a.to_json())
+    assert again == a and again.to_json() == a.to_json()
+
+
+def test_occluders_never_overlap_and_stand_in_the_band(test_scenario):
+    from harness.assets import library
+
+    drafts = _drafts(test_scenario)
+    assert len(drafts) >= 8
+    many = 0
+    for spec in drafts:
+        model = library.target_model(spec.target.category, spec.target.shape_id)
+        min_x = float(model.bounds[0][0])
+        boxes = [occluder_box(o) for o in spec.occluders]
+        many += len(boxes) > 1
+        for i, a in enumerate(boxes):
+            assert a.x1 < min_x, "occluder reaches behind the target's front"
+            for b in boxes[i + 1:]:
+                assert not a.overlaps(b)
+        for x, y, _ in spec.robots:
+            assert not any(b.contains(x, y, ROBOT_BASE_RADIUS) for b in boxes)
+            assert 2.3 * min_x - 1e-9 >= x >= 2.6 * min_x - 1e-9
+    assert many > 0
+
+
+def test_occluder_count_and_categories_follow_scenario(test_scenario):
+    for spec in _drafts(test_scenario):
+        assert 1 <= len(spec.occluders) <= 5
+        assert {o.category for o in spec.occluders} <= set(test_scenario.occluders.category_list())
+        assert spec.camera.width == 448 and spec.camera.points == 10000
+
+
+def test_other_streams_do_not_shift(test_scenario):
+    # More robots per scene must not change the occluders or the target of the same index.
+    more = test_scenario.model_copy(update={"robot": test_scenario.robot.model_copy(update={"per_scene": 3})})
+    a, b = draft_scene(test_scenario, 5), draft_scene(more, 5)
+    assert a.target == b.target and a.occluders == b.occluders
+    assert len(b.robots) == 3 and b.robots[0] == a.robots[0]
+    assert np.isfinite(np.asarray(b.robots)).all()
