@@ -26,6 +26,8 @@ class Method(ABC):
     """Whether scores depend on the robot position R (False for Where2Act's flying gripper)."""
     has_affordance: ClassVar[bool] = True
     """Whether the method scores points at all (RRT-CA only proposes: no F-score / AP)."""
+    planner: ClassVar[str] = "oracle"
+    """Geometry its proposals are planned around in SMA: ``oracle`` meshes or the observed ``cloud``."""
 
     def fit(self, datasets: list[Path], *, task: str, **config: Any) -> dict[str, Any]:
         """Train on the datasets for ``task``; returns a summary (losses, validation AP)."""

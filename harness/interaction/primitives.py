@@ -8,6 +8,10 @@ moves straight along -n to 3 cm past p. Pull: the open hand moves to p, closes, 
 link's joint moved more than 0.01 (m or rad; or half its range if that is smaller) and p moved
 along the intended direction (cosine > 0.5 with -n for push, n for pull), with no forbidden
 contact. The released code labelled every collision-free handle pull a success; we do not.
+
+"The grasp holds while the opening stays above 0.01" is checked once the gripper has closed: a
+handle that slips out later, typically when a drawer reaches its limit before the 0.15 m pull
+ends, has still been pulled, and the joint motion criterion decides.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ START_OFFSET = 0.15
 """Distance of the start pose's TCP from p along n (m)."""
 PUSH_DEPTH = 0.03
 """How far past the surface the push goes (m)."""
-GRASP_DEPTH = 0.015
+GRASP_DEPTH = 0.01
 """For a pull the TCP (fingertip centre) goes this far past p, so the pads enclose the handle."""
 PULL_DISTANCE = 0.15
 """How far back along n the pull goes (m)."""
@@ -212,7 +216,7 @@ class Interactor:
             q_before = float(self.env.target.get_qpos().numpy().ravel()[q_index]) if q_index is not None else 0.0
             link_before = link._objs[0].entity_pose.to_transformation_matrix()
             monitor.start()
-            opening = None
+            opening = final_opening = None
             if attempt.task == "push":
                 self._straight(p + START_OFFSET * n, p - PUSH_DEPTH * n, start_rotation, grip, monitor)
             else:
@@ -223,7 +227,7 @@ class Interactor:
                     opening = self._opening()
                     if opening > GRASP_MIN_OPENING:
                         self._straight(grasp, grasp + PULL_DISTANCE * n, start_rotation, GRIP_CLOSED, monitor)
-                        opening = min(opening, self._opening())
+                        final_opening = self._opening()
             self._control(self._last_q, GRIP_CLOSED if attempt.task == "pull" else grip, SETTLE_STEPS)
         finally:
             self.env.step_hooks.remove(monitor)
@@ -237,7 +241,8 @@ class Interactor:
         intended = -n if attempt.task == "push" else n
         cosine = float(motion @ intended / distance) if distance > 1e-6 else None
         extra = dict(joint=joint.name if q_index is not None else None, joint_delta=q_after - q_before,
-                     direction_cosine=cosine, point_motion=distance, grasp_opening=opening)
+                     direction_cosine=cosine, point_motion=distance, grasp_opening=opening,
+                     final_opening=final_opening)
         if monitor.first is not None:
             c = monitor.first
             return done(0, c.reason, contact={"robot_link": c.robot_link, "other": c.other,

@@ -55,7 +55,9 @@ class Record:
     contact: dict[str, Any] | None = None
     """The first forbidden contact: reason, robot link, other body, point, time."""
     grasp_opening: float | None = None
-    """Finger opening after closing on the handle (pull)."""
+    """Finger opening right after closing on the handle (pull); the grasp holds if > 0.01."""
+    final_opening: float | None = None
+    """Finger opening at the end of the pull (the handle may slip once the joint hits its limit)."""
     sim_steps: int = 0
     """Physics steps simulated."""
     timings: dict[str, float] = field(default_factory=dict)
