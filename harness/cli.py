@@ -182,6 +182,37 @@ def cmd_interact(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_collect(args: argparse.Namespace) -> int:
+    """Collect a dataset with contrastive pairs until the quotas are met (resumable)."""
+    from harness.data.collect import collect
+
+    result = collect(args.scenario, task=args.task, out=args.out, workers=args.workers, address=args.address,
+                     limit=args.limit, gripper=args.gripper, repair=args.repair, progress=not args.quiet)
+    c = result["counts"]
+    state = "complete" if result["complete"] else "incomplete (scenario scenes exhausted)"
+    print(f"{args.out}: {c['successes']} successes + {c['failures']} failures, {c['records']} records, "
+          f"{c['dropped']} anchors dropped (no pair), {result['units_done']} scenes, "
+          f"{result['seconds']:.1f}s; {state}")
+    return 0
+
+
+def cmd_stats(args: argparse.Namespace) -> int:
+    """Print the counts of a dataset."""
+    from harness.data.stats import dataset_stats
+
+    stats = dataset_stats(args.dir, repair=args.repair)
+    if args.json:
+        print(json.dumps(stats))
+        return 0
+    print(f"{args.dir}: scenario {stats['scenario']} seed {stats['seed']} task {stats['task']}, "
+          f"{stats['records']} records, {stats['anchors']} anchors, {stats['dropped']} dropped")
+    for name in ("anchors_by_label", "by_label", "by_pair", "by_reason", "by_occluder_category"):
+        print(f"  {name:<22} " + ", ".join(f"{k}: {v}" for k, v in stats[name].items()))
+    if stats["skipped_shards"]:
+        print("  skipped (corrupt)       " + ", ".join(stats["skipped_shards"]))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -218,6 +249,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
     p.set_defaults(func=cmd_interact)
+
+    p = sub.add_parser("collect", help="collect a dataset of interactions with contrastive pairs")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--out", required=True, help="dataset directory (created, or resumed)")
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: run inline)")
+    p.add_argument("--address", help="Ray cluster address")
+    p.add_argument("--limit", type=int, help="stop after this many accepted anchors")
+    p.add_argument("--gripper", action="store_true", help="Where2Act's flying gripper (W2A's data)")
+    p.add_argument("--repair", action="store_true", help="drop a corrupt shard and collect its unit again")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_collect)
+
+    p = sub.add_parser("stats", help="counts of a dataset")
+    p.add_argument("dir", help="dataset directory")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--repair", action="store_true", help="skip corrupt shards (named in the output)")
+    p.set_defaults(func=cmd_stats)
 
     return parser
 

@@ -259,6 +259,41 @@ class EvaluationConfig(StrictModel):
     """Bootstrap resamples over scenes for the 95% confidence intervals."""
 
 
+class Quota(StrictModel):
+    """How many anchors of each label a dataset collects."""
+
+    successes: NonNegativeInt
+    """Anchors with label 1."""
+    failures: NonNegativeInt
+    """Anchors with label 0."""
+
+
+class CollectionConfig(StrictModel):
+    """Data collection (SPEC.md section 4): quotas, pull handle share, contrastive pairs."""
+
+    push: Quota = Field(default_factory=lambda: Quota(successes=900, failures=900))
+    """Push quotas (paper: 900 + 900)."""
+    pull: Quota = Field(default_factory=lambda: Quota(successes=300, failures=2500))
+    """Pull quotas (paper: 300 + 2500)."""
+    handle_fraction: UnitFraction = 0.5
+    """Fraction of pull anchors drawn on handle points."""
+    anchors_per_scene: PositiveInt = 4
+    """Anchors drawn in each scene before moving to the next."""
+    scenes: PositiveInt | None = None
+    """Scenes available to collection (default: the scenario's ``scenes``)."""
+    positive_band: tuple[float, float] = (1.01, 1.4)
+    """x band of the positive's extra occluder, as multiples of (target min x - its half depth)."""
+
+    @field_validator("positive_band", mode="before")
+    @classmethod
+    def _band(cls, value: Any) -> Any:
+        return _range(value, name="positive_band", low=0.0)
+
+    def quota(self, task: str) -> Quota:
+        """The quotas of ``task``."""
+        return self.push if task == "push" else self.pull
+
+
 class Scenario(StrictModel):
     """One benchmark scenario: the scenes to build and what to measure on them."""
 
@@ -284,6 +319,8 @@ class Scenario(StrictModel):
     """The depth camera."""
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
     """Evaluation sizes and thresholds."""
+    collection: CollectionConfig = Field(default_factory=CollectionConfig)
+    """Data collection quotas and pairs."""
     methods: Literal["all"] | list[str] = "all"
     """Methods to run: ``all`` or a list of registry names."""
     source_file: Path | None = Field(default=None, exclude=True)

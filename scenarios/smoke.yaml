@@ -18,3 +18,6 @@ evaluation:
   points_per_scene: 8
   sma_proposals_per_scene: 2
   bootstrap: 100
+collection:
+  scenes: 40
+  anchors_per_scene: 4

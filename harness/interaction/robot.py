@@ -138,3 +138,62 @@ class RobotModel:
             start[self.arm_index] = rng.uniform(lo, hi) if attempt % 2 else np.clip(
                 seed[self.arm_index] + rng.normal(0.0, 0.5, len(self.arm_index)), lo, hi)
         return IKResult(None, best, tries)
+
+
+def facing_yaw(position: np.ndarray | list[float]) -> float:
+    """Yaw of a robot base at ``position`` that faces the target at the origin."""
+    return float(np.arctan2(-position[1], -position[0]))
+
+
+def base_to_world(points: np.ndarray, position: np.ndarray | list[float]) -> np.ndarray:
+    """Points given in the frame of a robot base standing at ``position`` (facing the origin), in the world."""
+    yaw = facing_yaw(position)
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return np.asarray(points) @ rot.T + np.asarray(position, dtype=float)
+
+
+def panda_surface_points(n: int = 1000) -> np.ndarray:
+    """``n`` points on the Panda's collision surfaces in its ready pose, in the robot base frame.
+
+    O2O-Afford's second object is the robot: its surface at R in the rest pose (SPEC.md section 5).
+    Computed once with a bare physics scene (no World needed) and cached on disk.
+    """
+    from harness.assets.library import cache_root
+
+    path = cache_root() / "robot" / f"panda_ready_{n}.npy"
+    if path.is_file():
+        return np.load(path)
+    import sapien
+    import trimesh
+    from mani_skill import PACKAGE_ASSET_DIR
+
+    from harness.recording import _shape_mesh
+
+    scene = sapien.Scene([sapien.physx.PhysxCpuSystem()])
+    loader = scene.create_urdf_loader()
+    loader.fix_root_link = True
+    builders, _, _ = loader.parse(f"{PACKAGE_ASSET_DIR}/robots/panda/panda_v2.urdf")
+    for link_builder in builders[0].link_builders:
+        link_builder.visual_records = []
+    robot = builders[0].build()
+    qpos = np.zeros(robot.dof)
+    qpos[:7] = READY_ARM_QPOS
+    qpos[7:] = 0.04
+    robot.set_qpos(qpos)
+    meshes = []
+    for link in robot.get_links():
+        pose = link.entity_pose.to_transformation_matrix()
+        for shape in link.get_collision_shapes():
+            mesh = _shape_mesh(shape)
+            if mesh is not None:
+                meshes.append(mesh.apply_transform(pose))
+    surface = trimesh.util.concatenate(meshes)
+    points, _ = trimesh.sample.sample_surface_even(surface, n, seed=0)
+    if len(points) < n:  # even sampling can fall short; top up deterministically
+        extra, _ = trimesh.sample.sample_surface(surface, n - len(points), seed=1)
+        points = np.concatenate([points, extra])
+    points = points[:n].astype(np.float32)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.save(path, points)
+    return points

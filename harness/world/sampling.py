@@ -219,3 +219,44 @@ def _place_robots(
         else:
             raise DraftDiscarded("robot_placement_failed", f"{cfg.redraw_retries} draws inside occluders")
     return robots
+
+
+def add_uninfluential_occluder(spec: SceneSpec, scenario: Scenario, rng: np.random.Generator) -> SceneSpec | None:
+    """A copy of ``spec`` with one more occluder standing where it cannot matter (the positive pair).
+
+    Released code: beside the target, outside its y-extent, x in ``collection.positive_band`` x
+    (target min x - occluder half depth). The occluder must not overlap the others nor stand on a
+    robot position. Returns None when no place is found within ``placement_retries`` tries.
+    """
+    import copy
+
+    cfg = scenario.occluders
+    model = library.target_model(spec.target.category, spec.target.shape_id, spec.target.folder)
+    lo, hi = np.asarray(model.bounds, dtype=float)
+    half_width, y_mid = float(hi[1] - lo[1]) / 2.0, float(hi[1] + lo[1]) / 2.0
+    source = "procedural" if cfg.source == "procedural" else str(cfg.source.directory)
+    candidates = library.occluder_candidates(source=source, categories=cfg.category_list(), split=cfg.split)
+    boxes = [occluder_box(o) for o in spec.occluders]
+    for _ in range(cfg.placement_retries):
+        category, shape_id = candidates[int(rng.integers(len(candidates)))]
+        shape = library.occluder_shape(category, shape_id, source)
+        scale = float(rng.uniform(*cfg.scale_range(category)))
+        yaw = math.radians(float(rng.uniform(*cfg.yaw_deg)))
+        x0, x1, y0, y1 = footprint(np.concatenate([p.vertices for p in shape.parts]) * scale, yaw)
+        cx = float(rng.uniform(*scenario.collection.positive_band)) * (float(lo[0]) - (x1 - x0) / 2.0)
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        cy = y_mid + side * (half_width + (y1 - y0) / 2.0 + float(rng.uniform(0.0, 0.3)))
+        ox, oy = cx - (x0 + x1) / 2.0, cy - (y0 + y1) / 2.0
+        box = Box2D(ox + x0, ox + x1, oy + y0, oy + y1)
+        if any(box.overlaps(b) for b in boxes):
+            continue
+        if any(box.contains(x, y, ROBOT_BASE_RADIUS) for x, y, _ in spec.robots):
+            continue
+        out = copy.deepcopy(spec)
+        out.occluders.append(OccluderPlacement(
+            category=category, shape_id=int(shape_id), scale=scale, position=[ox, oy, 0.001],
+            quaternion=yaw_quaternion(yaw), source=source,
+        ))
+        out.settled = False
+        return out
+    return None

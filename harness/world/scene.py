@@ -226,10 +226,11 @@ def settle_draft(spec: SceneSpec, scenario: Scenario) -> World:
 
 def scene_spec(scenario: Scenario, index: int, *, keep_world: bool = False):
     """The settled spec of scene ``index`` (and its World if ``keep_world``), deterministically."""
-    if index < 0 or index >= scenario.scenes:
+    available = max(scenario.scenes, scenario.collection.scenes or 0)
+    if index < 0 or index >= available:
         raise HarnessError(
-            f"scene index {index} out of range: scenario '{scenario.name}' has {scenario.scenes} scenes "
-            f"(0..{scenario.scenes - 1})"
+            f"scene index {index} out of range: scenario '{scenario.name}' has {available} scenes "
+            f"(0..{available - 1})"
         )
     failures: list[dict] = []
     for draft in range(MAX_DRAFTS):

@@ -1,0 +1,406 @@
+"""Data collection: anchors with contrastive pairs until the quotas are met, resumable, on Ray.
+
+A work unit is one scene index ``u`` of the scenario. It yields ``anchors_per_scene`` anchors,
+each at a target point drawn from the seed stream ``collect/<task>`` at (u, j); for each anchor
+its positive (same scene, R and point, plus one occluder placed where it cannot matter,
+re-observed, label copied) and its negative (same scene and R, a point on another movable link,
+simulated). Units are independent and deterministic, so they can run on any worker in any order;
+the driver commits them strictly in unit order, deciding quota acceptance there, which makes the
+dataset independent of scheduling and worker count. Each committed unit is one shard written
+atomically; a restarted collection continues after the last committed unit.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from harness import seeding
+from harness.data import dataset as ds
+from harness.errors import HarnessError
+from harness.scenario import Scenario, load_scenario
+
+MAX_UNIT_TRIES = 3
+"""Tries of a work unit whose worker crashed before it is given up (and counted)."""
+
+
+def code_version() -> str:
+    """The git commit of the harness (``unknown`` outside a checkout)."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _settle_positive(spec, scenario: Scenario):
+    """Build and settle a positive spec; None if its new occluder touches the target or never rests."""
+    from harness.world.scene import World
+
+    world = World(spec)
+    if world.touching_occluders():
+        world.close()
+        return None
+    ok, _ = world.settle()
+    if not ok:
+        world.close()
+        return None
+    world.record_settled()
+    return world
+
+
+def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dict[str, Any]:
+    """Simulate work unit ``unit``: its anchors and their pairs. Returns rows and the specs they name."""
+    from harness.interaction.points import attempt_at, draw_point
+    from harness.interaction.primitives import Interactor
+    from harness.world.observation import Observation
+    from harness.world.sampling import add_uninfluential_occluder
+    from harness.world.scene import build_world, scene_spec
+
+    import numpy as np
+
+    scenario = load_scenario(scenario_path)
+    cfg = scenario.collection
+    seed = scenario.seed
+    t0 = time.perf_counter()
+    try:
+        spec = scene_spec(scenario, unit)
+    except HarnessError as exc:
+        return {"unit": unit, "rows": [], "specs": {}, "scene_failed": str(exc), "seconds": 0.0}
+    spec_json = spec.to_json()
+    key = ds.spec_key(spec_json)
+    specs = {key: spec_json}
+    world = build_world(spec, gripper=gripper)
+    obs: Observation = world.observe()
+    interactor = Interactor(world)
+
+    positive_key = None
+    pos_rng = seeding.rng(seed, "collect/positive", unit)
+    for _ in range(10):
+        candidate = add_uninfluential_occluder(spec, scenario, pos_rng)
+        if candidate is None:
+            break
+        pos_world = _settle_positive(candidate, scenario)
+        if pos_world is not None:
+            pos_world.close()
+            pos_json = candidate.to_json()
+            positive_key = ds.spec_key(pos_json)
+            specs[positive_key] = pos_json
+            break
+
+    rows: list[dict[str, Any]] = []
+    for j in range(cfg.anchors_per_scene):
+        item = unit * cfg.anchors_per_scene + j
+        rng = seeding.rng(seed, f"collect/{task}", unit, j)
+        index = draw_point(obs, task, rng, handle_fraction=cfg.handle_fraction)
+        if index < 0:
+            continue
+        robot = None if gripper else spec.robots[j % len(spec.robots)]
+        anchor = interactor.run(attempt_at(obs, index, task=task, robot=robot,
+                                           seed=seeding.int_seed(seed, f"attempt/{task}", unit, j)))
+        # Negative: same scene and R, a point on a different movable link (simulated).
+        other = np.flatnonzero(obs.movable & (obs.link != obs.link[index]))
+        negative = None
+        if other.size:
+            neg_index = int(rng.choice(other))
+            negative = interactor.run(attempt_at(obs, neg_index, task=task, robot=robot,
+                                                 seed=seeding.int_seed(seed, f"negative/{task}", unit, j)))
+        complete = negative is not None and positive_key is not None
+        rows.append(_row(unit, item, "anchor", complete, key, anchor, gripper))
+        if complete:
+            rows.append(_row(unit, item, "positive", True, positive_key, anchor, gripper, copied=True))
+            rows.append(_row(unit, item, "negative", True, key, negative, gripper))
+    world.close()
+    return {"unit": unit, "rows": rows, "specs": specs, "scene_failed": None,
+            "seconds": time.perf_counter() - t0}
+
+
+def _row(unit: int, item: int, pair: str, complete: bool, key: str, record, gripper: bool,
+         *, copied: bool = False) -> dict[str, Any]:
+    a = record.attempt
+    return {
+        "unit": unit, "item": item, "pair": pair, "complete": complete, "scene_key": key, "task": a.task,
+        "point": a.point, "normal": a.normal, "link": a.link, "handle": a.handle, "robot": a.robot,
+        "gripper": gripper, "seed": a.seed, "label": int(record.label), "reason": record.reason,
+        "joint_delta": float(record.joint_delta),
+        "direction_cosine": None if record.direction_cosine is None else float(record.direction_cosine),
+        "contact": record.contact, "sim_steps": 0 if copied else int(record.sim_steps),
+        "seconds": 0.0 if copied else float(record.timings.get("total", 0.0)),
+    }
+
+
+@dataclass
+class Tally:
+    """Running counts of a collection (what the manifest and the progress bar show)."""
+
+    successes: int = 0
+    failures: int = 0
+    dropped: int = 0
+    over_quota: int = 0
+    scene_failures: int = 0
+    worker_failures: int = 0
+    records: int = 0
+    reasons: Counter = field(default_factory=Counter)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        out = {k: v for k, v in self.__dict__.items() if k != "reasons"}
+        out["reasons"] = dict(sorted(self.reasons.items()))
+        return out
+
+
+def accept(result: dict[str, Any], tally: Tally, *, successes: int, failures: int,
+           limit: int | None) -> list[dict[str, Any]]:
+    """Rows of a unit's result that enter the dataset, in item order; updates ``tally``.
+
+    Complete anchors enter while their label's quota (and the ``limit`` on anchors) is open; an
+    incomplete anchor is dropped and counted.
+    """
+    if result["scene_failed"]:
+        tally.scene_failures += 1
+    kept: list[dict[str, Any]] = []
+    by_item: dict[int, list[dict[str, Any]]] = {}
+    for row in result["rows"]:
+        by_item.setdefault(row["item"], []).append(row)
+    for item in sorted(by_item):
+        rows = by_item[item]
+        anchor = next(r for r in rows if r["pair"] == "anchor")
+        if not anchor["complete"]:
+            tally.dropped += 1
+            continue
+        if limit is not None and tally.successes + tally.failures >= limit:
+            tally.over_quota += 1
+            continue
+        if anchor["label"] == 1 and tally.successes >= successes:
+            tally.over_quota += 1
+            continue
+        if anchor["label"] == 0 and tally.failures >= failures:
+            tally.over_quota += 1
+            continue
+        tally.successes += anchor["label"] == 1
+        tally.failures += anchor["label"] == 0
+        for row in rows:
+            tally.reasons[row["reason"]] += 1
+        tally.records += len(rows)
+        kept.extend(rows)
+    return kept
+
+
+def _manifest(scenario: Scenario, task: str, gripper: bool, limit: int | None) -> dict[str, Any]:
+    q = scenario.collection.quota(task)
+    return {
+        "format_version": ds.FORMAT_VERSION,
+        "scenario": scenario.name,
+        "scenario_version": scenario.version,
+        "scenario_file": str(scenario.source_file),
+        "seed": scenario.seed,
+        "task": task,
+        "gripper": gripper,
+        "quotas": {"successes": q.successes, "failures": q.failures},
+        "limit": limit,
+        "anchors_per_scene": scenario.collection.anchors_per_scene,
+        "handle_fraction": scenario.collection.handle_fraction,
+        "code_version": code_version(),
+    }
+
+
+IDENTITY = ("scenario", "scenario_version", "seed", "task", "gripper", "anchors_per_scene", "handle_fraction")
+"""Manifest fields that must match for a collection to resume into a directory."""
+
+
+def _open(out: Path, manifest: dict[str, Any], repair: bool) -> tuple[Tally, int]:
+    """Check an existing dataset matches, replay its shards into a tally; the next unit to collect."""
+    path = out / ds.MANIFEST
+    if not path.is_file():
+        if (out / ds.SHARDS).is_dir() and any((out / ds.SHARDS).iterdir()):
+            raise HarnessError(f"{out}: shards without a manifest; move them away or pick another --out")
+        out.mkdir(parents=True, exist_ok=True)
+        ds.write_atomic(path, json.dumps({**manifest, "counts": Tally().as_dict(), "units_done": 0},
+                                         indent=1).encode())
+        return Tally(), 0
+    old = json.loads(path.read_text())
+    mismatch = {k: (old.get(k), manifest[k]) for k in IDENTITY if old.get(k) != manifest[k]}
+    if mismatch:
+        detail = ", ".join(f"{k}: dataset has {a!r}, this run {b!r}" for k, (a, b) in mismatch.items())
+        raise HarnessError(f"{out} holds a dataset of another collection ({detail}); "
+                           "use another --out (datasets are never mixed)")
+    tally = Tally()
+    shards = sorted((out / ds.SHARDS).glob("shard-*.parquet")) if (out / ds.SHARDS).is_dir() else []
+    done = 0
+    for shard in shards:
+        unit = int(shard.stem.split("-")[1])
+        if unit != done:
+            break  # units are committed in order; a gap means a later one is stale
+        try:
+            frame = ds.read_shard(shard)
+        except HarnessError:
+            if not repair:
+                raise
+            shard.unlink()
+            break
+        _replay(frame, tally)
+        done += 1
+    for stale in shards:
+        if int(stale.stem.split("-")[1]) >= done and stale.exists():
+            stale.unlink()  # after a repaired gap: recollected identically from the seed streams
+    return tally, done
+
+
+def _replay(frame, tally: Tally) -> None:
+    info = frame.attrs.get("unit_meta", {})
+    tally.dropped += info.get("dropped", 0)
+    tally.over_quota += info.get("over_quota", 0)
+    tally.scene_failures += info.get("scene_failed", 0)
+    tally.worker_failures += info.get("worker_failures", 0)
+    data = frame
+    anchors = data[data["pair"] == "anchor"]
+    tally.successes += int((anchors["label"] == 1).sum())
+    tally.failures += int((anchors["label"] == 0).sum())
+    tally.records += len(data)
+    tally.reasons.update(data["reason"].tolist())
+
+
+def collect(scenario_path: str | Path, *, task: str, out: str | Path, workers: int = 1,
+            address: str | None = None, limit: int | None = None, gripper: bool = False,
+            repair: bool = False, progress: bool = True) -> dict[str, Any]:
+    """Collect a dataset into ``out`` until the quotas (or ``limit`` anchors) are met; resumable."""
+    scenario = load_scenario(scenario_path)
+    out = Path(out)
+    q = scenario.collection.quota(task)
+    manifest = _manifest(scenario, task, gripper, limit)
+    tally, next_unit = _open(out, manifest, repair)
+    target = (q.successes + q.failures) if limit is None else min(limit, q.successes + q.failures)
+
+    def full() -> bool:
+        return (tally.successes + tally.failures >= target
+                or (tally.successes >= q.successes and tally.failures >= q.failures))
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=target, initial=tally.successes + tally.failures, unit="anchor", dynamic_ncols=True)
+    runner = _Runner(str(Path(scenario_path).resolve()), task, gripper, workers, address)
+    t0 = time.perf_counter()
+    try:
+        unit = next_unit
+        scenes = scenario.collection.scenes or scenario.scenes
+        for result in runner.results(next_unit, scenes, stop=full):
+            before = (tally.dropped, tally.over_quota, tally.scene_failures, tally.worker_failures)
+            kept = accept(result, tally, successes=q.successes, failures=q.failures, limit=limit)
+            tally.worker_failures += result.get("worker_failures", 0)
+            delta = [a - b for a, b in zip(
+                (tally.dropped, tally.over_quota, tally.scene_failures, tally.worker_failures), before, strict=True)]
+            meta = {"dropped": delta[0], "over_quota": delta[1], "scene_failed": delta[2],
+                    "worker_failures": delta[3], "seconds": result["seconds"],
+                    "scene_error": result["scene_failed"]}
+            specs = {r["scene_key"]: result["specs"][r["scene_key"]] for r in kept}
+            ds.write_shard(out, result["unit"], kept, specs, meta)
+            unit = result["unit"] + 1
+            ds.write_atomic(out / ds.MANIFEST, json.dumps(
+                {**manifest, "counts": tally.as_dict(), "units_done": unit}, indent=1).encode())
+            if bar is not None:
+                bar.n = tally.successes + tally.failures
+                bar.set_postfix_str(f"ok {tally.successes}/{q.successes} fail {tally.failures}/{q.failures} "
+                                    f"dropped {tally.dropped} top {tally.reasons.most_common(3)}")
+                bar.refresh()
+            if full():
+                break
+    finally:
+        runner.close()
+        if bar is not None:
+            bar.close()
+    return {"out": str(out), "counts": tally.as_dict(), "units_done": unit,
+            "seconds": time.perf_counter() - t0, "complete": full()}
+
+
+class _Runner:
+    """Runs work units inline (one worker) or on Ray, yielding results in unit order."""
+
+    def __init__(self, scenario_path: str, task: str, gripper: bool, workers: int, address: str | None):
+        self.args = (scenario_path, task, gripper)
+        self.ray = None
+        self.workers = max(1, workers)
+        if workers > 1 or address:
+            import ray
+
+            if not ray.is_initialized():
+                if address:
+                    ray.init(address=address, log_to_driver=False)
+                else:
+                    ray.init(num_cpus=self.workers, log_to_driver=False, include_dashboard=False)
+            self.ray = ray
+            self.remote = ray.remote(num_cpus=1, max_retries=0)(_unit_task)
+
+    def results(self, start: int, end: int, *, stop):
+        """Results of units start, start+1, ... in order, until ``stop()`` or the scenario's end."""
+        if self.ray is None:
+            for unit in range(start, end):
+                if stop():
+                    return
+                yield _with_retries(unit, lambda u=unit: _unit_task(*self.args, u))
+            return
+        ray = self.ray
+        pending: dict[int, Any] = {}
+        tries: Counter = Counter()
+        done: dict[int, dict] = {}
+        next_submit, next_yield = start, start
+        while next_yield < end:
+            while next_submit < end and len(pending) + len(done) < 2 * self.workers:
+                pending[next_submit] = self.remote.remote(*self.args, next_submit)
+                next_submit += 1
+            ready, _ = ray.wait(list(pending.values()), num_returns=1)
+            for unit, ref in list(pending.items()):
+                if ref not in ready:
+                    continue
+                del pending[unit]
+                try:
+                    result = ray.get(ref)
+                    result["worker_failures"] = tries[unit]
+                    done[unit] = result
+                except Exception as exc:  # a crashed worker: Ray replaces it, we retry the unit
+                    tries[unit] += 1
+                    if tries[unit] >= MAX_UNIT_TRIES:
+                        done[unit] = {"unit": unit, "rows": [], "specs": {}, "seconds": 0.0,
+                                      "scene_failed": f"worker failed {tries[unit]} times: {exc}",
+                                      "worker_failures": tries[unit]}
+                    else:
+                        pending[unit] = self.remote.remote(*self.args, unit)
+            while next_yield in done:
+                yield done.pop(next_yield)
+                next_yield += 1
+                if stop():
+                    for ref in pending.values():
+                        ray.cancel(ref, force=True)
+                    return
+
+    def close(self) -> None:
+        """Shut Ray down if this runner started it."""
+        if self.ray is not None and self.ray.is_initialized():
+            self.ray.shutdown()
+
+
+def _unit_task(scenario_path: str, task: str, gripper: bool, unit: int) -> dict[str, Any]:
+    return collect_unit(scenario_path, task, unit, gripper)
+
+
+def _with_retries(unit: int, fn) -> dict[str, Any]:
+    failures = 0
+    while True:
+        try:
+            result = fn()
+            result["worker_failures"] = failures
+            return result
+        except HarnessError:
+            raise
+        except Exception as exc:  # an unexpected crash inside a unit: retried, then recorded
+            failures += 1
+            if failures >= MAX_UNIT_TRIES:
+                return {"unit": unit, "rows": [], "specs": {}, "seconds": 0.0,
+                        "scene_failed": f"failed {failures} times: {exc!r}", "worker_failures": failures}

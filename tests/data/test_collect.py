@@ -1,0 +1,117 @@
+"""Collection really simulates, resumes after a kill without loss or duplicates, and ignores scheduling."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness.data.dataset import Dataset
+from harness.data.stats import dataset_stats
+from harness.errors import HarnessError
+from tests.conftest import ROOT, SCENARIOS
+
+pytestmark = pytest.mark.sim
+
+LIMIT = 6
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> Path:
+    """A scenario like smoke.yaml with two anchors per scene (more, faster units)."""
+    path = tmp_path_factory.mktemp("scn") / "tiny.yaml"
+    path.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\nname: tiny\ncollection:\n  anchors_per_scene: 2\n")
+    return path
+
+
+def _collect(scenario: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "harness", "collect", str(scenario), "--task", "push", "--out", str(out),
+         "--limit", str(LIMIT), "--quiet", *extra],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+    )
+
+
+def _records(out: Path) -> pd.DataFrame:
+    return Dataset(out).records.drop(columns=["seconds"])
+
+
+@pytest.fixture(scope="module")
+def straight(tiny, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("straight") / "ds"
+    proc = _collect(tiny, out)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def test_dataset_has_anchors_with_both_pairs(straight):
+    stats = dataset_stats(straight)
+    assert stats["anchors"] == LIMIT
+    assert stats["by_pair"] == {"anchor": LIMIT, "positive": LIMIT, "negative": LIMIT}
+    data = Dataset(straight)
+    for anchor, positive, negative in data.triplets():
+        assert positive.label == anchor.label and np.array_equal(positive.point, anchor.point)
+        assert positive.scene_key != anchor.scene_key and negative.scene_key == anchor.scene_key
+        assert negative.link != anchor.link and np.array_equal(negative.robot, anchor.robot)
+        assert len(json.loads(data.specs[positive.scene_key])["occluders"]) == \
+            len(json.loads(data.specs[anchor.scene_key])["occluders"]) + 1
+
+
+def test_killed_and_resumed_gives_identical_records(tiny, straight, tmp_path):
+    out = tmp_path / "ds"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness", "collect", str(tiny), "--task", "push", "--out", str(out),
+         "--limit", str(LIMIT), "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    deadline = time.time() + 300
+    while time.time() < deadline and not (out / "shards" / "shard-000000.parquet").exists():
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    shards = len(list((out / "shards").glob("shard-*.parquet")))
+    assert shards >= 1
+    again = _collect(tiny, out)
+    assert again.returncode == 0, again.stderr
+    pd.testing.assert_frame_equal(_records(out), _records(straight))
+
+
+def test_two_workers_give_identical_records(tiny, straight, tmp_path):
+    out = tmp_path / "ds2"
+    proc = _collect(tiny, out, "--workers", "2")
+    assert proc.returncode == 0, proc.stderr
+    pd.testing.assert_frame_equal(_records(out), _records(straight))
+
+
+def test_refuses_other_scenario_and_names_corrupt_shard(straight, tmp_path):
+    import shutil
+
+    from harness.data.collect import collect
+
+    with pytest.raises(HarnessError, match="another collection"):
+        collect(SCENARIOS / "novel.yaml", task="push", out=straight, limit=1, progress=False)
+    broken = tmp_path / "broken"
+    shutil.copytree(straight, broken)
+    shard = sorted((broken / "shards").glob("*.parquet"))[0]
+    shard.write_bytes(shard.read_bytes()[: len(shard.read_bytes()) // 2])
+    with pytest.raises(HarnessError, match=shard.name):
+        Dataset(broken)
+    repaired = Dataset(broken, repair=True)
+    assert [p.path.name for p in repaired.problems] == [shard.name]
+    out = subprocess.run([sys.executable, "-m", "harness", "stats", str(broken)], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert out.returncode == 2 and shard.name in out.stderr and "--repair" in out.stderr
+
+
+def test_stats_json_shape(straight):
+    out = subprocess.run([sys.executable, "-m", "harness", "stats", str(straight), "--json"], cwd=ROOT,
+                         capture_output=True, text=True, check=True)
+    stats = json.loads(out.stdout)
+    assert {"records", "anchors", "by_label", "by_reason", "by_pair", "dropped"} <= set(stats)
+    assert stats["records"] == 3 * LIMIT
