@@ -213,6 +213,37 @@ def cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    """The main job: evaluate methods on a scenario and write results, tables, plots, recording."""
+    from harness.evaluation.run import run
+
+    methods = args.methods.split(",") if args.methods else None
+    rerun = False if args.no_rerun else args.rerun
+    results = run(args.scenario, methods=methods, checkpoints=args.checkpoints, out=args.out, rerun=rerun,
+                  workers=args.workers, address=args.address, progress=not args.quiet)
+    out = args.out or f"results/{results['scenario']['name']}"
+    from harness.evaluation.report import tables
+
+    for name, frame in tables(results).items():
+        print(f"\n{name}:\n{frame.to_string(index=False)}")
+    missing = {m: r for m, per in results["metrics"].items() for r in [next(iter(per.values()))["missing"]] if r}
+    for name, reason in missing.items():
+        print(f"missing {name}: {reason}")
+    print(f"\nwrote {out}/results.json, tables, plots" + ("" if rerun is False else " and the recording")
+          + f" in {results['seconds']:.0f}s")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Regenerate tables and plots of a run directory from its saved raw data."""
+    from harness.evaluation.report import regenerate, tables
+
+    results = regenerate(args.dir)
+    for name, frame in tables(results).items():
+        print(f"\n{name}:\n{frame.to_string(index=False)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -267,6 +298,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--repair", action="store_true", help="skip corrupt shards (named in the output)")
     p.set_defaults(func=cmd_stats)
+
+    p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--methods", help="comma-separated method names (default: the scenario's)")
+    p.add_argument("--checkpoints", help="checkpoint directory (default: the shipped checkpoints/)")
+    p.add_argument("--out", help="output directory (default: results/<scenario name>/)")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="recording path (default: OUT/recording.rrd)")
+    p.add_argument("--no-rerun", action="store_true", help="write no recording")
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
+    p.add_argument("--address", help="Ray cluster address")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("report", help="regenerate tables and plots of a run directory")
+    p.add_argument("dir", help="run output directory")
+    p.set_defaults(func=cmd_report)
 
     return parser
 

@@ -23,10 +23,9 @@ from typing import Any
 from harness import seeding
 from harness.data import dataset as ds
 from harness.errors import HarnessError
+from harness.parallel import OrderedRunner
 from harness.scenario import Scenario, load_scenario
 
-MAX_UNIT_TRIES = 3
-"""Tries of a work unit whose worker crashed before it is given up (and counted)."""
 
 
 def code_version() -> str:
@@ -286,12 +285,17 @@ def collect(scenario_path: str | Path, *, task: str, out: str | Path, workers: i
         from tqdm import tqdm
 
         bar = tqdm(total=target, initial=tally.successes + tally.failures, unit="anchor", dynamic_ncols=True)
-    runner = _Runner(str(Path(scenario_path).resolve()), task, gripper, workers, address)
+    runner = OrderedRunner(_unit_task, (str(Path(scenario_path).resolve()), task, gripper),
+                           workers=workers, address=address)
     t0 = time.perf_counter()
     try:
         unit = next_unit
         scenes = scenario.collection.scenes or scenario.scenes
-        for result in runner.results(next_unit, scenes, stop=full):
+        for unit_index, result, failures in runner.results(list(range(next_unit, scenes)), stop=full):
+            if result is None:
+                result = {"unit": unit_index, "rows": [], "specs": {}, "seconds": 0.0,
+                          "scene_failed": f"worker failed {failures} times: {runner.errors.get(unit_index)}"}
+            result["worker_failures"] = failures
             before = (tally.dropped, tally.over_quota, tally.scene_failures, tally.worker_failures)
             kept = accept(result, tally, successes=q.successes, failures=q.failures, limit=limit)
             tally.worker_failures += result.get("worker_failures", 0)
@@ -320,87 +324,5 @@ def collect(scenario_path: str | Path, *, task: str, out: str | Path, workers: i
             "seconds": time.perf_counter() - t0, "complete": full()}
 
 
-class _Runner:
-    """Runs work units inline (one worker) or on Ray, yielding results in unit order."""
-
-    def __init__(self, scenario_path: str, task: str, gripper: bool, workers: int, address: str | None):
-        self.args = (scenario_path, task, gripper)
-        self.ray = None
-        self.workers = max(1, workers)
-        if workers > 1 or address:
-            import ray
-
-            if not ray.is_initialized():
-                if address:
-                    ray.init(address=address, log_to_driver=False)
-                else:
-                    ray.init(num_cpus=self.workers, log_to_driver=False, include_dashboard=False)
-            self.ray = ray
-            self.remote = ray.remote(num_cpus=1, max_retries=0)(_unit_task)
-
-    def results(self, start: int, end: int, *, stop):
-        """Results of units start, start+1, ... in order, until ``stop()`` or the scenario's end."""
-        if self.ray is None:
-            for unit in range(start, end):
-                if stop():
-                    return
-                yield _with_retries(unit, lambda u=unit: _unit_task(*self.args, u))
-            return
-        ray = self.ray
-        pending: dict[int, Any] = {}
-        tries: Counter = Counter()
-        done: dict[int, dict] = {}
-        next_submit, next_yield = start, start
-        while next_yield < end:
-            while next_submit < end and len(pending) + len(done) < 2 * self.workers:
-                pending[next_submit] = self.remote.remote(*self.args, next_submit)
-                next_submit += 1
-            ready, _ = ray.wait(list(pending.values()), num_returns=1)
-            for unit, ref in list(pending.items()):
-                if ref not in ready:
-                    continue
-                del pending[unit]
-                try:
-                    result = ray.get(ref)
-                    result["worker_failures"] = tries[unit]
-                    done[unit] = result
-                except Exception as exc:  # a crashed worker: Ray replaces it, we retry the unit
-                    tries[unit] += 1
-                    if tries[unit] >= MAX_UNIT_TRIES:
-                        done[unit] = {"unit": unit, "rows": [], "specs": {}, "seconds": 0.0,
-                                      "scene_failed": f"worker failed {tries[unit]} times: {exc}",
-                                      "worker_failures": tries[unit]}
-                    else:
-                        pending[unit] = self.remote.remote(*self.args, unit)
-            while next_yield in done:
-                yield done.pop(next_yield)
-                next_yield += 1
-                if stop():
-                    for ref in pending.values():
-                        ray.cancel(ref, force=True)
-                    return
-
-    def close(self) -> None:
-        """Shut Ray down if this runner started it."""
-        if self.ray is not None and self.ray.is_initialized():
-            self.ray.shutdown()
-
-
 def _unit_task(scenario_path: str, task: str, gripper: bool, unit: int) -> dict[str, Any]:
     return collect_unit(scenario_path, task, unit, gripper)
-
-
-def _with_retries(unit: int, fn) -> dict[str, Any]:
-    failures = 0
-    while True:
-        try:
-            result = fn()
-            result["worker_failures"] = failures
-            return result
-        except HarnessError:
-            raise
-        except Exception as exc:  # an unexpected crash inside a unit: retried, then recorded
-            failures += 1
-            if failures >= MAX_UNIT_TRIES:
-                return {"unit": unit, "rows": [], "specs": {}, "seconds": 0.0,
-                        "scene_failed": f"failed {failures} times: {exc!r}", "worker_failures": failures}

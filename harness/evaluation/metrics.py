@@ -1,0 +1,83 @@
+"""The metrics of SPEC.md section 6: F-score and AP on a class-balanced set, SMA, bootstrap CIs."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from sklearn.metrics import average_precision_score, precision_recall_fscore_support
+
+THRESHOLD = 0.5
+"""A point is predicted positive iff its score exceeds this."""
+
+
+def balance(labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Indices of a class-balanced subset: every minority example and as many majority ones.
+
+    Released code: 2 x min(#pos, #neg) examples. The majority subset is drawn by ``rng``; the
+    returned indices are sorted, so the subset is a deterministic function of labels and rng.
+    """
+    labels = np.asarray(labels)
+    pos, neg = np.flatnonzero(labels == 1), np.flatnonzero(labels == 0)
+    k = min(len(pos), len(neg))
+    if k == 0:
+        return np.zeros(0, dtype=np.int64)
+    pick = [rng.choice(pos, k, replace=False) if len(pos) > k else pos,
+            rng.choice(neg, k, replace=False) if len(neg) > k else neg]
+    return np.sort(np.concatenate(pick)).astype(np.int64)
+
+
+def f_score(labels: np.ndarray, scores: np.ndarray) -> float | None:
+    """F1 of the positive class with predictions ``scores > 0.5``; None for an empty set."""
+    labels = np.asarray(labels)
+    if labels.size == 0:
+        return None
+    _, _, f, _ = precision_recall_fscore_support(
+        labels, (np.asarray(scores) > THRESHOLD).astype(int), average="binary", zero_division=0
+    )
+    return float(f)
+
+
+def average_precision(labels: np.ndarray, scores: np.ndarray) -> float | None:
+    """sklearn's average precision; None when the set has no positive."""
+    labels = np.asarray(labels)
+    if labels.size == 0 or labels.sum() == 0:
+        return None
+    return float(average_precision_score(labels, np.asarray(scores)))
+
+
+def sma(successes: np.ndarray) -> float | None:
+    """Sample Manipulation Accuracy: successful / total executed proposals."""
+    successes = np.asarray(successes)
+    return None if successes.size == 0 else float(successes.mean())
+
+
+def bootstrap_ci(
+    groups: np.ndarray,
+    metric: Callable[[np.ndarray], float | None],
+    *,
+    n: int,
+    rng: np.random.Generator,
+    level: float = 0.95,
+) -> list[float] | None:
+    """Percentile bootstrap interval of ``metric`` over resampled groups (scenes).
+
+    ``groups`` holds each example's group id; each resample draws groups with replacement and
+    evaluates ``metric`` on the indices of the examples of the drawn groups (with repeats).
+    """
+    groups = np.asarray(groups)
+    unique = np.unique(groups)
+    if unique.size == 0:
+        return None
+    members = {g: np.flatnonzero(groups == g) for g in unique}
+    values = []
+    for _ in range(n):
+        drawn = rng.choice(unique, size=unique.size, replace=True)
+        index = np.concatenate([members[g] for g in drawn])
+        value = metric(index)
+        if value is not None:
+            values.append(value)
+    if not values:
+        return None
+    alpha = (1.0 - level) / 2.0
+    return [float(np.quantile(values, alpha)), float(np.quantile(values, 1.0 - alpha))]

@@ -1,0 +1,302 @@
+"""From per-scene evaluation results to metrics, results.json, tables, plots and the recording.
+
+Tables are generated here and only here (never by hand): ``affordance`` (the paper's Table 2
+layout: F-score / AP per method and task) and ``sma`` (Table 1 layout), each as Markdown, CSV
+and LaTeX, with a header that says which scenario, seed, commit, command and checkpoints made them.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from harness import seeding
+from harness.evaluation import metrics
+from harness.scenario import Scenario
+
+PACKAGES = ("torch", "sapien", "mani-skill", "ompl", "rerun-sdk", "numpy", "scikit-learn", "ray")
+
+
+def _versions() -> dict[str, str]:
+    out = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "missing"
+    return out
+
+
+def _labelled(scenes: list[dict[str, Any]]) -> pd.DataFrame:
+    rows = []
+    for scene in scenes:
+        for k, row in enumerate(scene.get("labels", [])):
+            rows.append({"scene": scene["scene"], "k": k, "point": row["point"], "label": row["label"],
+                         "reason": row["reason"], "occluders": scene.get("occluders", 0)})
+    return pd.DataFrame(rows, columns=["scene", "k", "point", "label", "reason", "occluders"])
+
+
+def aggregate(scenario: Scenario, names: tuple[str, ...], per_task: dict[str, list[dict[str, Any]]], *,
+              checkpoints: Path, seconds: float) -> dict[str, Any]:
+    """Every metric with its interval and counts, per method and task, plus the provenance."""
+    from harness.data.collect import code_version
+    from methods.registry import entry
+
+    ev = scenario.evaluation
+    out: dict[str, Any] = {
+        "scenario": {"name": scenario.name, "version": scenario.version, "file": str(scenario.source_file),
+                     "seed": scenario.seed, "scenes": scenario.scenes, "description": scenario.description},
+        "git": code_version(),
+        "command": " ".join(sys.argv),
+        "versions": _versions(),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "methods": list(names),
+        "checkpoints": {"directory": str(checkpoints)},
+        "metrics": {},
+        "breakdown": {},
+        "labels": {},
+        "scene_failures": {},
+        "seconds": seconds,
+    }
+    for task, scenes in per_task.items():
+        labelled = _labelled(scenes)
+        balanced = metrics.balance(labelled["label"].to_numpy(), seeding.rng(scenario.seed, f"eval/balance/{task}"))
+        labelled["balanced"] = False
+        labelled.loc[balanced, "balanced"] = True
+        out["labels"][task] = {
+            "labelled": int(len(labelled)), "positives": int(labelled["label"].sum()),
+            "balanced": int(len(balanced)), "reasons": labelled["reason"].value_counts().to_dict(),
+        }
+        out["scene_failures"][task] = [s["scene"] for s in scenes if s.get("failed")]
+        for name in names:
+            m = out["metrics"].setdefault(name, {})
+            m[task] = _method_metrics(name, entry(name).title, scenes, labelled, ev.bootstrap,
+                                      seeding.rng(scenario.seed, f"eval/bootstrap/{task}", 0))
+            metas = [s["methods"][name].get("meta") for s in scenes if name in s.get("methods", {})]
+            if metas and metas[0]:
+                out["checkpoints"].setdefault(name, {})[task] = metas[0]
+            out["breakdown"].setdefault(name, {})[task] = {
+                str(c): _method_metrics(name, "", [s for s in scenes if s.get("occluders") == c],
+                                        labelled[labelled["occluders"] == c], 0, None)
+                for c in sorted({s.get("occluders") for s in scenes if not s.get("failed")})
+            }
+    return out
+
+
+def _scores(name: str, scenes: list[dict[str, Any]], labelled: pd.DataFrame) -> np.ndarray | None:
+    by_scene = {s["scene"]: s["methods"].get(name, {}) for s in scenes}
+    values = []
+    for row in labelled.itertuples(index=False):
+        scores = by_scene.get(row.scene, {}).get("scores")
+        if scores is None:
+            return None
+        values.append(scores[row.k])
+    return np.asarray(values, dtype=float)
+
+
+def _method_metrics(name: str, title: str, scenes: list[dict[str, Any]], labelled: pd.DataFrame,
+                    bootstrap: int, rng: np.random.Generator | None) -> dict[str, Any]:
+    entries = [s["methods"].get(name, {}) for s in scenes if not s.get("failed")]
+    missing = sorted({e["missing"] for e in entries if e.get("missing")})
+    res: dict[str, Any] = {"title": title, "missing": missing[0] if missing else None,
+                           "f_score": None, "ap": None, "sma": None,
+                           "f_score_ci": None, "ap_ci": None, "sma_ci": None,
+                           "n_labelled": int(len(labelled)), "n_balanced": int(labelled["balanced"].sum())
+                           if "balanced" in labelled else 0, "n_sma": 0}
+    if missing:
+        return res
+    bal = labelled[labelled["balanced"]] if "balanced" in labelled else labelled.iloc[0:0]
+    scores = _scores(name, scenes, bal)
+    if scores is not None and len(bal):
+        y = bal["label"].to_numpy()
+        res["f_score"] = metrics.f_score(y, scores)
+        res["ap"] = metrics.average_precision(y, scores)
+        if bootstrap and rng is not None:
+            groups = bal["scene"].to_numpy()
+            res["f_score_ci"] = metrics.bootstrap_ci(groups, lambda i: metrics.f_score(y[i], scores[i]),
+                                                     n=bootstrap, rng=rng)
+            res["ap_ci"] = metrics.bootstrap_ci(groups, lambda i: metrics.average_precision(y[i], scores[i]),
+                                                n=bootstrap, rng=rng)
+    rollouts = [(s["scene"], r["label"]) for s in scenes for r in s["methods"].get(name, {}).get("sma", [])]
+    if rollouts:
+        groups = np.array([g for g, _ in rollouts])
+        wins = np.array([w for _, w in rollouts], dtype=float)
+        res["sma"] = metrics.sma(wins)
+        res["n_sma"] = int(len(wins))
+        if bootstrap and rng is not None:
+            res["sma_ci"] = metrics.bootstrap_ci(groups, lambda i: metrics.sma(wins[i]), n=bootstrap, rng=rng)
+    return res
+
+
+def predictions(names: tuple[str, ...], per_task: dict[str, list[dict[str, Any]]], scenario: Scenario
+                ) -> pd.DataFrame:
+    """The raw per-point predictions and labels of the labelled set (balanced flag included)."""
+    frames = []
+    for task, scenes in per_task.items():
+        labelled = _labelled(scenes)
+        balanced = metrics.balance(labelled["label"].to_numpy(), seeding.rng(scenario.seed, f"eval/balance/{task}"))
+        labelled["balanced"] = False
+        labelled.loc[balanced, "balanced"] = True
+        for name in names:
+            scores = _scores(name, scenes, labelled)
+            if scores is None:
+                continue
+            frame = labelled.copy()
+            frame.insert(0, "task", task)
+            frame.insert(0, "method", name)
+            frame["score"] = scores
+            frames.append(frame)
+    cols = ["method", "task", "scene", "k", "point", "score", "label", "balanced", "reason", "occluders"]
+    return pd.concat(frames, ignore_index=True)[cols] if frames else pd.DataFrame(columns=cols)
+
+
+def _pct(value: float | None, ci: list[float] | None = None) -> str:
+    if value is None:
+        return "–"
+    text = f"{100 * value:.2f}"
+    if ci:
+        text += f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
+    return text
+
+
+def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
+    """The affordance (F-score / AP) and SMA tables as DataFrames (rows: methods)."""
+    tasks = sorted({t for m in results["metrics"].values() for t in m}, key=["push", "pull"].index)
+    aff_rows, sma_rows = [], []
+    for name in results["methods"]:
+        per = results["metrics"][name]
+        title = next(iter(per.values()))["title"]
+        a = {"method": title}
+        s = {"method": title}
+        for task in tasks:
+            r = per[task]
+            if r["missing"]:
+                a[task] = s[task] = "missing"
+                continue
+            a[task] = (f"{_pct(r['f_score'], r['f_score_ci'])} / {_pct(r['ap'], r['ap_ci'])}"
+                       if r["f_score"] is not None else "– (no scores)")
+            s[task] = _pct(r["sma"], r["sma_ci"])
+        aff_rows.append(a)
+        sma_rows.append(s)
+    return {"affordance": pd.DataFrame(aff_rows), "sma": pd.DataFrame(sma_rows)}
+
+
+def _header(results: dict[str, Any], what: str) -> str:
+    sc = results["scenario"]
+    ck = results["checkpoints"]
+    trained = []
+    for name, per in ck.items():
+        if name == "directory":
+            continue
+        for task, meta in per.items():
+            size = meta.get("train_samples") or meta.get("samples") or "?"
+            trained.append(f"{name}/{task}: profile {meta.get('profile', '?')}, {size} training samples")
+    lines = [
+        f"{what} — scenario `{sc['name']}` v{sc['version']} ({sc['file']}), seed {sc['seed']}, "
+        f"{sc['scenes']} scenes, git {results['git'][:12]}",
+        f"Command: `{results['command']}`; generated {results['created']} by harness.evaluation.report.",
+        "Values in %, 95% bootstrap intervals over scenes in brackets; F-score / AP on the "
+        "class-balanced labelled set (SPEC.md section 6).",
+        f"Checkpoints: {ck['directory']}" + (f" ({'; '.join(trained)})" if trained else ""),
+    ]
+    return "\n".join(f"> {line}" for line in lines)
+
+
+def write_tables(results: dict[str, Any], out: Path) -> None:
+    """affordance.{md,csv,tex} and sma.{md,csv,tex}."""
+    for name, frame in tables(results).items():
+        title = "F-score / AP" if name == "affordance" else "Sample Manipulation Accuracy"
+        md = _header(results, title) + "\n\n" + frame.to_markdown(index=False) + "\n"
+        (out / f"{name}.md").write_text(md)
+        frame.to_csv(out / f"{name}.csv", index=False)
+        (out / f"{name}.tex").write_text(frame.to_latex(index=False, escape=True))
+
+
+def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None:
+    """Precision-recall curves per task and SMA bars with intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from sklearn.metrics import precision_recall_curve
+
+    tasks = list(next(iter(results["metrics"].values())).keys()) if results["metrics"] else []
+    fig, axes = plt.subplots(1, max(1, len(tasks)), figsize=(5 * max(1, len(tasks)), 4), squeeze=False)
+    for ax, task in zip(axes[0], tasks, strict=False):
+        for name in results["methods"]:
+            sel = preds[(preds["method"] == name) & (preds["task"] == task) & preds["balanced"]]
+            if sel.empty or sel["label"].nunique() < 2:
+                continue
+            p, r, _ = precision_recall_curve(sel["label"], sel["score"])
+            ap = results["metrics"][name][task]["ap"]
+            ax.plot(r, p, label=f"{results['metrics'][name][task]['title']} (AP {100 * ap:.1f})")
+        ax.set_title(f"{task}: precision-recall")
+        ax.set_xlabel("recall")
+        ax.set_ylabel("precision")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "pr_curves.png", dpi=120)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, max(1, len(tasks)), figsize=(5 * max(1, len(tasks)), 4), squeeze=False)
+    for ax, task in zip(axes[0], tasks, strict=False):
+        names = [n for n in results["methods"] if results["metrics"][n][task]["sma"] is not None]
+        vals = [100 * results["metrics"][n][task]["sma"] for n in names]
+        cis = [results["metrics"][n][task]["sma_ci"] or [v / 100, v / 100] for n, v in zip(names, vals, strict=True)]
+        err = np.array([[v - 100 * c[0], 100 * c[1] - v] for v, c in zip(vals, cis, strict=True)]).T
+        ax.bar(range(len(names)), vals, yerr=err if len(names) else None, capsize=3)
+        ax.set_xticks(range(len(names)), [results["metrics"][n][task]["title"] for n in names], rotation=45,
+                      ha="right", fontsize=8)
+        ax.set_ylabel("SMA (%)")
+        ax.set_title(f"{task}: sample manipulation accuracy")
+    fig.tight_layout()
+    fig.savefig(out / "sma.png", dpi=120)
+    plt.close(fig)
+
+
+def write_all(results: dict[str, Any], per_task: dict[str, list[dict[str, Any]]], out: Path, *,
+              rerun: str | Path | None, scenario: Scenario) -> None:
+    """results.json, predictions.parquet, tables, plots and (unless disabled) the recording."""
+    from harness.data.dataset import write_atomic
+
+    names = tuple(results["methods"])
+    preds = predictions(names, per_task, scenario)
+    preds.to_parquet(out / "predictions.parquet", index=False)
+    write_atomic(out / "results.json", json.dumps(results, indent=1).encode())
+    write_tables(results, out)
+    write_plots(results, preds, out)
+    if rerun is not False:
+        from harness.evaluation.recording import write_recording
+
+        write_recording(Path(rerun) if rerun else out / "recording.rrd", results, per_task, scenario, out)
+
+
+def regenerate(directory: str | Path) -> dict[str, Any]:
+    """``harness report DIR``: recompute metrics, tables and plots from the saved raw data."""
+    from harness.errors import HarnessError
+    from harness.scenario import load_scenario
+
+    out = Path(directory)
+    path = out / "results.json"
+    if not path.is_file():
+        raise HarnessError(f"{out}: no results.json; run `python -m harness run SCENARIO --out {out}` first")
+    old = json.loads(path.read_text())
+    scenario = load_scenario(old["scenario"]["file"])
+    names = tuple(old["methods"])
+    per_task = {}
+    for task in scenario.tasks():
+        files = sorted((out / "cache" / task).glob("scene_*.json"))
+        per_task[task] = [json.loads(f.read_text()) for f in files][: scenario.scenes]
+    results = aggregate(scenario, names, per_task, checkpoints=Path(old["checkpoints"]["directory"]),
+                        seconds=old.get("seconds", 0.0))
+    results["command"] = old["command"]
+    results["git"] = old["git"]
+    write_all(results, per_task, out, rerun=False, scenario=scenario)
+    return results

@@ -1,0 +1,205 @@
+"""The harness run: every method on the same scenes, points, robot positions and seeds.
+
+Per task and scene (one work item, cached on disk so an interrupted run resumes):
+1. the settled scene and its observation (from the scenario seed);
+2. ``points_per_scene`` target points on movable parts, labelled once by simulation with the
+   Panda at R and the oracle planner, shared by every method;
+3. each method's scores of those points (and of every target point, for the recording);
+4. each method's SMA proposals (same seed stream for every method), executed in simulation with
+   the robot at R, planned around the method's planner geometry (RRT-CA: the observed cloud).
+Then the metrics (SPEC.md section 6) over the class-balanced labelled set, with bootstrap CIs
+over scenes, and the outputs (see :mod:`harness.evaluation.report`).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness import seeding
+from harness.data.dataset import write_atomic
+from harness.errors import HarnessError
+from harness.scenario import load_scenario
+
+CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
+"""The shipped checkpoints (``<method>_<task>.pt``), the embedded default of ``harness run``."""
+
+
+def checkpoint_path(directory: Path, method: str, task: str) -> Path:
+    """Where the checkpoint of ``method`` for ``task`` lives in a checkpoints directory."""
+    return Path(directory) / f"{method}_{task}.pt"
+
+
+@functools.lru_cache(maxsize=64)
+def load_method(name: str, task: str, checkpoints: str) -> tuple[Any, dict[str, Any], str | None]:
+    """(method or None, checkpoint metadata, reason it is missing or None)."""
+    from methods.registry import entry, method_class
+
+    row = entry(name)
+    try:
+        cls = method_class(name)
+    except ImportError as exc:
+        return None, {}, f"implementation not importable: {exc}"
+    if not row.needs_training:
+        return cls(), {}, None
+    path = checkpoint_path(Path(checkpoints), name, task)
+    if not path.is_file():
+        return None, {}, (f"no checkpoint at {path}; train one with `python -m harness train {name} "
+                          f"--task {task} --data DIR --out {path}`")
+    try:
+        method = cls.load(path)
+    except Exception as exc:  # a mismatched or damaged checkpoint: the method is reported missing
+        return None, {}, f"{path}: {exc}"
+    return method, dict(getattr(method, "checkpoint_meta", {}) or {}), None
+
+
+def cloud_path(out: Path, index: int) -> Path:
+    """Where the observation of scene ``index`` is kept (for the recording and re-reports)."""
+    return out / "cache" / "clouds" / f"scene_{index:04d}.npz"
+
+
+def _scene_cache(out: Path, task: str, index: int) -> Path:
+    return out / "cache" / task / f"scene_{index:04d}.json"
+
+
+def evaluate_scene(scenario_path: str, task: str, methods: tuple[str, ...], checkpoints: str, out: str,
+                   index: int) -> dict[str, Any]:
+    """Labels, scores and SMA rollouts of one scene for one task (cached; resumes per method)."""
+    from harness.interaction.points import attempt_at, draw_point
+    from harness.interaction.primitives import Interactor
+    from harness.world.scene import build_world, scene_spec
+
+    scenario = load_scenario(scenario_path)
+    seed, ev = scenario.seed, scenario.evaluation
+    cache = _scene_cache(Path(out), task, index)
+    result: dict[str, Any] = json.loads(cache.read_text()) if cache.is_file() else {}
+    todo = [m for m in methods if m not in result.get("methods", {})]
+    if result and not todo:
+        return result
+    t0 = time.perf_counter()
+    if not result:
+        try:
+            spec = scene_spec(scenario, index)
+        except HarnessError as exc:
+            result = {"scene": index, "task": task, "failed": str(exc), "methods": {}}
+            _save(cache, result)
+            return result
+        result = {"scene": index, "task": task, "failed": None, "spec": json.loads(spec.to_json()),
+                  "occluders": len(spec.occluders), "methods": {}, "timings": {}}
+    if result.get("failed"):
+        return result
+    from harness.world.spec import SceneSpec
+
+    spec = SceneSpec.from_json(json.dumps(result["spec"]))
+    world = build_world(spec)
+    obs = world.observe()
+    cloud = cloud_path(Path(out), index)
+    if not cloud.is_file():
+        cloud.parent.mkdir(parents=True, exist_ok=True)
+        obs.save(cloud)
+    interactor = Interactor(world)
+    robot = spec.robots[0]
+    if "labels" not in result:
+        labels = []
+        for j in range(ev.points_per_scene):
+            rng = seeding.rng(seed, f"eval/points/{task}", index, j)
+            point = draw_point(obs, task, rng, handle_fraction=ev.handle_fraction)
+            if point < 0:
+                continue
+            r = robot if len(spec.robots) == 1 else spec.robots[j % len(spec.robots)]
+            record = interactor.run(attempt_at(obs, point, task=task, robot=r,
+                                               seed=seeding.int_seed(seed, f"eval/label/{task}", index, j)))
+            labels.append({"point": point, "robot": j % len(spec.robots), "label": record.label,
+                           "reason": record.reason})
+        result["labels"] = labels
+        result["timings"]["labels"] = time.perf_counter() - t0
+    points = np.array([row["point"] for row in result["labels"]], dtype=np.int64)
+    target = np.flatnonzero(obs.on_target)
+    for name in todo:
+        t1 = time.perf_counter()
+        method, meta, missing = load_method(name, task, checkpoints)
+        entry: dict[str, Any] = {"missing": missing, "meta": meta}
+        if method is None:
+            result["methods"][name] = entry
+            continue
+        r_arg = None if not method.uses_robot else np.asarray(robot, dtype=float)
+        if method.has_affordance:
+            scores = np.zeros(len(points))
+            for k in np.unique(np.array([row["robot"] for row in result["labels"]], dtype=int)):
+                sel = np.array([row["robot"] == k for row in result["labels"]])
+                rk = None if not method.uses_robot else np.asarray(spec.robots[k], dtype=float)
+                scores[sel] = method.score(obs, rk, task, points[sel])
+            entry["scores"] = [float(s) for s in scores]
+            dense = method.score(obs, r_arg, task, target)
+            entry["dense"] = [round(float(s), 4) for s in dense]
+        proposals = method.propose(obs, r_arg, task, seeding.rng(seed, f"eval/sma/{task}", index),
+                                   n=ev.sma_proposals_per_scene, threshold=ev.confidence_threshold)
+        rollouts = []
+        for k, point in enumerate(proposals):
+            attempt = attempt_at(obs, int(point), task=task, robot=robot, planner=method.planner,
+                                 seed=seeding.int_seed(seed, f"eval/sma/{task}/exec", index, k))
+            record = interactor.run(attempt, cloud_xyz=obs.xyz)
+            rollouts.append({"point": int(point), "label": record.label, "reason": record.reason})
+        entry["sma"] = rollouts
+        entry["seconds"] = time.perf_counter() - t1
+        result["methods"][name] = entry
+    world.close()
+    _save(cache, result)
+    return result
+
+
+def _save(path: Path, result: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, json.dumps(result).encode())
+
+
+def run(scenario_path: str | Path, *, methods: list[str] | None = None, checkpoints: str | Path | None = None,
+        out: str | Path | None = None, rerun: str | Path | None = None, workers: int = 1,
+        address: str | None = None, progress: bool = True) -> dict[str, Any]:
+    """Evaluate the scenario's methods on its scenes; write results, tables, plots and the recording."""
+    from harness.evaluation import report
+    from harness.parallel import OrderedRunner
+    from methods.registry import canonical_name
+
+    scenario = load_scenario(scenario_path)
+    names = tuple(canonical_name(m) for m in methods) if methods else tuple(scenario.method_names())
+    checkpoints = Path(checkpoints) if checkpoints else CHECKPOINTS
+    out = Path(out) if out else Path("results") / scenario.name
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    per_task: dict[str, list[dict[str, Any]]] = {}
+    runner = None
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(scenario.tasks()) * scenario.scenes, unit="scene", dynamic_ncols=True)
+    try:
+        for task in scenario.tasks():
+            runner = OrderedRunner(evaluate_scene, (str(Path(scenario_path).resolve()), task, names,
+                                                    str(checkpoints), str(out)), workers=workers, address=address)
+            scenes = []
+            for index, result, failures in runner.results(list(range(scenario.scenes))):
+                if result is None:
+                    result = {"scene": index, "task": task, "methods": {},
+                              "failed": f"worker failed {failures} times: {runner.errors.get(index)}"}
+                scenes.append(result)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"{task} scene {index}")
+            runner.close()
+            per_task[task] = scenes
+    finally:
+        if runner is not None:
+            runner.close()
+        if bar is not None:
+            bar.close()
+    results = report.aggregate(scenario, names, per_task, checkpoints=checkpoints,
+                               seconds=time.perf_counter() - t0)
+    report.write_all(results, per_task, out, rerun=rerun, scenario=scenario)
+    return results
