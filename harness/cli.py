@@ -43,8 +43,13 @@ def cmd_methods(args: argparse.Namespace) -> int:
 
     if args.json:
         rows = [
-            {"name": m.name, "title": m.title, "family": m.family, "needs_training": m.needs_training,
-             "data": m.data}
+            {
+                "name": m.name,
+                "title": m.title,
+                "family": m.family,
+                "needs_training": m.needs_training,
+                "data": m.data,
+            }
             for m in METHODS.values()
         ]
         print(json.dumps(rows))
@@ -67,14 +72,19 @@ def cmd_assets(args: argparse.Namespace) -> int:
         return 0
     print(f"{'occluder category':<18}" + "".join(f"{s:>8}" for s in SPLITS) + f"{'total':>8}")
     for name, counts in occluders.items():
-        print(f"{name:<18}" + "".join(f"{counts.get(s, 0) or '-':>8}" for s in SPLITS)
-              + f"{sum(counts.values()):>8}")
+        print(
+            f"{name:<18}"
+            + "".join(f"{counts.get(s, 0) or '-':>8}" for s in SPLITS)
+            + f"{sum(counts.values()):>8}"
+        )
     totals = [sum(c.get(s, 0) for c in occluders.values()) for s in SPLITS]
     print(f"{'all':<18}" + "".join(f"{t:>8}" for t in totals) + f"{sum(totals):>8}")
     print()
     print(f"{'target category':<18}" + "".join(f"{s:>8}" for s in TARGET_SPLITS) + f"{'total':>8}")
     for name, counts in targets.items():
-        print(f"{name:<18}" + "".join(f"{counts[s]:>8}" for s in TARGET_SPLITS) + f"{sum(counts.values()):>8}")
+        print(
+            f"{name:<18}" + "".join(f"{counts[s]:>8}" for s in TARGET_SPLITS) + f"{sum(counts.values()):>8}"
+        )
     return 0
 
 
@@ -93,18 +103,27 @@ def cmd_scene(args: argparse.Namespace) -> int:
     obs = world.observe()
     t = world.timings
     print(f"scene {scenario.name}#{args.index} (draft {spec.draft}, seed {spec.seed})")
-    print(f"  target    {spec.target.category} #{spec.target.shape_id}: "
-          + ", ".join(f"{k}={v:.3f}" for k, v in spec.target.joint_positions.items()))
-    print(f"  occluders {len(spec.occluders)}: "
-          + ", ".join(f"{o.category}#{o.shape_id} (scale {o.scale:.2f})" for o in spec.occluders))
+    print(
+        f"  target    {spec.target.category} #{spec.target.shape_id}: "
+        + ", ".join(f"{k}={v:.3f}" for k, v in spec.target.joint_positions.items())
+    )
+    print(
+        f"  occluders {len(spec.occluders)}: "
+        + ", ".join(f"{o.category}#{o.shape_id} (scale {o.scale:.2f})" for o in spec.occluders)
+    )
     print("  robots    " + ", ".join(f"({x:.3f}, {y:.3f})" for x, y, _ in spec.robots))
     counts = np.bincount(obs.segment, minlength=len(SEGMENT_NAMES))
-    print(f"  points    {len(obs)}: " + ", ".join(f"{n} {c}" for n, c in zip(SEGMENT_NAMES, counts, strict=True)))
+    print(
+        f"  points    {len(obs)}: "
+        + ", ".join(f"{n} {c}" for n, c in zip(SEGMENT_NAMES, counts, strict=True))
+    )
     if spec.discarded:
         reasons = sorted({d["reason"] for d in spec.discarded})
         print(f"  discarded {len(spec.discarded)} on the way: {', '.join(reasons)}")
-    print(f"  seconds   build {t.build:.3f}, settle {t.settle:.3f} ({t.settle_steps} steps), "
-          f"ray cast {t.ray_cast:.3f}, sampling {t.sampling:.3f}")
+    print(
+        f"  seconds   build {t.build:.3f}, settle {t.settle:.3f} ({t.settle_steps} steps), "
+        f"ray cast {t.ray_cast:.3f}, sampling {t.sampling:.3f}"
+    )
     if args.save:
         out = Path(args.save)
         out.mkdir(parents=True, exist_ok=True)
@@ -146,8 +165,10 @@ def cmd_interact(args: argparse.Namespace) -> int:
         recording.log_observation(rec, args.index, obs, spec.robots)
         robot_bodies = [(link.name, link._objs[0]) for link in world.env.agent.robot.get_links()]
         target_bodies = [(link.name, link._objs[0]) for link in world.env.target.get_links()]
-        loggers = [recording.BodyLogger(rec, "world/robot", robot_bodies, [230, 230, 230]),
-                   recording.BodyLogger(rec, "world/target", target_bodies, [60, 120, 230])]
+        loggers = [
+            recording.BodyLogger(rec, "world/robot", robot_bodies, [230, 230, 230]),
+            recording.BodyLogger(rec, "world/target", target_bodies, [60, 120, 230]),
+        ]
         interactor.observers.extend(loggers)
     for k in range(args.n):
         rng = seeding.rng(scenario.seed, f"interact/{args.task}", args.index, k)
@@ -155,8 +176,13 @@ def cmd_interact(args: argparse.Namespace) -> int:
         if point < 0:
             raise HarnessError(f"scene {scenario.name}#{args.index} shows no movable point to {args.task}")
         robot = None if args.gripper else spec.robots[k % len(spec.robots)]
-        attempt = attempt_at(obs, point, task=args.task, robot=robot,
-                             seed=seeding.int_seed(scenario.seed, f"attempt/{args.task}", args.index, k))
+        attempt = attempt_at(
+            obs,
+            point,
+            task=args.task,
+            robot=robot,
+            seed=seeding.int_seed(scenario.seed, f"attempt/{args.task}", args.index, k),
+        )
         if rec is not None:
             for logger in loggers:
                 logger.offset = 10.0 * k  # each attempt gets its own 10 s stretch of sim_time
@@ -164,18 +190,31 @@ def cmd_interact(args: argparse.Namespace) -> int:
         if rec is not None:
             recording.log_attempt(rec, f"world/interactions/{k}", record)
         if args.json:
-            row = {"index": k, "point": attempt.point, "normal": attempt.normal, "link": attempt.link,
-                   "handle": attempt.handle, "robot": attempt.robot, "label": record.label,
-                   "reason": record.reason, "joint_delta": record.joint_delta,
-                   "direction_cosine": record.direction_cosine, "contact": record.contact,
-                   "sim_steps": record.sim_steps, "seconds": record.timings.get("total"),
-                   "timings": record.timings}
+            row = {
+                "index": k,
+                "point": attempt.point,
+                "normal": attempt.normal,
+                "link": attempt.link,
+                "handle": attempt.handle,
+                "robot": attempt.robot,
+                "label": record.label,
+                "reason": record.reason,
+                "joint_delta": record.joint_delta,
+                "direction_cosine": record.direction_cosine,
+                "contact": record.contact,
+                "sim_steps": record.sim_steps,
+                "seconds": record.timings.get("total"),
+                "timings": record.timings,
+            }
             print(json.dumps(row), flush=True)
         else:
             x, y, z = attempt.point
-            print(f"{k:>3} {args.task} ({x:+.3f}, {y:+.3f}, {z:+.3f}) {attempt.link:<8} "
-                  f"{'handle' if attempt.handle else '      '} label {record.label} {record.reason:<18} "
-                  f"dq {record.joint_delta:+.3f}  {record.timings.get('total', 0):.2f}s", flush=True)
+            print(
+                f"{k:>3} {args.task} ({x:+.3f}, {y:+.3f}, {z:+.3f}) {attempt.link:<8} "
+                f"{'handle' if attempt.handle else '      '} label {record.label} {record.reason:<18} "
+                f"dq {record.joint_delta:+.3f}  {record.timings.get('total', 0):.2f}s",
+                flush=True,
+            )
     if rec is not None:
         rec.flush()
     world.close()
@@ -186,13 +225,24 @@ def cmd_collect(args: argparse.Namespace) -> int:
     """Collect a dataset with contrastive pairs until the quotas are met (resumable)."""
     from harness.data.collect import collect
 
-    result = collect(args.scenario, task=args.task, out=args.out, workers=args.workers, address=args.address,
-                     limit=args.limit, gripper=args.gripper, repair=args.repair, progress=not args.quiet)
+    result = collect(
+        args.scenario,
+        task=args.task,
+        out=args.out,
+        workers=args.workers,
+        address=args.address,
+        limit=args.limit,
+        gripper=args.gripper,
+        repair=args.repair,
+        progress=not args.quiet,
+    )
     c = result["counts"]
     state = "complete" if result["complete"] else "incomplete (scenario scenes exhausted)"
-    print(f"{args.out}: {c['successes']} successes + {c['failures']} failures, {c['records']} records, "
-          f"{c['dropped']} anchors dropped (no pair), {result['units_done']} scenes, "
-          f"{result['seconds']:.1f}s; {state}")
+    print(
+        f"{args.out}: {c['successes']} successes + {c['failures']} failures, {c['records']} records, "
+        f"{c['dropped']} anchors dropped (no pair), {result['units_done']} scenes, "
+        f"{result['seconds']:.1f}s; {state}"
+    )
     return 0
 
 
@@ -204,8 +254,10 @@ def cmd_stats(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(stats))
         return 0
-    print(f"{args.dir}: scenario {stats['scenario']} seed {stats['seed']} task {stats['task']}, "
-          f"{stats['records']} records, {stats['anchors']} anchors, {stats['dropped']} dropped")
+    print(
+        f"{args.dir}: scenario {stats['scenario']} seed {stats['seed']} task {stats['task']}, "
+        f"{stats['records']} records, {stats['anchors']} anchors, {stats['dropped']} dropped"
+    )
     for name in ("anchors_by_label", "by_label", "by_pair", "by_reason", "by_occluder_category"):
         print(f"  {name:<22} " + ", ".join(f"{k}: {v}" for k, v in stats[name].items()))
     if stats["skipped_shards"]:
@@ -219,18 +271,31 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     methods = args.methods.split(",") if args.methods else None
     rerun = False if args.no_rerun else args.rerun
-    results = run(args.scenario, methods=methods, checkpoints=args.checkpoints, out=args.out, rerun=rerun,
-                  workers=args.workers, address=args.address, progress=not args.quiet)
+    results = run(
+        args.scenario,
+        methods=methods,
+        checkpoints=args.checkpoints,
+        out=args.out,
+        rerun=rerun,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.quiet,
+    )
     out = args.out or f"results/{results['scenario']['name']}"
     from harness.evaluation.report import tables
 
     for name, frame in tables(results).items():
         print(f"\n{name}:\n{frame.to_string(index=False)}")
-    missing = {m: r for m, per in results["metrics"].items() for r in [next(iter(per.values()))["missing"]] if r}
+    missing = {
+        m: r for m, per in results["metrics"].items() for r in [next(iter(per.values()))["missing"]] if r
+    }
     for name, reason in missing.items():
         print(f"missing {name}: {reason}")
-    print(f"\nwrote {out}/results.json, tables, plots" + ("" if rerun is False else " and the recording")
-          + f" in {results['seconds']:.0f}s")
+    print(
+        f"\nwrote {out}/results.json, tables, plots"
+        + ("" if rerun is False else " and the recording")
+        + f" in {results['seconds']:.0f}s"
+    )
     return 0
 
 
@@ -241,6 +306,22 @@ def cmd_report(args: argparse.Namespace) -> int:
     results = regenerate(args.dir)
     for name, frame in tables(results).items():
         print(f"\n{name}:\n{frame.to_string(index=False)}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Measure every stage and write results/BENCHMARKS.md (and print JSON with --json)."""
+    from pathlib import Path
+
+    from harness import bench
+
+    report = bench.run(quick=args.quick)
+    command = "python -m harness bench" + (" --quick" if args.quick else "")
+    text = bench.markdown(report, command)
+    if not args.quick:
+        Path("results").mkdir(exist_ok=True)
+        Path("results/BENCHMARKS.md").write_text(text)
+    print(json.dumps(report, default=str) if args.json else text)
     return 0
 
 
@@ -314,6 +395,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="regenerate tables and plots of a run directory")
     p.add_argument("dir", help="run output directory")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("bench", help="measure every stage; writes results/BENCHMARKS.md")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
+    p.set_defaults(func=cmd_bench)
 
     return parser
 

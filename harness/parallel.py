@@ -41,8 +41,9 @@ class OrderedRunner:
             self.ray = ray
             self.remote = ray.remote(num_cpus=1, max_retries=0)(fn)
 
-    def results(self, items: list[int], *, stop: Callable[[], bool] = lambda: False
-                ) -> Iterator[tuple[int, Any, int]]:
+    def results(
+        self, items: list[int], *, stop: Callable[[], bool] = lambda: False
+    ) -> Iterator[tuple[int, Any, int]]:
         """Results in the order of ``items``, until ``stop()`` turns true after a yield."""
         if self.ray is None:
             yield from self._inline(items, stop)

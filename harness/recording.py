@@ -14,9 +14,7 @@ import numpy as np
 
 from harness.world.observation import SEGMENT_NAMES, Observation
 
-SEGMENT_COLORS = np.array(
-    [[150, 150, 160], [60, 120, 230], [250, 200, 30], [230, 80, 60]], dtype=np.uint8
-)
+SEGMENT_COLORS = np.array([[150, 150, 160], [60, 120, 230], [250, 200, 30], [230, 80, 60]], dtype=np.uint8)
 """Colours of the segment codes: target body grey, movable blue, handle yellow, occluder red."""
 
 
@@ -47,12 +45,16 @@ def log_observation(rec, index: int, obs: Observation, robots: list[list[float]]
     for code, name in enumerate(SEGMENT_NAMES):
         mask = obs.segment == code
         if mask.any():
-            rec.log(f"{base}/segments/{name}", rr.Points3D(obs.xyz[mask], colors=SEGMENT_COLORS[code],
-                                                           radii=0.004))
+            rec.log(
+                f"{base}/segments/{name}",
+                rr.Points3D(obs.xyz[mask], colors=SEGMENT_COLORS[code], radii=0.004),
+            )
     if robots:
         pts = np.asarray(robots, dtype=np.float32)
-        rec.log(f"{base}/robots", rr.Points3D(pts, colors=[40, 200, 90], radii=0.04,
-                                               labels=[f"R{k}" for k in range(len(pts))]))
+        rec.log(
+            f"{base}/robots",
+            rr.Points3D(pts, colors=[40, 200, 90], radii=0.04, labels=[f"R{k}" for k in range(len(pts))]),
+        )
 
 
 def log_target_parts(rec, index: int, meshes) -> None:
@@ -71,8 +73,14 @@ def log_target_parts(rec, index: int, meshes) -> None:
     for path, parts in groups.items():
         mesh = trimesh.util.concatenate(parts)
         color = [60, 120, 230] if "/target/" in path else [230, 80, 60]
-        rec.log(path, rr.Mesh3D(vertex_positions=mesh.vertices.astype(np.float32),
-                                triangle_indices=mesh.faces.astype(np.uint32), albedo_factor=color))
+        rec.log(
+            path,
+            rr.Mesh3D(
+                vertex_positions=mesh.vertices.astype(np.float32),
+                triangle_indices=mesh.faces.astype(np.uint32),
+                albedo_factor=color,
+            ),
+        )
 
 
 def entity_paths(path: Path) -> set[str]:
@@ -118,9 +126,15 @@ class BodyLogger:
                 continue
             path = f"{base}/{name}"
             mesh = trimesh.util.concatenate(meshes)
-            rec.log(path, rr.Mesh3D(vertex_positions=mesh.vertices.astype(np.float32),
-                                    triangle_indices=mesh.faces.astype(np.uint32), albedo_factor=color),
-                    static=True)
+            rec.log(
+                path,
+                rr.Mesh3D(
+                    vertex_positions=mesh.vertices.astype(np.float32),
+                    triangle_indices=mesh.faces.astype(np.uint32),
+                    albedo_factor=color,
+                ),
+                static=True,
+            )
             self.bodies.append((path, component))
         self.offset = 0.0
 
@@ -132,7 +146,9 @@ class BodyLogger:
         for path, component in self.bodies:
             pose = component.entity_pose
             w, x, y, z = (float(v) for v in pose.q)
-            self.rec.log(path, rr.Transform3D(translation=pose.p, quaternion=rr.Quaternion(xyzw=[x, y, z, w])))
+            self.rec.log(
+                path, rr.Transform3D(translation=pose.p, quaternion=rr.Quaternion(xyzw=[x, y, z, w]))
+            )
 
 
 def log_attempt(rec, base: str, record) -> None:
@@ -141,10 +157,21 @@ def log_attempt(rec, base: str, record) -> None:
 
     a = record.attempt
     color = [40, 200, 90] if record.label else [230, 60, 60]
-    rec.log(f"{base}/point", rr.Points3D([a.point], colors=[color], radii=0.01,
-                                         labels=[f"{a.task}: {record.reason}"]))
-    rec.log(f"{base}/normal", rr.Arrows3D(origins=[a.point], vectors=[np.asarray(a.normal) * 0.15],
-                                          colors=[color]))
+    rec.log(
+        f"{base}/point",
+        rr.Points3D([a.point], colors=[color], radii=0.01, labels=[f"{a.task}: {record.reason}"]),
+    )
+    rec.log(
+        f"{base}/normal",
+        rr.Arrows3D(origins=[a.point], vectors=[np.asarray(a.normal) * 0.15], colors=[color]),
+    )
     if record.contact and "point" in record.contact:
-        rec.log(f"{base}/contact", rr.Points3D([record.contact["point"]], colors=[[255, 0, 255]], radii=0.015,
-                                               labels=[f"{record.contact['robot_link']} x {record.contact['other']}"]))
+        rec.log(
+            f"{base}/contact",
+            rr.Points3D(
+                [record.contact["point"]],
+                colors=[[255, 0, 255]],
+                radii=0.015,
+                labels=[f"{record.contact['robot_link']} x {record.contact['other']}"],
+            ),
+        )

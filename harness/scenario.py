@@ -173,9 +173,7 @@ class OccluderConfig(StrictModel):
                 )
         for name in self.scale_by_category:
             if name not in CATEGORIES:
-                raise ValueError(
-                    "scale_by_category: " + unknown("occluder category", name, CATEGORIES)
-                )
+                raise ValueError("scale_by_category: " + unknown("occluder category", name, CATEGORIES))
         return self
 
     def category_list(self) -> list[str]:

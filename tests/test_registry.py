@@ -28,9 +28,15 @@ def test_aliases_and_did_you_mean():
 
 def test_cli_methods_lists_all_without_torch():
     out = subprocess.run(
-        [sys.executable, "-c", "import sys; from harness.cli import main; main(['methods']);"
-         "print('torch' in sys.modules)"],
-        capture_output=True, text=True, cwd=ROOT, check=True,
+        [
+            sys.executable,
+            "-c",
+            "import sys; from harness.cli import main; main(['methods']);print('torch' in sys.modules)",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=True,
     )
     lines = out.stdout.strip().splitlines()
     assert [line.split()[0] for line in lines[:-1]] == NAMES

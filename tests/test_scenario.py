@@ -123,7 +123,9 @@ def test_camera_near_far(write_yaml):
 def test_cli_validate_exit_codes(write_yaml):
     ok = subprocess.run(
         [sys.executable, "-m", "harness", "validate", *sorted(str(p) for p in SCENARIOS.glob("*.yaml"))],
-        capture_output=True, text=True, cwd=ROOT,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
     )
     assert ok.returncode == 0, ok.stderr
     assert ok.stdout.count(": ok (") == len(list(SCENARIOS.glob("*.yaml")))

@@ -16,8 +16,12 @@ def test_same_key_same_stream():
 
 def test_streams_differ_by_seed_purpose_and_index():
     base = seeding.rng(5, "scene", 3).random(4)
-    for other in (seeding.rng(6, "scene", 3), seeding.rng(5, "robot", 3), seeding.rng(5, "scene", 4),
-                  seeding.rng(5, "scene", 3, 0)):
+    for other in (
+        seeding.rng(6, "scene", 3),
+        seeding.rng(5, "robot", 3),
+        seeding.rng(5, "scene", 4),
+        seeding.rng(5, "scene", 3, 0),
+    ):
         assert not np.array_equal(base, other.random(4))
 
 
@@ -41,8 +45,12 @@ def test_purpose_key_is_stable_across_processes():
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-c", "from harness.seeding import purpose_key;"
-                          "print(purpose_key('scene'))"], capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", "from harness.seeding import purpose_key;print(purpose_key('scene'))"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert int(out.stdout) == seeding.purpose_key("scene")
 
 

@@ -33,9 +33,7 @@ def _directory_shapes(directory: str) -> tuple[OccluderShape, ...]:
     return tuple(load_mesh_directory(Path(directory)))
 
 
-def occluder_candidates(
-    *, source: str, categories: list[str], split: str
-) -> list[tuple[str, int]]:
+def occluder_candidates(*, source: str, categories: list[str], split: str) -> list[tuple[str, int]]:
     """Every (category, shape_id) a scene may draw, in a fixed order.
 
     For a mesh directory the shape id is the index in the directory's sorted listing and the

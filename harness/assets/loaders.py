@@ -111,8 +111,7 @@ class TargetModel:
         """4x4 pose of every link in the root frame; ``qpos`` maps joint names to values (default 0)."""
         return _forward_kinematics(self.root, self.joints, qpos or {})
 
-    def world_parts(self, qpos: Mapping[str, float] | None = None
-                    ) -> list[tuple[str, trimesh.Trimesh, bool]]:
+    def world_parts(self, qpos: Mapping[str, float] | None = None) -> list[tuple[str, trimesh.Trimesh, bool]]:
         """(link, mesh in the root frame, is-handle) for every collision part at joint values ``qpos``."""
         poses = self.link_transforms(qpos)
         out = []
@@ -156,7 +155,7 @@ def _resolve_mesh(filename: str, urdf: Path) -> Path:
     name = filename
     for prefix in ("file://", "package://"):
         if name.startswith(prefix):
-            name = name[len(prefix):]
+            name = name[len(prefix) :]
     path = Path(name)
     if path.is_absolute():
         return path
@@ -178,8 +177,9 @@ def _load_mesh(path: Path, cache: dict[Path, trimesh.Trimesh]) -> trimesh.Trimes
     return cache[path].copy()
 
 
-def _geometry(elem: ET.Element, urdf: Path, link: str, cache: dict[Path, trimesh.Trimesh]
-              ) -> tuple[trimesh.Trimesh, str | None]:
+def _geometry(
+    elem: ET.Element, urdf: Path, link: str, cache: dict[Path, trimesh.Trimesh]
+) -> tuple[trimesh.Trimesh, str | None]:
     """The mesh of a <collision> / <visual> element in the link frame, and its mesh file (if any)."""
     where = f"{urdf}: link {link!r}"
     geo = elem.find("geometry")
@@ -194,8 +194,9 @@ def _geometry(elem: ET.Element, urdf: Path, link: str, cache: dict[Path, trimesh
             raise TargetFolderError(f"{where}: <mesh> without filename")
         path = _resolve_mesh(fname, urdf)
         if not path.is_file():
-            raise FileNotFoundError(f"{where} references mesh {fname!r}, which is missing "
-                                    f"(looked for {path})")
+            raise FileNotFoundError(
+                f"{where} references mesh {fname!r}, which is missing (looked for {path})"
+            )
         mesh = _load_mesh(path, cache)
         scale = _floats(shape.get("scale"), 3, (1, 1, 1), "mesh scale", where)
         if not np.allclose(scale, 1.0):
@@ -219,8 +220,9 @@ def _geometry(elem: ET.Element, urdf: Path, link: str, cache: dict[Path, trimesh
     return mesh, (str(_resolve_mesh(fname, urdf)) if fname else None)
 
 
-def _forward_kinematics(root: str, joints: Mapping[str, JointInfo], qpos: Mapping[str, float]
-                        ) -> dict[str, np.ndarray]:
+def _forward_kinematics(
+    root: str, joints: Mapping[str, JointInfo], qpos: Mapping[str, float]
+) -> dict[str, np.ndarray]:
     children: dict[str, list[JointInfo]] = {}
     for j in joints.values():
         children.setdefault(j.parent, []).append(j)
@@ -291,8 +293,9 @@ def _find_urdf(folder: Path) -> Path:
         return urdfs[0]
     if not urdfs:
         raise FileNotFoundError(f"target folder {folder} holds no URDF (expected mobility.urdf)")
-    raise TargetFolderError(f"target folder {folder} holds several URDFs and no mobility.urdf: "
-                            f"{', '.join(u.name for u in urdfs)}")
+    raise TargetFolderError(
+        f"target folder {folder} holds several URDFs and no mobility.urdf: {', '.join(u.name for u in urdfs)}"
+    )
 
 
 def load_target_folder(path: Path | str) -> TargetModel:
@@ -338,8 +341,9 @@ def load_target_folder(path: Path | str) -> TargetModel:
         if child in parent_of:
             raise TargetFolderError(f"{where}: link {child!r} has two parent joints")
         parent_of[child] = parent
-        axis = _floats(el.find("axis").get("xyz") if el.find("axis") is not None else None, 3,
-                       (1, 0, 0), "axis", where)
+        axis = _floats(
+            el.find("axis").get("xyz") if el.find("axis") is not None else None, 3, (1, 0, 0), "axis", where
+        )
         norm = np.linalg.norm(axis)
         axis = axis / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
         lim = el.find("limit")
@@ -349,8 +353,16 @@ def load_target_folder(path: Path | str) -> TargetModel:
             lower, upper = -math.inf, math.inf
         if jtype in ("fixed", "floating", "planar"):
             lower = upper = 0.0
-        joints[name] = JointInfo(name=name, type=jtype, parent=parent, child=child, lower=lower,
-                                 upper=upper, axis=axis, origin=_origin(el, where))
+        joints[name] = JointInfo(
+            name=name,
+            type=jtype,
+            parent=parent,
+            child=child,
+            lower=lower,
+            upper=upper,
+            axis=axis,
+            origin=_origin(el, where),
+        )
 
     roots = [ln for ln in link_elems if ln not in parent_of]
     if len(roots) != 1:
@@ -358,8 +370,9 @@ def load_target_folder(path: Path | str) -> TargetModel:
     root = roots[0]
     poses = _forward_kinematics(root, joints, {})
     if len(poses) != len(link_elems):
-        raise TargetFolderError(f"{urdf}: links not connected to the root {root!r}: "
-                                f"{sorted(set(link_elems) - set(poses))}")
+        raise TargetFolderError(
+            f"{urdf}: links not connected to the root {root!r}: {sorted(set(link_elems) - set(poses))}"
+        )
 
     semantics_raw = read_semantics(folder / "semantics.txt")
     result_handles = _result_json_handles(folder)
@@ -387,12 +400,18 @@ def load_target_folder(path: Path | str) -> TargetModel:
             flags.append(is_handle)
         if not parts:
             raise TargetFolderError(f"{where}: no collision geometry")
-        links[name] = LinkGeometry(name=name, parts=parts, handle=flags, movable=name in movable_children,
-                                   semantic=semantics_raw.get(name, ("", ""))[1])
+        links[name] = LinkGeometry(
+            name=name,
+            parts=parts,
+            handle=flags,
+            movable=name in movable_children,
+            semantic=semantics_raw.get(name, ("", ""))[1],
+        )
 
     if links:
-        pts = np.concatenate([trimesh.transform_points(p.vertices, poses[n])
-                              for n, link in links.items() for p in link.parts])
+        pts = np.concatenate(
+            [trimesh.transform_points(p.vertices, poses[n]) for n, link in links.items() for p in link.parts]
+        )
         bounds = np.stack([pts.min(axis=0), pts.max(axis=0)])
     else:
         raise TargetFolderError(f"{urdf}: no link has collision geometry")
@@ -405,6 +424,15 @@ def load_target_folder(path: Path | str) -> TargetModel:
         except ValueError as exc:
             raise TargetFolderError(f"{folder / 'meta.json'}: not valid JSON: {exc}") from exc
         category = str(meta.get("category") or meta.get("model_cat") or "").lower()
-    return TargetModel(folder=folder, urdf=urdf, category=category, links=links, joints=joints,
-                       semantics={k: v[1] for k, v in semantics_raw.items()}, bounds=bounds, root=root,
-                       link_poses=poses, meta=meta)
+    return TargetModel(
+        folder=folder,
+        urdf=urdf,
+        category=category,
+        links=links,
+        joints=joints,
+        semantics={k: v[1] for k, v in semantics_raw.items()},
+        bounds=bounds,
+        root=root,
+        link_poses=poses,
+        meta=meta,
+    )

@@ -15,7 +15,12 @@ from harness.assets.loaders import TargetModel, load_target_folder
 from harness.assets.targets import target_folder
 
 GALLERY: tuple[tuple[str, int], ...] = (
-    ("cabinet", 0), ("cabinet", 2), ("cabinet", 10), ("cabinet", 22), ("table", 1), ("table", 14),
+    ("cabinet", 0),
+    ("cabinet", 2),
+    ("cabinet", 10),
+    ("cabinet", 22),
+    ("table", 1),
+    ("table", 14),
 )
 """The targets drawn by default: four cabinet layouts (kitchen, dresser, columns, flip-down door), two
 tables."""
@@ -38,8 +43,9 @@ def _view_direction(elev: float, azim: float) -> np.ndarray:
     return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
 
 
-def _triangles(model: TargetModel, fraction: float, view: np.ndarray, max_edge: float
-               ) -> tuple[np.ndarray, np.ndarray]:
+def _triangles(
+    model: TargetModel, fraction: float, view: np.ndarray, max_edge: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Front-facing world triangles (n, 3, 3) and shaded RGB colours (n, 3) at ``fraction`` of every range.
 
     Back faces are culled and big faces cut into small triangles, which is what keeps
@@ -65,8 +71,9 @@ def _triangles(model: TargetModel, fraction: float, view: np.ndarray, max_edge: 
     return np.concatenate(tris), np.concatenate(cols)
 
 
-def draw_target(ax, model: TargetModel, *, fraction: float = 0.6, title: str = "", max_edge: float = 0.05
-                ) -> None:
+def draw_target(
+    ax, model: TargetModel, *, fraction: float = 0.6, title: str = "", max_edge: float = 0.05
+) -> None:
     """Draw one target into a 3D axes: faces shaded by their normal, equal aspect, seen from the front."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -85,8 +92,13 @@ def draw_target(ax, model: TargetModel, *, fraction: float = 0.6, title: str = "
         ax.set_title(title, fontsize=9)
 
 
-def render_target_gallery(path: Path | str, items: Sequence[tuple[str, int]] = GALLERY, *,
-                          fraction: float = 0.6, cache_root: Path | None = None) -> Path:
+def render_target_gallery(
+    path: Path | str,
+    items: Sequence[tuple[str, int]] = GALLERY,
+    *,
+    fraction: float = 0.6,
+    cache_root: Path | None = None,
+) -> Path:
     """Draw ``items`` (category, shape id), every joint at ``fraction`` of its range, into PNG ``path``."""
     import matplotlib
 

@@ -227,8 +227,9 @@ def _box(lo: tuple[float, float, float], hi: tuple[float, float, float]) -> trim
     )
 
 
-def _cylinder(p0: tuple[float, float, float], p1: tuple[float, float, float], radius: float,
-              sections: int = 12) -> trimesh.Trimesh:
+def _cylinder(
+    p0: tuple[float, float, float], p1: tuple[float, float, float], radius: float, sections: int = 12
+) -> trimesh.Trimesh:
     return trimesh.creation.cylinder(radius=radius, segment=np.array([p0, p1], float), sections=sections)
 
 
@@ -278,8 +279,9 @@ class _HandleStyle:
         )
 
 
-def _handle_pieces(style: _HandleStyle, xf: float, cy: float, cz: float, along: str,
-                   length: float) -> list[Piece]:
+def _handle_pieces(
+    style: _HandleStyle, xf: float, cy: float, cz: float, along: str, length: float
+) -> list[Piece]:
     """A handle on a front whose face is the plane x = xf, centred at (cy, cz), protruding to -x."""
     p = style.protrusion
     back = xf + 0.002  # sink the feet 2 mm into the front so the handle visibly attaches
@@ -347,8 +349,19 @@ class _CaseBuilder:
     def __init__(self, rng: np.random.Generator, style: _Style, body: Part, parts: list[Part]):
         self.rng, self.style, self.body, self.parts = rng, style, body, parts
 
-    def build(self, x0: float, x1: float, y0: float, y1: float, z0: float, z1: float,
-              layout: _Split | _Leaf, *, top: bool = True, bottom: bool = True) -> None:
+    def build(
+        self,
+        x0: float,
+        x1: float,
+        y0: float,
+        y1: float,
+        z0: float,
+        z1: float,
+        layout: _Split | _Leaf,
+        *,
+        top: bool = True,
+        bottom: bool = True,
+    ) -> None:
         """A case occupying [x0, x1] x [y0, y1] x [z0, z1], front at x = x0."""
         t = self.style.board
         self.x0, self.xb = x0, x1 - t  # xb: front face of the back board
@@ -407,7 +420,8 @@ class _CaseBuilder:
             zs = (z0 + z1) / 2 - self.style.board / 2
             xs = self.x0 + self.style.front + 0.02
             self.body.pieces.append(
-                Piece(_box((xs, y0, zs), (self.xb, y1, zs + 0.8 * self.style.board)), "board"))
+                Piece(_box((xs, y0, zs), (self.xb, y1, zs + 0.8 * self.style.board)), "board")
+            )
 
     def _door(self, y0: float, y1: float, z0: float, z1: float, hinge: str) -> None:
         st, x0 = self.style, self.x0
@@ -536,8 +550,9 @@ def _cabinet_layout(rng: np.random.Generator, iw: float, ih: float) -> tuple[str
         n = int(np.clip(round(ih / _u(rng, 0.15, 0.25)), 1, 5))
         grad = _u(rng, 0.0, 0.35)
         sizes = [1.0 + grad * (n - 1 - i) / max(1, n - 1) for i in range(n)]
-        rows = [_drawer_row(rng, iw) if i == n - 1 or rng.random() < 0.3 else _Leaf("drawer")
-                for i in range(n)]
+        rows = [
+            _drawer_row(rng, iw) if i == n - 1 or rng.random() < 0.3 else _Leaf("drawer") for i in range(n)
+        ]
         return kind, _Split("z", sizes, rows) if n > 1 else rows[0]
     if kind == "doors":
         if ih > 0.7 and rng.random() < 0.4:
@@ -798,9 +813,8 @@ def _urdf_text(spec: TargetSpec, objs: dict[int, list[str]]) -> str:
         out.append(f'  <link name="{link}">')
         for fname in objs[i]:
             stem = Path(fname).stem
-            tag = stem[len(link) + 1:].replace("_", "-")  # e.g. handle-3, front-0
-            geo = (f'<origin xyz="{_vec(-org)}" rpy="0 0 0"/>'
-                   f'<geometry><mesh filename="{fname}"/></geometry>')
+            tag = stem[len(link) + 1 :].replace("_", "-")  # e.g. handle-3, front-0
+            geo = f'<origin xyz="{_vec(-org)}" rpy="0 0 0"/><geometry><mesh filename="{fname}"/></geometry>'
             out.append(f'    <visual name="{tag}">{geo}</visual>')
             out.append(f'    <collision name="{tag}">{geo}</collision>')
         mass, com, inertia = _inertial(part.pieces, org)
@@ -820,8 +834,10 @@ def _urdf_text(spec: TargetSpec, objs: dict[int, list[str]]) -> str:
         if part.movable:
             out.append(f'    <axis xyz="{_vec(part.axis)}"/>')
             effort, vel = (100, 1.0) if jtype == "prismatic" else (100, 3.0)
-            out.append(f'    <limit lower="{_fmt(part.lower)}" upper="{_fmt(part.upper)}" '
-                       f'effort="{effort}" velocity="{vel}"/>')
+            out.append(
+                f'    <limit lower="{_fmt(part.lower)}" upper="{_fmt(part.upper)}" '
+                f'effort="{effort}" velocity="{vel}"/>'
+            )
             out.append(f'    <dynamics damping="{_fmt(JOINT_DAMPING)}" friction="{_fmt(part.friction)}"/>')
         out.append("  </joint>")
     out.append("</robot>")

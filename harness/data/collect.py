@@ -27,12 +27,16 @@ from harness.parallel import OrderedRunner
 from harness.scenario import Scenario, load_scenario
 
 
-
 def code_version() -> str:
     """The git commit of the harness (``unknown`` outside a checkout)."""
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent)
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            cwd=Path(__file__).resolve().parent,
+        )
         return out.stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
@@ -56,13 +60,13 @@ def _settle_positive(spec, scenario: Scenario):
 
 def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dict[str, Any]:
     """Simulate work unit ``unit``: its anchors and their pairs. Returns rows and the specs they name."""
+    import numpy as np
+
     from harness.interaction.points import attempt_at, draw_point
     from harness.interaction.primitives import Interactor
     from harness.world.observation import Observation
     from harness.world.sampling import add_uninfluential_occluder
     from harness.world.scene import build_world, scene_spec
-
-    import numpy as np
 
     scenario = load_scenario(scenario_path)
     cfg = scenario.collection
@@ -101,35 +105,64 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
         if index < 0:
             continue
         robot = None if gripper else spec.robots[j % len(spec.robots)]
-        anchor = interactor.run(attempt_at(obs, index, task=task, robot=robot,
-                                           seed=seeding.int_seed(seed, f"attempt/{task}", unit, j)))
+        anchor = interactor.run(
+            attempt_at(
+                obs, index, task=task, robot=robot, seed=seeding.int_seed(seed, f"attempt/{task}", unit, j)
+            )
+        )
         # Negative: same scene and R, a point on a different movable link (simulated).
         other = np.flatnonzero(obs.movable & (obs.link != obs.link[index]))
         negative = None
         if other.size:
             neg_index = int(rng.choice(other))
-            negative = interactor.run(attempt_at(obs, neg_index, task=task, robot=robot,
-                                                 seed=seeding.int_seed(seed, f"negative/{task}", unit, j)))
+            negative = interactor.run(
+                attempt_at(
+                    obs,
+                    neg_index,
+                    task=task,
+                    robot=robot,
+                    seed=seeding.int_seed(seed, f"negative/{task}", unit, j),
+                )
+            )
         complete = negative is not None and positive_key is not None
         rows.append(_row(unit, item, "anchor", complete, key, anchor, gripper))
         if complete:
             rows.append(_row(unit, item, "positive", True, positive_key, anchor, gripper, copied=True))
             rows.append(_row(unit, item, "negative", True, key, negative, gripper))
     world.close()
-    return {"unit": unit, "rows": rows, "specs": specs, "scene_failed": None,
-            "seconds": time.perf_counter() - t0}
+    return {
+        "unit": unit,
+        "rows": rows,
+        "specs": specs,
+        "scene_failed": None,
+        "seconds": time.perf_counter() - t0,
+    }
 
 
-def _row(unit: int, item: int, pair: str, complete: bool, key: str, record, gripper: bool,
-         *, copied: bool = False) -> dict[str, Any]:
+def _row(
+    unit: int, item: int, pair: str, complete: bool, key: str, record, gripper: bool, *, copied: bool = False
+) -> dict[str, Any]:
     a = record.attempt
     return {
-        "unit": unit, "item": item, "pair": pair, "complete": complete, "scene_key": key, "task": a.task,
-        "point": a.point, "normal": a.normal, "link": a.link, "handle": a.handle, "robot": a.robot,
-        "gripper": gripper, "seed": a.seed, "label": int(record.label), "reason": record.reason,
+        "unit": unit,
+        "item": item,
+        "pair": pair,
+        "complete": complete,
+        "scene_key": key,
+        "task": a.task,
+        "point": a.point,
+        "normal": a.normal,
+        "link": a.link,
+        "handle": a.handle,
+        "robot": a.robot,
+        "gripper": gripper,
+        "seed": a.seed,
+        "label": int(record.label),
+        "reason": record.reason,
         "joint_delta": float(record.joint_delta),
         "direction_cosine": None if record.direction_cosine is None else float(record.direction_cosine),
-        "contact": record.contact, "sim_steps": 0 if copied else int(record.sim_steps),
+        "contact": record.contact,
+        "sim_steps": 0 if copied else int(record.sim_steps),
         "seconds": 0.0 if copied else float(record.timings.get("total", 0.0)),
     }
 
@@ -154,8 +187,9 @@ class Tally:
         return out
 
 
-def accept(result: dict[str, Any], tally: Tally, *, successes: int, failures: int,
-           limit: int | None) -> list[dict[str, Any]]:
+def accept(
+    result: dict[str, Any], tally: Tally, *, successes: int, failures: int, limit: int | None
+) -> list[dict[str, Any]]:
     """Rows of a unit's result that enter the dataset, in item order; updates ``tally``.
 
     Complete anchors enter while their label's quota (and the ``limit`` on anchors) is open; an
@@ -220,15 +254,18 @@ def _open(out: Path, manifest: dict[str, Any], repair: bool) -> tuple[Tally, int
         if (out / ds.SHARDS).is_dir() and any((out / ds.SHARDS).iterdir()):
             raise HarnessError(f"{out}: shards without a manifest; move them away or pick another --out")
         out.mkdir(parents=True, exist_ok=True)
-        ds.write_atomic(path, json.dumps({**manifest, "counts": Tally().as_dict(), "units_done": 0},
-                                         indent=1).encode())
+        ds.write_atomic(
+            path, json.dumps({**manifest, "counts": Tally().as_dict(), "units_done": 0}, indent=1).encode()
+        )
         return Tally(), 0
     old = json.loads(path.read_text())
     mismatch = {k: (old.get(k), manifest[k]) for k in IDENTITY if old.get(k) != manifest[k]}
     if mismatch:
         detail = ", ".join(f"{k}: dataset has {a!r}, this run {b!r}" for k, (a, b) in mismatch.items())
-        raise HarnessError(f"{out} holds a dataset of another collection ({detail}); "
-                           "use another --out (datasets are never mixed)")
+        raise HarnessError(
+            f"{out} holds a dataset of another collection ({detail}); "
+            "use another --out (datasets are never mixed)"
+        )
     tally = Tally()
     shards = sorted((out / ds.SHARDS).glob("shard-*.parquet")) if (out / ds.SHARDS).is_dir() else []
     done = 0
@@ -265,9 +302,18 @@ def _replay(frame, tally: Tally) -> None:
     tally.reasons.update(data["reason"].tolist())
 
 
-def collect(scenario_path: str | Path, *, task: str, out: str | Path, workers: int = 1,
-            address: str | None = None, limit: int | None = None, gripper: bool = False,
-            repair: bool = False, progress: bool = True) -> dict[str, Any]:
+def collect(
+    scenario_path: str | Path,
+    *,
+    task: str,
+    out: str | Path,
+    workers: int = 1,
+    address: str | None = None,
+    limit: int | None = None,
+    gripper: bool = False,
+    repair: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
     """Collect a dataset into ``out`` until the quotas (or ``limit`` anchors) are met; resumable."""
     scenario = load_scenario(scenario_path)
     out = Path(out)
@@ -277,42 +323,64 @@ def collect(scenario_path: str | Path, *, task: str, out: str | Path, workers: i
     target = (q.successes + q.failures) if limit is None else min(limit, q.successes + q.failures)
 
     def full() -> bool:
-        return (tally.successes + tally.failures >= target
-                or (tally.successes >= q.successes and tally.failures >= q.failures))
+        return tally.successes + tally.failures >= target or (
+            tally.successes >= q.successes and tally.failures >= q.failures
+        )
 
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=target, initial=tally.successes + tally.failures, unit="anchor", dynamic_ncols=True)
-    runner = OrderedRunner(_unit_task, (str(Path(scenario_path).resolve()), task, gripper),
-                           workers=workers, address=address)
+    runner = OrderedRunner(
+        _unit_task, (str(Path(scenario_path).resolve()), task, gripper), workers=workers, address=address
+    )
     t0 = time.perf_counter()
     try:
         unit = next_unit
         scenes = scenario.collection.scenes or scenario.scenes
         for unit_index, result, failures in runner.results(list(range(next_unit, scenes)), stop=full):
             if result is None:
-                result = {"unit": unit_index, "rows": [], "specs": {}, "seconds": 0.0,
-                          "scene_failed": f"worker failed {failures} times: {runner.errors.get(unit_index)}"}
+                result = {
+                    "unit": unit_index,
+                    "rows": [],
+                    "specs": {},
+                    "seconds": 0.0,
+                    "scene_failed": f"worker failed {failures} times: {runner.errors.get(unit_index)}",
+                }
             result["worker_failures"] = failures
             before = (tally.dropped, tally.over_quota, tally.scene_failures, tally.worker_failures)
             kept = accept(result, tally, successes=q.successes, failures=q.failures, limit=limit)
             tally.worker_failures += result.get("worker_failures", 0)
-            delta = [a - b for a, b in zip(
-                (tally.dropped, tally.over_quota, tally.scene_failures, tally.worker_failures), before, strict=True)]
-            meta = {"dropped": delta[0], "over_quota": delta[1], "scene_failed": delta[2],
-                    "worker_failures": delta[3], "seconds": result["seconds"],
-                    "scene_error": result["scene_failed"]}
+            delta = [
+                a - b
+                for a, b in zip(
+                    (tally.dropped, tally.over_quota, tally.scene_failures, tally.worker_failures),
+                    before,
+                    strict=True,
+                )
+            ]
+            meta = {
+                "dropped": delta[0],
+                "over_quota": delta[1],
+                "scene_failed": delta[2],
+                "worker_failures": delta[3],
+                "seconds": result["seconds"],
+                "scene_error": result["scene_failed"],
+            }
             specs = {r["scene_key"]: result["specs"][r["scene_key"]] for r in kept}
             ds.write_shard(out, result["unit"], kept, specs, meta)
             unit = result["unit"] + 1
-            ds.write_atomic(out / ds.MANIFEST, json.dumps(
-                {**manifest, "counts": tally.as_dict(), "units_done": unit}, indent=1).encode())
+            ds.write_atomic(
+                out / ds.MANIFEST,
+                json.dumps({**manifest, "counts": tally.as_dict(), "units_done": unit}, indent=1).encode(),
+            )
             if bar is not None:
                 bar.n = tally.successes + tally.failures
-                bar.set_postfix_str(f"ok {tally.successes}/{q.successes} fail {tally.failures}/{q.failures} "
-                                    f"dropped {tally.dropped} top {tally.reasons.most_common(3)}")
+                bar.set_postfix_str(
+                    f"ok {tally.successes}/{q.successes} fail {tally.failures}/{q.failures} "
+                    f"dropped {tally.dropped} top {tally.reasons.most_common(3)}"
+                )
                 bar.refresh()
             if full():
                 break
@@ -320,8 +388,13 @@ def collect(scenario_path: str | Path, *, task: str, out: str | Path, workers: i
         runner.close()
         if bar is not None:
             bar.close()
-    return {"out": str(out), "counts": tally.as_dict(), "units_done": unit,
-            "seconds": time.perf_counter() - t0, "complete": full()}
+    return {
+        "out": str(out),
+        "counts": tally.as_dict(),
+        "units_done": unit,
+        "seconds": time.perf_counter() - t0,
+        "complete": full(),
+    }
 
 
 def _unit_task(scenario_path: str, task: str, gripper: bool, unit: int) -> dict[str, Any]:

@@ -32,8 +32,26 @@ SHARDS = "shards"
 PAIRS = ("anchor", "positive", "negative")
 
 COLUMNS = (
-    "unit", "item", "pair", "complete", "scene_key", "task", "point", "normal", "link", "handle", "robot",
-    "gripper", "seed", "label", "reason", "joint_delta", "direction_cosine", "contact", "sim_steps", "seconds",
+    "unit",
+    "item",
+    "pair",
+    "complete",
+    "scene_key",
+    "task",
+    "point",
+    "normal",
+    "link",
+    "handle",
+    "robot",
+    "gripper",
+    "seed",
+    "label",
+    "reason",
+    "joint_delta",
+    "direction_cosine",
+    "contact",
+    "sim_steps",
+    "seconds",
 )
 """Columns of a record shard; ``spec`` (scene JSON) is kept in a separate column of the same file."""
 
@@ -55,8 +73,13 @@ UNIT_META = b"envaware_unit"
 """Parquet key-value metadata of a shard: the unit's own counts (dropped, over quota, failures)."""
 
 
-def write_shard(directory: Path, unit: int, rows: list[dict[str, Any]], specs: dict[str, str],
-                meta: dict[str, Any] | None = None) -> Path:
+def write_shard(
+    directory: Path,
+    unit: int,
+    rows: list[dict[str, Any]],
+    specs: dict[str, str],
+    meta: dict[str, Any] | None = None,
+) -> Path:
     """Write the records of work unit ``unit`` with the specs they name (and its counts), atomically."""
     shard_dir = Path(directory) / SHARDS
     shard_dir.mkdir(parents=True, exist_ok=True)
@@ -72,8 +95,9 @@ def write_shard(directory: Path, unit: int, rows: list[dict[str, Any]], specs: d
 
     buffer = io.BytesIO()
     table = pa.Table.from_pandas(frame, preserve_index=False)
-    table = table.replace_schema_metadata({**(table.schema.metadata or {}),
-                                           UNIT_META: json.dumps(meta or {}, sort_keys=True).encode()})
+    table = table.replace_schema_metadata(
+        {**(table.schema.metadata or {}), UNIT_META: json.dumps(meta or {}, sort_keys=True).encode()}
+    )
     pq.write_table(table, buffer)
     path = shard_dir / f"shard-{unit:06d}.parquet"
     write_atomic(path, buffer.getvalue())
@@ -117,10 +141,14 @@ class Dataset:
         self.directory = Path(directory)
         path = self.directory / MANIFEST
         if not path.is_file():
-            raise HarnessError(f"{self.directory}: no {MANIFEST}; not a dataset (make one with `harness collect`)")
+            raise HarnessError(
+                f"{self.directory}: no {MANIFEST}; not a dataset (make one with `harness collect`)"
+            )
         self.manifest = json.loads(path.read_text())
         if self.manifest.get("format_version") != FORMAT_VERSION:
-            raise HarnessError(f"{path}: format_version {self.manifest.get('format_version')} != {FORMAT_VERSION}")
+            raise HarnessError(
+                f"{path}: format_version {self.manifest.get('format_version')} != {FORMAT_VERSION}"
+            )
         self.problems: list[ShardProblem] = []
         frames = []
         for shard in self.shard_paths():

@@ -22,8 +22,10 @@ def balance(labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     k = min(len(pos), len(neg))
     if k == 0:
         return np.zeros(0, dtype=np.int64)
-    pick = [rng.choice(pos, k, replace=False) if len(pos) > k else pos,
-            rng.choice(neg, k, replace=False) if len(neg) > k else neg]
+    pick = [
+        rng.choice(pos, k, replace=False) if len(pos) > k else pos,
+        rng.choice(neg, k, replace=False) if len(neg) > k else neg,
+    ]
     return np.sort(np.concatenate(pick)).astype(np.int64)
 
 

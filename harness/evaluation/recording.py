@@ -37,17 +37,24 @@ def blueprint(methods: list[str]):
 
     views = [
         rrb.Spatial3DView(
-            name=m, origin="world",
+            name=m,
+            origin="world",
             contents=["+ world/scene/**", f"+ world/methods/{m}/**", f"+ world/replay/{m}/**"],
         )
         for m in methods
     ]
-    return rrb.Blueprint(rrb.Vertical(rrb.Grid(*views), rrb.TimeSeriesView(origin="metrics"),
-                                      row_shares=[4, 1]))
+    return rrb.Blueprint(
+        rrb.Vertical(rrb.Grid(*views), rrb.TimeSeriesView(origin="metrics"), row_shares=[4, 1])
+    )
 
 
-def write_recording(path: Path, results: dict[str, Any], per_task: dict[str, list[dict[str, Any]]],
-                    scenario: Scenario, out: Path) -> Path:
+def write_recording(
+    path: Path,
+    results: dict[str, Any],
+    per_task: dict[str, list[dict[str, Any]]],
+    scenario: Scenario,
+    out: Path,
+) -> Path:
     """Write the recording of the run whose raw data is in ``out`` to ``path``."""
     import rerun as rr
 
@@ -65,24 +72,36 @@ def write_recording(path: Path, results: dict[str, Any], per_task: dict[str, lis
                 continue
             obs = Observation.load(cloud)
             rec.set_time("scene", sequence=index)
-            rec.log("world/scene/cloud", rr.Points3D(obs.xyz, colors=recording.SEGMENT_COLORS[obs.segment],
-                                                     radii=0.003))
-            rec.log("world/scene/robot", rr.Points3D([scene["spec"]["robots"][0]], colors=[[40, 200, 90]],
-                                                     radii=0.05, labels=["R"]))
+            rec.log(
+                "world/scene/cloud",
+                rr.Points3D(obs.xyz, colors=recording.SEGMENT_COLORS[obs.segment], radii=0.003),
+            )
+            rec.log(
+                "world/scene/robot",
+                rr.Points3D([scene["spec"]["robots"][0]], colors=[[40, 200, 90]], radii=0.05, labels=["R"]),
+            )
             target = np.flatnonzero(obs.on_target)
             for name in names:
                 entry = scene["methods"].get(name, {})
                 base = f"world/methods/{name}/{task}"
                 if entry.get("dense") is not None and len(entry["dense"]) == len(target):
-                    rec.log(f"{base}/affordance", rr.Points3D(obs.xyz[target], colors=_heat(entry["dense"]),
-                                                              radii=0.005))
+                    rec.log(
+                        f"{base}/affordance",
+                        rr.Points3D(obs.xyz[target], colors=_heat(entry["dense"]), radii=0.005),
+                    )
                 rollouts = entry.get("sma") or []
                 if rollouts:
                     idx = np.array([r["point"] for r in rollouts])
                     colors = [[40, 200, 90] if r["label"] else [230, 60, 60] for r in rollouts]
-                    rec.log(f"{base}/proposals", rr.Arrows3D(
-                        origins=obs.xyz[idx] + 0.15 * obs.normal[idx], vectors=-0.15 * obs.normal[idx],
-                        colors=colors, labels=[r["reason"] for r in rollouts]))
+                    rec.log(
+                        f"{base}/proposals",
+                        rr.Arrows3D(
+                            origins=obs.xyz[idx] + 0.15 * obs.normal[idx],
+                            vectors=-0.15 * obs.normal[idx],
+                            colors=colors,
+                            labels=[r["reason"] for r in rollouts],
+                        ),
+                    )
     for name in names:
         for task, m in results["metrics"][name].items():
             for key in ("f_score", "ap", "sma"):
@@ -121,13 +140,21 @@ def _replay_first_rollouts(rec, per_task, names, scenario: Scenario, out: Path, 
             base = f"world/replay/{name}/{task}"
             robot = [(link.name, link._objs[0]) for link in world.env.agent.robot.get_links()]
             links = [(link.name, link._objs[0]) for link in world.env.target.get_links()]
-            loggers = [recording.BodyLogger(rec, f"{base}/robot", robot, [230, 230, 230]),
-                       recording.BodyLogger(rec, f"{base}/target", links, [60, 120, 230])]
+            loggers = [
+                recording.BodyLogger(rec, f"{base}/robot", robot, [230, 230, 230]),
+                recording.BodyLogger(rec, f"{base}/target", links, [60, 120, 230]),
+            ]
             for logger in loggers:
                 logger.offset = offset
             interactor.observers[:] = loggers
-            attempt = attempt_at(obs, rollouts[0]["point"], task=task, robot=spec.robots[0], planner=planner,
-                                 seed=seeding.int_seed(scenario.seed, f"eval/sma/{task}/exec", 0, 0))
+            attempt = attempt_at(
+                obs,
+                rollouts[0]["point"],
+                task=task,
+                robot=spec.robots[0],
+                planner=planner,
+                seed=seeding.int_seed(scenario.seed, f"eval/sma/{task}/exec", 0, 0),
+            )
             record = interactor.run(attempt, cloud_xyz=obs.xyz)
             recording.log_attempt(rec, f"{base}/attempt", record)
             offset += 10.0

@@ -38,21 +38,41 @@ def _labelled(scenes: list[dict[str, Any]]) -> pd.DataFrame:
     rows = []
     for scene in scenes:
         for k, row in enumerate(scene.get("labels", [])):
-            rows.append({"scene": scene["scene"], "k": k, "point": row["point"], "label": row["label"],
-                         "reason": row["reason"], "occluders": scene.get("occluders", 0)})
+            rows.append(
+                {
+                    "scene": scene["scene"],
+                    "k": k,
+                    "point": row["point"],
+                    "label": row["label"],
+                    "reason": row["reason"],
+                    "occluders": scene.get("occluders", 0),
+                }
+            )
     return pd.DataFrame(rows, columns=["scene", "k", "point", "label", "reason", "occluders"])
 
 
-def aggregate(scenario: Scenario, names: tuple[str, ...], per_task: dict[str, list[dict[str, Any]]], *,
-              checkpoints: Path, seconds: float) -> dict[str, Any]:
+def aggregate(
+    scenario: Scenario,
+    names: tuple[str, ...],
+    per_task: dict[str, list[dict[str, Any]]],
+    *,
+    checkpoints: Path,
+    seconds: float,
+) -> dict[str, Any]:
     """Every metric with its interval and counts, per method and task, plus the provenance."""
     from harness.data.collect import code_version
     from methods.registry import entry
 
     ev = scenario.evaluation
     out: dict[str, Any] = {
-        "scenario": {"name": scenario.name, "version": scenario.version, "file": str(scenario.source_file),
-                     "seed": scenario.seed, "scenes": scenario.scenes, "description": scenario.description},
+        "scenario": {
+            "name": scenario.name,
+            "version": scenario.version,
+            "file": str(scenario.source_file),
+            "seed": scenario.seed,
+            "scenes": scenario.scenes,
+            "description": scenario.description,
+        },
         "git": code_version(),
         "command": " ".join(sys.argv),
         "versions": _versions(),
@@ -67,24 +87,40 @@ def aggregate(scenario: Scenario, names: tuple[str, ...], per_task: dict[str, li
     }
     for task, scenes in per_task.items():
         labelled = _labelled(scenes)
-        balanced = metrics.balance(labelled["label"].to_numpy(), seeding.rng(scenario.seed, f"eval/balance/{task}"))
+        balanced = metrics.balance(
+            labelled["label"].to_numpy(), seeding.rng(scenario.seed, f"eval/balance/{task}")
+        )
         labelled["balanced"] = False
         labelled.loc[balanced, "balanced"] = True
         out["labels"][task] = {
-            "labelled": int(len(labelled)), "positives": int(labelled["label"].sum()),
-            "balanced": int(len(balanced)), "reasons": labelled["reason"].value_counts().to_dict(),
+            "labelled": int(len(labelled)),
+            "positives": int(labelled["label"].sum()),
+            "balanced": int(len(balanced)),
+            "reasons": labelled["reason"].value_counts().to_dict(),
         }
         out["scene_failures"][task] = [s["scene"] for s in scenes if s.get("failed")]
         for name in names:
             m = out["metrics"].setdefault(name, {})
-            m[task] = _method_metrics(name, entry(name).title, scenes, labelled, ev.bootstrap,
-                                      seeding.rng(scenario.seed, f"eval/bootstrap/{task}", 0))
+            m[task] = _method_metrics(
+                name,
+                entry(name).title,
+                scenes,
+                labelled,
+                ev.bootstrap,
+                seeding.rng(scenario.seed, f"eval/bootstrap/{task}", 0),
+            )
             metas = [s["methods"][name].get("meta") for s in scenes if name in s.get("methods", {})]
             if metas and metas[0]:
                 out["checkpoints"].setdefault(name, {})[task] = metas[0]
             out["breakdown"].setdefault(name, {})[task] = {
-                str(c): _method_metrics(name, "", [s for s in scenes if s.get("occluders") == c],
-                                        labelled[labelled["occluders"] == c], 0, None)
+                str(c): _method_metrics(
+                    name,
+                    "",
+                    [s for s in scenes if s.get("occluders") == c],
+                    labelled[labelled["occluders"] == c],
+                    0,
+                    None,
+                )
                 for c in sorted({s.get("occluders") for s in scenes if not s.get("failed")})
             }
     return out
@@ -101,15 +137,29 @@ def _scores(name: str, scenes: list[dict[str, Any]], labelled: pd.DataFrame) -> 
     return np.asarray(values, dtype=float)
 
 
-def _method_metrics(name: str, title: str, scenes: list[dict[str, Any]], labelled: pd.DataFrame,
-                    bootstrap: int, rng: np.random.Generator | None) -> dict[str, Any]:
+def _method_metrics(
+    name: str,
+    title: str,
+    scenes: list[dict[str, Any]],
+    labelled: pd.DataFrame,
+    bootstrap: int,
+    rng: np.random.Generator | None,
+) -> dict[str, Any]:
     entries = [s["methods"].get(name, {}) for s in scenes if not s.get("failed")]
     missing = sorted({e["missing"] for e in entries if e.get("missing")})
-    res: dict[str, Any] = {"title": title, "missing": missing[0] if missing else None,
-                           "f_score": None, "ap": None, "sma": None,
-                           "f_score_ci": None, "ap_ci": None, "sma_ci": None,
-                           "n_labelled": int(len(labelled)), "n_balanced": int(labelled["balanced"].sum())
-                           if "balanced" in labelled else 0, "n_sma": 0}
+    res: dict[str, Any] = {
+        "title": title,
+        "missing": missing[0] if missing else None,
+        "f_score": None,
+        "ap": None,
+        "sma": None,
+        "f_score_ci": None,
+        "ap_ci": None,
+        "sma_ci": None,
+        "n_labelled": int(len(labelled)),
+        "n_balanced": int(labelled["balanced"].sum()) if "balanced" in labelled else 0,
+        "n_sma": 0,
+    }
     if missing:
         return res
     bal = labelled[labelled["balanced"]] if "balanced" in labelled else labelled.iloc[0:0]
@@ -120,10 +170,12 @@ def _method_metrics(name: str, title: str, scenes: list[dict[str, Any]], labelle
         res["ap"] = metrics.average_precision(y, scores)
         if bootstrap and rng is not None:
             groups = bal["scene"].to_numpy()
-            res["f_score_ci"] = metrics.bootstrap_ci(groups, lambda i: metrics.f_score(y[i], scores[i]),
-                                                     n=bootstrap, rng=rng)
-            res["ap_ci"] = metrics.bootstrap_ci(groups, lambda i: metrics.average_precision(y[i], scores[i]),
-                                                n=bootstrap, rng=rng)
+            res["f_score_ci"] = metrics.bootstrap_ci(
+                groups, lambda i: metrics.f_score(y[i], scores[i]), n=bootstrap, rng=rng
+            )
+            res["ap_ci"] = metrics.bootstrap_ci(
+                groups, lambda i: metrics.average_precision(y[i], scores[i]), n=bootstrap, rng=rng
+            )
     rollouts = [(s["scene"], r["label"]) for s in scenes for r in s["methods"].get(name, {}).get("sma", [])]
     if rollouts:
         groups = np.array([g for g, _ in rollouts])
@@ -135,13 +187,16 @@ def _method_metrics(name: str, title: str, scenes: list[dict[str, Any]], labelle
     return res
 
 
-def predictions(names: tuple[str, ...], per_task: dict[str, list[dict[str, Any]]], scenario: Scenario
-                ) -> pd.DataFrame:
+def predictions(
+    names: tuple[str, ...], per_task: dict[str, list[dict[str, Any]]], scenario: Scenario
+) -> pd.DataFrame:
     """The raw per-point predictions and labels of the labelled set (balanced flag included)."""
     frames = []
     for task, scenes in per_task.items():
         labelled = _labelled(scenes)
-        balanced = metrics.balance(labelled["label"].to_numpy(), seeding.rng(scenario.seed, f"eval/balance/{task}"))
+        balanced = metrics.balance(
+            labelled["label"].to_numpy(), seeding.rng(scenario.seed, f"eval/balance/{task}")
+        )
         labelled["balanced"] = False
         labelled.loc[balanced, "balanced"] = True
         for name in names:
@@ -180,8 +235,11 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
             if r["missing"]:
                 a[task] = s[task] = "missing"
                 continue
-            a[task] = (f"{_pct(r['f_score'], r['f_score_ci'])} / {_pct(r['ap'], r['ap_ci'])}"
-                       if r["f_score"] is not None else "– (no scores)")
+            a[task] = (
+                f"{_pct(r['f_score'], r['f_score_ci'])} / {_pct(r['ap'], r['ap_ci'])}"
+                if r["f_score"] is not None
+                else "– (no scores)"
+            )
             s[task] = _pct(r["sma"], r["sma_ci"])
         aff_rows.append(a)
         sma_rows.append(s)
@@ -249,11 +307,19 @@ def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None
     for ax, task in zip(axes[0], tasks, strict=False):
         names = [n for n in results["methods"] if results["metrics"][n][task]["sma"] is not None]
         vals = [100 * results["metrics"][n][task]["sma"] for n in names]
-        cis = [results["metrics"][n][task]["sma_ci"] or [v / 100, v / 100] for n, v in zip(names, vals, strict=True)]
+        cis = [
+            results["metrics"][n][task]["sma_ci"] or [v / 100, v / 100]
+            for n, v in zip(names, vals, strict=True)
+        ]
         err = np.array([[v - 100 * c[0], 100 * c[1] - v] for v, c in zip(vals, cis, strict=True)]).T
         ax.bar(range(len(names)), vals, yerr=err if len(names) else None, capsize=3)
-        ax.set_xticks(range(len(names)), [results["metrics"][n][task]["title"] for n in names], rotation=45,
-                      ha="right", fontsize=8)
+        ax.set_xticks(
+            range(len(names)),
+            [results["metrics"][n][task]["title"] for n in names],
+            rotation=45,
+            ha="right",
+            fontsize=8,
+        )
         ax.set_ylabel("SMA (%)")
         ax.set_title(f"{task}: sample manipulation accuracy")
     fig.tight_layout()
@@ -261,8 +327,14 @@ def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None
     plt.close(fig)
 
 
-def write_all(results: dict[str, Any], per_task: dict[str, list[dict[str, Any]]], out: Path, *,
-              rerun: str | Path | None, scenario: Scenario) -> None:
+def write_all(
+    results: dict[str, Any],
+    per_task: dict[str, list[dict[str, Any]]],
+    out: Path,
+    *,
+    rerun: str | Path | None,
+    scenario: Scenario,
+) -> None:
     """results.json, predictions.parquet, tables, plots and (unless disabled) the recording."""
     from harness.data.dataset import write_atomic
 
@@ -294,8 +366,13 @@ def regenerate(directory: str | Path) -> dict[str, Any]:
     for task in scenario.tasks():
         files = sorted((out / "cache" / task).glob("scene_*.json"))
         per_task[task] = [json.loads(f.read_text()) for f in files][: scenario.scenes]
-    results = aggregate(scenario, names, per_task, checkpoints=Path(old["checkpoints"]["directory"]),
-                        seconds=old.get("seconds", 0.0))
+    results = aggregate(
+        scenario,
+        names,
+        per_task,
+        checkpoints=Path(old["checkpoints"]["directory"]),
+        seconds=old.get("seconds", 0.0),
+    )
     results["command"] = old["command"]
     results["git"] = old["git"]
     write_all(results, per_task, out, rerun=False, scenario=scenario)

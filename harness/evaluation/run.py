@@ -49,8 +49,14 @@ def load_method(name: str, task: str, checkpoints: str) -> tuple[Any, dict[str, 
         return cls(), {}, None
     path = checkpoint_path(Path(checkpoints), name, task)
     if not path.is_file():
-        return None, {}, (f"no checkpoint at {path}; train one with `python -m harness train {name} "
-                          f"--task {task} --data DIR --out {path}`")
+        return (
+            None,
+            {},
+            (
+                f"no checkpoint at {path}; train one with `python -m harness train {name} "
+                f"--task {task} --data DIR --out {path}`"
+            ),
+        )
     try:
         method = cls.load(path)
     except Exception as exc:  # a mismatched or damaged checkpoint: the method is reported missing
@@ -67,8 +73,9 @@ def _scene_cache(out: Path, task: str, index: int) -> Path:
     return out / "cache" / task / f"scene_{index:04d}.json"
 
 
-def evaluate_scene(scenario_path: str, task: str, methods: tuple[str, ...], checkpoints: str, out: str,
-                   index: int) -> dict[str, Any]:
+def evaluate_scene(
+    scenario_path: str, task: str, methods: tuple[str, ...], checkpoints: str, out: str, index: int
+) -> dict[str, Any]:
     """Labels, scores and SMA rollouts of one scene for one task (cached; resumes per method)."""
     from harness.interaction.points import attempt_at, draw_point
     from harness.interaction.primitives import Interactor
@@ -89,8 +96,15 @@ def evaluate_scene(scenario_path: str, task: str, methods: tuple[str, ...], chec
             result = {"scene": index, "task": task, "failed": str(exc), "methods": {}}
             _save(cache, result)
             return result
-        result = {"scene": index, "task": task, "failed": None, "spec": json.loads(spec.to_json()),
-                  "occluders": len(spec.occluders), "methods": {}, "timings": {}}
+        result = {
+            "scene": index,
+            "task": task,
+            "failed": None,
+            "spec": json.loads(spec.to_json()),
+            "occluders": len(spec.occluders),
+            "methods": {},
+            "timings": {},
+        }
     if result.get("failed"):
         return result
     from harness.world.spec import SceneSpec
@@ -112,10 +126,23 @@ def evaluate_scene(scenario_path: str, task: str, methods: tuple[str, ...], chec
             if point < 0:
                 continue
             r = robot if len(spec.robots) == 1 else spec.robots[j % len(spec.robots)]
-            record = interactor.run(attempt_at(obs, point, task=task, robot=r,
-                                               seed=seeding.int_seed(seed, f"eval/label/{task}", index, j)))
-            labels.append({"point": point, "robot": j % len(spec.robots), "label": record.label,
-                           "reason": record.reason})
+            record = interactor.run(
+                attempt_at(
+                    obs,
+                    point,
+                    task=task,
+                    robot=r,
+                    seed=seeding.int_seed(seed, f"eval/label/{task}", index, j),
+                )
+            )
+            labels.append(
+                {
+                    "point": point,
+                    "robot": j % len(spec.robots),
+                    "label": record.label,
+                    "reason": record.reason,
+                }
+            )
         result["labels"] = labels
         result["timings"]["labels"] = time.perf_counter() - t0
     points = np.array([row["point"] for row in result["labels"]], dtype=np.int64)
@@ -137,12 +164,24 @@ def evaluate_scene(scenario_path: str, task: str, methods: tuple[str, ...], chec
             entry["scores"] = [float(s) for s in scores]
             dense = method.score(obs, r_arg, task, target)
             entry["dense"] = [round(float(s), 4) for s in dense]
-        proposals = method.propose(obs, r_arg, task, seeding.rng(seed, f"eval/sma/{task}", index),
-                                   n=ev.sma_proposals_per_scene, threshold=ev.confidence_threshold)
+        proposals = method.propose(
+            obs,
+            r_arg,
+            task,
+            seeding.rng(seed, f"eval/sma/{task}", index),
+            n=ev.sma_proposals_per_scene,
+            threshold=ev.confidence_threshold,
+        )
         rollouts = []
         for k, point in enumerate(proposals):
-            attempt = attempt_at(obs, int(point), task=task, robot=robot, planner=method.planner,
-                                 seed=seeding.int_seed(seed, f"eval/sma/{task}/exec", index, k))
+            attempt = attempt_at(
+                obs,
+                int(point),
+                task=task,
+                robot=robot,
+                planner=method.planner,
+                seed=seeding.int_seed(seed, f"eval/sma/{task}/exec", index, k),
+            )
             record = interactor.run(attempt, cloud_xyz=obs.xyz)
             rollouts.append({"point": int(point), "label": record.label, "reason": record.reason})
         entry["sma"] = rollouts
@@ -158,9 +197,17 @@ def _save(path: Path, result: dict[str, Any]) -> None:
     write_atomic(path, json.dumps(result).encode())
 
 
-def run(scenario_path: str | Path, *, methods: list[str] | None = None, checkpoints: str | Path | None = None,
-        out: str | Path | None = None, rerun: str | Path | None = None, workers: int = 1,
-        address: str | None = None, progress: bool = True) -> dict[str, Any]:
+def run(
+    scenario_path: str | Path,
+    *,
+    methods: list[str] | None = None,
+    checkpoints: str | Path | None = None,
+    out: str | Path | None = None,
+    rerun: str | Path | None = None,
+    workers: int = 1,
+    address: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
     """Evaluate the scenario's methods on its scenes; write results, tables, plots and the recording."""
     from harness.evaluation import report
     from harness.parallel import OrderedRunner
@@ -181,13 +228,21 @@ def run(scenario_path: str | Path, *, methods: list[str] | None = None, checkpoi
         bar = tqdm(total=len(scenario.tasks()) * scenario.scenes, unit="scene", dynamic_ncols=True)
     try:
         for task in scenario.tasks():
-            runner = OrderedRunner(evaluate_scene, (str(Path(scenario_path).resolve()), task, names,
-                                                    str(checkpoints), str(out)), workers=workers, address=address)
+            runner = OrderedRunner(
+                evaluate_scene,
+                (str(Path(scenario_path).resolve()), task, names, str(checkpoints), str(out)),
+                workers=workers,
+                address=address,
+            )
             scenes = []
             for index, result, failures in runner.results(list(range(scenario.scenes))):
                 if result is None:
-                    result = {"scene": index, "task": task, "methods": {},
-                              "failed": f"worker failed {failures} times: {runner.errors.get(index)}"}
+                    result = {
+                        "scene": index,
+                        "task": task,
+                        "methods": {},
+                        "failed": f"worker failed {failures} times: {runner.errors.get(index)}",
+                    }
                 scenes.append(result)
                 if bar is not None:
                     bar.update(1)
@@ -199,7 +254,8 @@ def run(scenario_path: str | Path, *, methods: list[str] | None = None, checkpoi
             runner.close()
         if bar is not None:
             bar.close()
-    results = report.aggregate(scenario, names, per_task, checkpoints=checkpoints,
-                               seconds=time.perf_counter() - t0)
+    results = report.aggregate(
+        scenario, names, per_task, checkpoints=checkpoints, seconds=time.perf_counter() - t0
+    )
     report.write_all(results, per_task, out, rerun=rerun, scenario=scenario)
     return results

@@ -92,6 +92,7 @@ class ContactMonitor:
             else:
                 reason = "arm_collision"
             point = contact.points[int(np.argmax(impulses))].position
-            self.first = ForbiddenContact(reason, robot_link, name, [float(v) for v in point],
-                                          self.steps * self.timestep)
+            self.first = ForbiddenContact(
+                reason, robot_link, name, [float(v) for v in point], self.steps * self.timestep
+            )
             return

@@ -141,7 +141,9 @@ class MeshChecker:
 class CloudChecker:
     """Robot surface samples vs. a KD-tree of the observed cloud (what a real robot knows)."""
 
-    def __init__(self, robot: RobotModel, cloud_xyz: np.ndarray, *, spacing: float = 0.02, ground: bool = True):
+    def __init__(
+        self, robot: RobotModel, cloud_xyz: np.ndarray, *, spacing: float = 0.02, ground: bool = True
+    ):
         self.robot = robot
         self.tree = cKDTree(np.asarray(cloud_xyz, float))
         self.ground = ground
@@ -206,8 +208,15 @@ class PlanResult:
     extra: dict = field(default_factory=dict)
 
 
-def plan(checker, robot: RobotModel, start: np.ndarray, goal: np.ndarray, *, seed: int,
-         budget: int = PLAN_CHECK_BUDGET) -> PlanResult:
+def plan(
+    checker,
+    robot: RobotModel,
+    start: np.ndarray,
+    goal: np.ndarray,
+    *,
+    seed: int,
+    budget: int = PLAN_CHECK_BUDGET,
+) -> PlanResult:
     """RRT-Connect from ``start`` to ``goal`` (full joint vectors; fingers held) within ``budget`` checks."""
     from ompl import base as ob
     from ompl import geometric as og
@@ -261,7 +270,9 @@ def plan(checker, robot: RobotModel, start: np.ndarray, goal: np.ndarray, *, see
     solved = setup.solve(ob.PlannerTerminationCondition(stop))
     if not solved or not setup.haveExactSolutionPath():
         return PlanResult(None, "no_plan", checker.stats.checks - checks0, time.perf_counter() - t0)
-    setup.simplifySolution(ob.PlannerTerminationCondition(lambda: checker.stats.checks - checks0 >= 2 * budget))
+    setup.simplifySolution(
+        ob.PlannerTerminationCondition(lambda: checker.stats.checks - checks0 >= 2 * budget)
+    )
     states = setup.getSolutionPath().getStates()
     raw = np.array([[st[i] for i in range(dof)] for st in states])
     return PlanResult(_densify(raw), "ok", checker.stats.checks - checks0, time.perf_counter() - t0)

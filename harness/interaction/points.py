@@ -23,8 +23,9 @@ def draw_point(obs: Observation, task: str, rng: np.random.Generator, *, handle_
     return int(rng.choice(movable))
 
 
-def attempt_at(obs: Observation, index: int, *, task: str, robot: list[float] | None, seed: int,
-               planner: str = "oracle") -> Attempt:
+def attempt_at(
+    obs: Observation, index: int, *, task: str, robot: list[float] | None, seed: int, planner: str = "oracle"
+) -> Attempt:
     """The Attempt of pushing / pulling observation point ``index``."""
     return Attempt(
         task=task,

@@ -104,7 +104,9 @@ class Interactor:
             for observer in self.observers:
                 observer(self.sim_steps * self.dt)
 
-    def _follow(self, waypoints: list[np.ndarray], grip: float, monitor: ContactMonitor | None = None) -> None:
+    def _follow(
+        self, waypoints: list[np.ndarray], grip: float, monitor: ContactMonitor | None = None
+    ) -> None:
         """Track joint waypoints one control step apart, with velocity feed-forward, then hold."""
         control_dt = 1.0 / CONTROL_FREQ
         for k, q in enumerate(waypoints):
@@ -158,8 +160,14 @@ class Interactor:
 
         def done(label: int, reason: str, **extra) -> Record:
             timings["total"] = time.perf_counter() - t_start
-            return Record(attempt=attempt, label=label, reason=reason, sim_steps=self.sim_steps,
-                          timings=timings, **extra)
+            return Record(
+                attempt=attempt,
+                label=label,
+                reason=reason,
+                sim_steps=self.sim_steps,
+                timings=timings,
+                **extra,
+            )
 
         # Inverse kinematics of the start pose, trying rolls about the approach axis.
         t0 = time.perf_counter()
@@ -213,7 +221,9 @@ class Interactor:
             link = _link(self.env, attempt.link)
             joint = link.joint
             q_index = _active_index(self.env, joint.name)
-            q_before = float(self.env.target.get_qpos().numpy().ravel()[q_index]) if q_index is not None else 0.0
+            q_before = (
+                float(self.env.target.get_qpos().numpy().ravel()[q_index]) if q_index is not None else 0.0
+            )
             link_before = link._objs[0].entity_pose.to_transformation_matrix()
             monitor.start()
             opening = final_opening = None
@@ -240,13 +250,22 @@ class Interactor:
         distance = float(np.linalg.norm(motion))
         intended = -n if attempt.task == "push" else n
         cosine = float(motion @ intended / distance) if distance > 1e-6 else None
-        extra = dict(joint=joint.name if q_index is not None else None, joint_delta=q_after - q_before,
-                     direction_cosine=cosine, point_motion=distance, grasp_opening=opening,
-                     final_opening=final_opening)
+        extra = dict(
+            joint=joint.name if q_index is not None else None,
+            joint_delta=q_after - q_before,
+            direction_cosine=cosine,
+            point_motion=distance,
+            grasp_opening=opening,
+            final_opening=final_opening,
+        )
         if monitor.first is not None:
             c = monitor.first
-            return done(0, c.reason, contact={"robot_link": c.robot_link, "other": c.other,
-                                              "point": c.point, "time": c.time}, **extra)
+            return done(
+                0,
+                c.reason,
+                contact={"robot_link": c.robot_link, "other": c.other, "point": c.point, "time": c.time},
+                **extra,
+            )
         if not self._stable():
             return done(0, "unstable_sim", **extra)
         if attempt.task == "pull" and (opening is None or opening <= GRASP_MIN_OPENING):
@@ -259,8 +278,9 @@ class Interactor:
             return done(0, "wrong_direction", **extra)
         return done(1, "success", **extra)
 
-    def _straight(self, a: np.ndarray, b: np.ndarray, rotation: np.ndarray, grip: float,
-                  monitor: ContactMonitor) -> None:
+    def _straight(
+        self, a: np.ndarray, b: np.ndarray, rotation: np.ndarray, grip: float, monitor: ContactMonitor
+    ) -> None:
         """Move the TCP along the segment a->b with per-step IK; stops at a violation or IK failure."""
         steps = max(1, int(np.ceil(np.linalg.norm(b - a) / CARTESIAN_STEP)))
         q = self.qpos()
@@ -281,11 +301,11 @@ class Interactor:
         return float(sum(q[i] for i in self.robot.finger_index))
 
     def _stable(self) -> bool:
-        vel = np.concatenate([self.env.agent.robot.get_qvel().numpy().ravel(),
-                              self.env.target.get_qvel().numpy().ravel()])
+        vel = np.concatenate(
+            [self.env.agent.robot.get_qvel().numpy().ravel(), self.env.target.get_qvel().numpy().ravel()]
+        )
         pos = np.concatenate([self.qpos(), self.env.target.get_qpos().numpy().ravel()])
         return bool(np.all(np.isfinite(pos)) and np.all(np.abs(vel) < MAX_JOINT_SPEED))
-
 
     def _closing_hints(self, p: np.ndarray, n: np.ndarray, attempt: Attempt) -> list[np.ndarray]:
         """Finger closing directions to try, best first.

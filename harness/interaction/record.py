@@ -6,8 +6,16 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 REASONS = (
-    "success", "ik_fail", "plan_fail", "occluder_collision", "arm_collision", "ground_collision",
-    "grasp_fail", "no_motion", "wrong_direction", "unstable_sim",
+    "success",
+    "ik_fail",
+    "plan_fail",
+    "occluder_collision",
+    "arm_collision",
+    "ground_collision",
+    "grasp_fail",
+    "no_motion",
+    "wrong_direction",
+    "unstable_sim",
 )
 """Every label reason (SPEC.md section 3)."""
 

@@ -15,8 +15,14 @@ import sapien
 
 TCP_LINK = "panda_hand_tcp"
 HAND_LINKS = frozenset(
-    {"panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger", "panda_leftfinger_pad",
-     "panda_rightfinger_pad"}
+    {
+        "panda_hand",
+        "panda_hand_tcp",
+        "panda_leftfinger",
+        "panda_rightfinger",
+        "panda_leftfinger_pad",
+        "panda_rightfinger_pad",
+    }
 )
 """Links that may touch the target link (SPEC.md section 3); every other robot link is 'arm'."""
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
@@ -96,8 +102,10 @@ class RobotModel:
         """4x4 world poses of every link at ``qpos``."""
         self.pinocchio.compute_forward_kinematics(np.asarray(qpos, dtype=float))
         root = self.root_pose().to_transformation_matrix()
-        return [root @ self.pinocchio.get_link_pose(i).to_transformation_matrix()
-                for i in range(len(self.link_names))]
+        return [
+            root @ self.pinocchio.get_link_pose(i).to_transformation_matrix()
+            for i in range(len(self.link_names))
+        ]
 
     def tcp_pose(self, qpos: np.ndarray) -> np.ndarray:
         """4x4 world pose of the TCP at ``qpos``."""
@@ -108,10 +116,13 @@ class RobotModel:
     def within_limits(self, qpos: np.ndarray) -> bool:
         """Whether the controlled joints of ``qpos`` lie within their limits."""
         q = qpos[self.arm_index]
-        return bool(np.all(q >= self.lower[self.arm_index] - 1e-6) and np.all(q <= self.upper[self.arm_index] + 1e-6))
+        return bool(
+            np.all(q >= self.lower[self.arm_index] - 1e-6) and np.all(q <= self.upper[self.arm_index] + 1e-6)
+        )
 
-    def ik(self, target: sapien.Pose, seed: np.ndarray, rng: np.random.Generator | None = None,
-           *, tries: int = 6) -> IKResult:
+    def ik(
+        self, target: sapien.Pose, seed: np.ndarray, rng: np.random.Generator | None = None, *, tries: int = 6
+    ) -> IKResult:
         """TCP inverse kinematics within joint limits: from ``seed``, then from perturbed seeds.
 
         SAPIEN's Pinocchio IK ignores joint limits (STACK.md), so each solution is checked and a
@@ -122,7 +133,10 @@ class RobotModel:
         start = np.asarray(seed, dtype=float).copy()
         for attempt in range(tries):
             q, ok, err = self.pinocchio.compute_inverse_kinematics(
-                self.tcp, local, initial_qpos=start, active_qmask=self.active_mask,
+                self.tcp,
+                local,
+                initial_qpos=start,
+                active_qmask=self.active_mask,
                 max_iterations=IK_ITERATIONS,
             )
             residual = float(np.abs(err).sum())
@@ -135,8 +149,11 @@ class RobotModel:
                 break
             start = np.asarray(seed, dtype=float).copy()
             lo, hi = self.lower[self.arm_index], self.upper[self.arm_index]
-            start[self.arm_index] = rng.uniform(lo, hi) if attempt % 2 else np.clip(
-                seed[self.arm_index] + rng.normal(0.0, 0.5, len(self.arm_index)), lo, hi)
+            start[self.arm_index] = (
+                rng.uniform(lo, hi)
+                if attempt % 2
+                else np.clip(seed[self.arm_index] + rng.normal(0.0, 0.5, len(self.arm_index)), lo, hi)
+            )
         return IKResult(None, best, tries)
 
 
@@ -146,7 +163,7 @@ def facing_yaw(position: np.ndarray | list[float]) -> float:
 
 
 def base_to_world(points: np.ndarray, position: np.ndarray | list[float]) -> np.ndarray:
-    """Points given in the frame of a robot base standing at ``position`` (facing the origin), in the world."""
+    """Points in the frame of a robot base at ``position`` (facing the origin), in the world frame."""
     yaw = facing_yaw(position)
     c, s = np.cos(yaw), np.sin(yaw)
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

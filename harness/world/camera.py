@@ -75,9 +75,7 @@ def ray_cast(meshes: list[LabelledMesh], spec: CameraSpec) -> dict[str, np.ndarr
     owner = np.repeat(np.arange(len(meshes)), [len(m.mesh.faces) for m in meshes])
     dirs, axis_scale = pixel_rays(spec)
     origins = np.broadcast_to(np.asarray(spec.eye, float), dirs.shape)
-    tri, ray, loc = combined.ray.intersects_id(
-        origins, dirs, multiple_hits=False, return_locations=True
-    )
+    tri, ray, loc = combined.ray.intersects_id(origins, dirs, multiple_hits=False, return_locations=True)
     order = np.argsort(ray, kind="stable")  # embree returns hits in no fixed order
     tri, ray, loc = tri[order], ray[order], loc[order]
     depth = np.einsum("ij,ij->i", loc - spec.eye, dirs[ray]) * axis_scale[ray]
@@ -95,8 +93,14 @@ def ray_cast(meshes: list[LabelledMesh], spec: CameraSpec) -> dict[str, np.ndarr
     segment[movable] = SEGMENT_TARGET_MOVABLE
     segment[movable & handle] = SEGMENT_TARGET_HANDLE
     segment[occluder >= 0] = SEGMENT_OCCLUDER
-    return {"xyz": loc, "normal": normals, "segment": segment, "link": link, "occluder": occluder,
-            "pixel": ray}
+    return {
+        "xyz": loc,
+        "normal": normals,
+        "segment": segment,
+        "link": link,
+        "occluder": occluder,
+        "pixel": ray,
+    }
 
 
 def sample(hits: dict[str, np.ndarray], spec: CameraSpec, link_names: tuple[str, ...]) -> Observation:

@@ -85,8 +85,14 @@ def camera_spec(scenario: Scenario, centre: np.ndarray) -> CameraSpec:
     direction = np.array([-math.cos(el) * math.cos(az), -math.cos(el) * math.sin(az), math.sin(el)])
     eye = centre + cam.distance * direction
     return CameraSpec(
-        width=cam.width, height=cam.height, fov_deg=cam.fov_deg, near=cam.near, far=cam.far,
-        eye=[float(v) for v in eye], look_at=[float(v) for v in centre], points=cam.points,
+        width=cam.width,
+        height=cam.height,
+        fov_deg=cam.fov_deg,
+        near=cam.near,
+        far=cam.far,
+        eye=[float(v) for v in eye],
+        look_at=[float(v) for v in centre],
+        points=cam.points,
     )
 
 
@@ -139,7 +145,11 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
         raise DraftDiscarded("occluder_placement_failed", f"placed {len(occluders)} of at least {cmin}")
     boxes = [occluder_box(o) for o in occluders]
     robots = _place_robots(
-        scenario, seeding.rng(seed, "robot", index, draft), boxes, min_x=min_x, half_width=half_width,
+        scenario,
+        seeding.rng(seed, "robot", index, draft),
+        boxes,
+        min_x=min_x,
+        half_width=half_width,
         y_mid=y_mid,
     )
     return SceneSpec(
@@ -187,19 +197,35 @@ def _place_occluders(
             boxes.append(box)
             placed.append(
                 OccluderPlacement(
-                    category=category, shape_id=int(shape_id), scale=scale,
-                    position=[ox, oy, 0.001], quaternion=yaw_quaternion(yaw), source=source,
+                    category=category,
+                    shape_id=int(shape_id),
+                    scale=scale,
+                    position=[ox, oy, 0.001],
+                    quaternion=yaw_quaternion(yaw),
+                    source=source,
                 )
             )
             break
         else:
-            discarded.append({"what": "occluder", "slot": slot, "category": category,
-                              "shape_id": int(shape_id), "reason": "no_room"})
+            discarded.append(
+                {
+                    "what": "occluder",
+                    "slot": slot,
+                    "category": category,
+                    "shape_id": int(shape_id),
+                    "reason": "no_room",
+                }
+            )
     return placed, discarded
 
 
 def _place_robots(
-    scenario: Scenario, rng: np.random.Generator, boxes: list[Box2D], *, min_x: float, half_width: float,
+    scenario: Scenario,
+    rng: np.random.Generator,
+    boxes: list[Box2D],
+    *,
+    min_x: float,
+    half_width: float,
     y_mid: float,
 ) -> list[list[float]]:
     cfg = scenario.robot
@@ -221,7 +247,9 @@ def _place_robots(
     return robots
 
 
-def add_uninfluential_occluder(spec: SceneSpec, scenario: Scenario, rng: np.random.Generator) -> SceneSpec | None:
+def add_uninfluential_occluder(
+    spec: SceneSpec, scenario: Scenario, rng: np.random.Generator
+) -> SceneSpec | None:
     """A copy of ``spec`` with one more occluder standing where it cannot matter (the positive pair).
 
     Released code: beside the target, outside its y-extent, x in ``collection.positive_band`` x
@@ -253,10 +281,16 @@ def add_uninfluential_occluder(spec: SceneSpec, scenario: Scenario, rng: np.rand
         if any(box.contains(x, y, ROBOT_BASE_RADIUS) for x, y, _ in spec.robots):
             continue
         out = copy.deepcopy(spec)
-        out.occluders.append(OccluderPlacement(
-            category=category, shape_id=int(shape_id), scale=scale, position=[ox, oy, 0.001],
-            quaternion=yaw_quaternion(yaw), source=source,
-        ))
+        out.occluders.append(
+            OccluderPlacement(
+                category=category,
+                shape_id=int(shape_id),
+                scale=scale,
+                position=[ox, oy, 0.001],
+                quaternion=yaw_quaternion(yaw),
+                source=source,
+            )
+        )
         out.settled = False
         return out
     return None

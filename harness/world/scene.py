@@ -167,10 +167,14 @@ class World:
             matrix = link._objs[0].entity_pose.to_transformation_matrix()
             handles = geometry.handle or [False] * len(geometry.parts)
             for part, is_handle in zip(geometry.parts, handles, strict=True):
-                meshes.append(camera.LabelledMesh(
-                    part.copy().apply_transform(matrix), link=index, movable=geometry.movable,
-                    handle=bool(is_handle),
-                ))
+                meshes.append(
+                    camera.LabelledMesh(
+                        part.copy().apply_transform(matrix),
+                        link=index,
+                        movable=geometry.movable,
+                        handle=bool(is_handle),
+                    )
+                )
         for k, (actor, placement) in enumerate(zip(self.env.occluders, self.spec.occluders, strict=True)):
             shape = library.occluder_shape(placement.category, placement.shape_id, placement.source)
             matrix = actor._objs[0].pose.to_transformation_matrix()
@@ -209,8 +213,14 @@ def settle_draft(spec: SceneSpec, scenario: Scenario) -> World:
     if touching:
         for k in touching:
             o = spec.occluders[k]
-            spec.discarded.append({"what": "occluder", "category": o.category, "shape_id": o.shape_id,
-                                   "reason": "touching_target"})
+            spec.discarded.append(
+                {
+                    "what": "occluder",
+                    "category": o.category,
+                    "shape_id": o.shape_id,
+                    "reason": "touching_target",
+                }
+            )
         spec.occluders = [o for k, o in enumerate(spec.occluders) if k not in touching]
         world.close()
         if len(spec.occluders) < scenario.occluders.count_range()[0]:
@@ -250,4 +260,3 @@ def scene_spec(scenario: Scenario, index: int, *, keep_world: bool = False):
         f"scene {scenario.name}#{index}: no valid scene in {MAX_DRAFTS} draws (reasons: {reasons}); "
         "loosen occluders.count, band or robot ranges"
     )
-

@@ -204,8 +204,11 @@ def test_link_frames_at_joints(models):
             pose = model.link_poses[name]
             np.testing.assert_allclose(pose[:3, :3], np.eye(3))
             np.testing.assert_allclose(pose[:3, 3], model.meta["links"][name]["origin"], atol=1e-6)
-            front_x = min(p.bounds[0][0] for p, h in zip(model.links[name].parts, model.links[name].handle,
-                                                          strict=True) if not h)
+            front_x = min(
+                p.bounds[0][0]
+                for p, h in zip(model.links[name].parts, model.links[name].handle, strict=True)
+                if not h
+            )
             assert abs(front_x) < 1e-5  # the link origin is on the front plane
             assert joint.type in ("revolute", "prismatic")
             if joint.type == "prismatic":
@@ -281,8 +284,10 @@ def _write(folder: Path, urdf: str, objs: dict[str, trimesh.Trimesh] | None = No
 def _mesh_xml(tag: str, name: str | None, obj: str, xyz: str = "0 0 0", scale: str | None = None) -> str:
     attr = f' name="{name}"' if name else ""
     sc = f' scale="{scale}"' if scale else ""
-    return (f'<{tag}{attr}><origin xyz="{xyz}"/>'
-            f'<geometry><mesh filename="textured_objs/{obj}.obj"{sc}/></geometry></{tag}>')
+    return (
+        f'<{tag}{attr}><origin xyz="{xyz}"/>'
+        f'<geometry><mesh filename="textured_objs/{obj}.obj"{sc}/></geometry></{tag}>'
+    )
 
 
 # PartNet-Mobility style: unnamed collisions, handles named only in the visuals (or in result.json),
@@ -313,15 +318,28 @@ PARTNET_LIKE = f"""<?xml version="1.0"?>
 
 def test_loader_partnet_style(tmp_path):
     cube = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
-    folder = _write(tmp_path / "pm", PARTNET_LIKE, {
-        "textured_objs/original-1.obj": cube,
-        "textured_objs/original-2.obj": cube,
-        "textured_objs/original-3.obj": cube,
-    })
+    folder = _write(
+        tmp_path / "pm",
+        PARTNET_LIKE,
+        {
+            "textured_objs/original-1.obj": cube,
+            "textured_objs/original-2.obj": cube,
+            "textured_objs/original-3.obj": cube,
+        },
+    )
     (folder / "semantics.txt").write_text("link_0 hinge rotation_door\nlink_1 heavy furniture_body\n")
     (folder / "meta.json").write_text(json.dumps({"model_cat": "StorageFurniture"}))
-    (folder / "result.json").write_text(json.dumps(
-        [{"text": "body", "objs": ["original-1"], "children": [{"text": "handle", "objs": ["original-3"]}]}]))
+    (folder / "result.json").write_text(
+        json.dumps(
+            [
+                {
+                    "text": "body",
+                    "objs": ["original-1"],
+                    "children": [{"text": "handle", "objs": ["original-3"]}],
+                }
+            ]
+        )
+    )
     model = load_target_folder(folder)
     assert model.category == "storagefurniture"
     assert model.semantics == {"link_0": "rotation_door", "link_1": "furniture_body"}

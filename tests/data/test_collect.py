@@ -33,9 +33,25 @@ def tiny(tmp_path_factory) -> Path:
 
 def _collect(scenario: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "harness", "collect", str(scenario), "--task", "push", "--out", str(out),
-         "--limit", str(LIMIT), "--quiet", *extra],
-        cwd=ROOT, capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "harness",
+            "collect",
+            str(scenario),
+            "--task",
+            "push",
+            "--out",
+            str(out),
+            "--limit",
+            str(LIMIT),
+            "--quiet",
+            *extra,
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
 
 
@@ -60,15 +76,32 @@ def test_dataset_has_anchors_with_both_pairs(straight):
         assert positive.label == anchor.label and np.array_equal(positive.point, anchor.point)
         assert positive.scene_key != anchor.scene_key and negative.scene_key == anchor.scene_key
         assert negative.link != anchor.link and np.array_equal(negative.robot, anchor.robot)
-        assert len(json.loads(data.specs[positive.scene_key])["occluders"]) == \
-            len(json.loads(data.specs[anchor.scene_key])["occluders"]) + 1
+        assert (
+            len(json.loads(data.specs[positive.scene_key])["occluders"])
+            == len(json.loads(data.specs[anchor.scene_key])["occluders"]) + 1
+        )
 
 
 def test_killed_and_resumed_gives_identical_records(tiny, straight, tmp_path):
     out = tmp_path / "ds"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "harness", "collect", str(tiny), "--task", "push", "--out", str(out),
-         "--limit", str(LIMIT), "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        [
+            sys.executable,
+            "-m",
+            "harness",
+            "collect",
+            str(tiny),
+            "--task",
+            "push",
+            "--out",
+            str(out),
+            "--limit",
+            str(LIMIT),
+            "--quiet",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     deadline = time.time() + 300
     while time.time() < deadline and not (out / "shards" / "shard-000000.parquet").exists():
@@ -104,14 +137,20 @@ def test_refuses_other_scenario_and_names_corrupt_shard(straight, tmp_path):
         Dataset(broken)
     repaired = Dataset(broken, repair=True)
     assert [p.path.name for p in repaired.problems] == [shard.name]
-    out = subprocess.run([sys.executable, "-m", "harness", "stats", str(broken)], cwd=ROOT,
-                         capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "harness", "stats", str(broken)], cwd=ROOT, capture_output=True, text=True
+    )
     assert out.returncode == 2 and shard.name in out.stderr and "--repair" in out.stderr
 
 
 def test_stats_json_shape(straight):
-    out = subprocess.run([sys.executable, "-m", "harness", "stats", str(straight), "--json"], cwd=ROOT,
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "harness", "stats", str(straight), "--json"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     stats = json.loads(out.stdout)
     assert {"records", "anchors", "by_label", "by_reason", "by_pair", "dropped"} <= set(stats)
     assert stats["records"] == 3 * LIMIT

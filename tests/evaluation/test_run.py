@@ -25,9 +25,24 @@ def runs(tmp_path_factory):
     for k in range(2):
         out = tmp_path_factory.mktemp(f"run{k}")
         proc = subprocess.run(
-            [sys.executable, "-m", "harness", "run", "scenarios/smoke.yaml", "--methods", METHODS,
-             "--checkpoints", str(out / "no_checkpoints"), "--out", str(out), "--quiet"],
-            cwd=ROOT, capture_output=True, text=True, timeout=900,
+            [
+                sys.executable,
+                "-m",
+                "harness",
+                "run",
+                "scenarios/smoke.yaml",
+                "--methods",
+                METHODS,
+                "--checkpoints",
+                str(out / "no_checkpoints"),
+                "--out",
+                str(out),
+                "--quiet",
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=900,
         )
         assert proc.returncode == 0, proc.stderr[-3000:]
         outs.append(out)
@@ -36,8 +51,19 @@ def runs(tmp_path_factory):
 
 def test_outputs_exist(runs):
     out = runs[0]
-    for name in ("results.json", "affordance.md", "affordance.csv", "affordance.tex", "sma.md", "sma.csv",
-                 "sma.tex", "predictions.parquet", "recording.rrd", "pr_curves.png", "sma.png"):
+    for name in (
+        "results.json",
+        "affordance.md",
+        "affordance.csv",
+        "affordance.tex",
+        "sma.md",
+        "sma.csv",
+        "sma.tex",
+        "predictions.parquet",
+        "recording.rrd",
+        "pr_curves.png",
+        "sma.png",
+    ):
         assert (out / name).is_file(), name
 
 
@@ -83,7 +109,12 @@ def test_report_regenerates_tables(runs):
     out = runs[0]
     before = (out / "sma.csv").read_text()
     (out / "sma.csv").unlink()
-    proc = subprocess.run([sys.executable, "-m", "harness", "report", str(out)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness", "report", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert (out / "sma.csv").read_text() == before

@@ -50,8 +50,13 @@ def drawer_scene():
     point = np.array([face_x, centre[1], centre[2]])
     robot = [2.4 * float(lo[0]), float(centre[1]), 0.0]
     spec = SceneSpec(
-        scenario="drawer_test", scenario_version=1, seed=0, index=0,
-        target=TargetPlacement("cabinet", shape_id, half_open), occluders=[], robots=[robot],
+        scenario="drawer_test",
+        scenario_version=1,
+        seed=0,
+        index=0,
+        target=TargetPlacement("cabinet", shape_id, half_open),
+        occluders=[],
+        robots=[robot],
         camera=camera_spec(scenario, (lo + hi) / 2),
     )
     world = settle_draft(spec, scenario)
@@ -60,8 +65,15 @@ def drawer_scene():
 
 
 def _push(point, link, robot, seed=0, task="push", handle=False):
-    return Attempt(task=task, point=point.tolist(), normal=[-1.0, 0.0, 0.0], link=link, robot=robot, seed=seed,
-                   handle=handle)
+    return Attempt(
+        task=task,
+        point=point.tolist(),
+        normal=[-1.0, 0.0, 0.0],
+        link=link,
+        robot=robot,
+        seed=seed,
+        handle=handle,
+    )
 
 
 def test_push_drawer_in_free_space_succeeds(drawer_scene):
@@ -96,9 +108,15 @@ def test_box_on_the_approach_blocks_the_push(drawer_scene):
     bounds = library.occluder_shape("box", 0).bounds()
     scale = float(point[2] + 0.15) / float(bounds[1][2])
     back = float(bounds[1][0]) * scale
-    blocked.occluders = [OccluderPlacement("box", 0, scale=scale,
-                                           position=[float(point[0]) - 0.04 - back, float(point[1]), 0.001],
-                                           quaternion=yaw_quaternion(0.0))]
+    blocked.occluders = [
+        OccluderPlacement(
+            "box",
+            0,
+            scale=scale,
+            position=[float(point[0]) - 0.04 - back, float(point[1]), 0.001],
+            quaternion=yaw_quaternion(0.0),
+        )
+    ]
     w = settle_draft(blocked, scenario)
     try:
         assert len(w.spec.occluders) == 1, w.spec.discarded
@@ -121,8 +139,15 @@ def test_pull_handle_in_free_space_succeeds(drawer_scene):
     order = candidates[np.argsort(np.linalg.norm(obs.xyz[candidates] - centre, axis=1))]
     reasons = []
     for index in order[:3]:
-        attempt = Attempt(task="pull", point=obs.xyz[index].tolist(), normal=obs.normal[index].tolist(),
-                          link=link, robot=spec.robots[0], seed=1, handle=True)
+        attempt = Attempt(
+            task="pull",
+            point=obs.xyz[index].tolist(),
+            normal=obs.normal[index].tolist(),
+            link=link,
+            robot=spec.robots[0],
+            seed=1,
+            handle=True,
+        )
         record = interactor.run(attempt)
         reasons.append(record.reason)
         if record.label:
@@ -138,7 +163,9 @@ def test_rrt_ca_plans_around_the_cloud(drawer_scene):
     world, spec, link, point, _ = drawer_scene
     obs = world.observe()
     method = method_class("rrt_ca")()
-    picks = method.propose(obs, np.asarray(spec.robots[0]), "push", np.random.default_rng(0), n=20, threshold=0.5)
+    picks = method.propose(
+        obs, np.asarray(spec.robots[0]), "push", np.random.default_rng(0), n=20, threshold=0.5
+    )
     assert picks.shape == (20,) and np.all(obs.on_target[picks])
     attempt = _push(point, link, spec.robots[0])
     attempt.planner = "cloud"

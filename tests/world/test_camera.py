@@ -11,8 +11,16 @@ from harness.world.spec import CameraSpec
 
 
 def _spec(**kw) -> CameraSpec:
-    base = dict(width=96, height=96, fov_deg=35.0, near=0.1, far=100.0, eye=[-5.0, 0.0, 0.0],
-                look_at=[0.0, 0.0, 0.0], points=500)
+    base = dict(
+        width=96,
+        height=96,
+        fov_deg=35.0,
+        near=0.1,
+        far=100.0,
+        eye=[-5.0, 0.0, 0.0],
+        look_at=[0.0, 0.0, 0.0],
+        points=500,
+    )
     base.update(kw)
     return CameraSpec(**base)
 
@@ -44,7 +52,10 @@ def test_occlusion_and_labels():
     front = trimesh.creation.box(extents=[0.2, 0.4, 0.4])
     front.apply_translation([-1.0, 0.0, 0.0])
     back = trimesh.creation.box(extents=[0.2, 2.0, 2.0])
-    meshes = [camera.LabelledMesh(front, occluder=0), camera.LabelledMesh(back, link=1, movable=True, handle=True)]
+    meshes = [
+        camera.LabelledMesh(front, occluder=0),
+        camera.LabelledMesh(back, link=1, movable=True, handle=True),
+    ]
     hits = camera.ray_cast(meshes, _spec())
     occ = hits["occluder"] == 0
     assert occ.any() and (~occ).any()

@@ -47,7 +47,7 @@ def test_occluders_never_overlap_and_stand_in_the_band(test_scenario):
         many += len(boxes) > 1
         for i, a in enumerate(boxes):
             assert a.x1 < min_x, "occluder reaches behind the target's front"
-            for b in boxes[i + 1:]:
+            for b in boxes[i + 1 :]:
                 assert not a.overlaps(b)
         for x, y, _ in spec.robots:
             assert not any(b.contains(x, y, ROBOT_BASE_RADIUS) for b in boxes)

@@ -77,9 +77,23 @@ def test_scene_cli_is_byte_identical(tmp_path):
     for k in range(2):
         out = tmp_path / f"run{k}"
         proc = subprocess.run(
-            [sys.executable, "-m", "harness", "scene", "scenarios/smoke.yaml", "--index", "1", "--save", str(out),
-             "--rerun", str(out / "scene.rrd")],
-            cwd=ROOT, capture_output=True, text=True, timeout=300,
+            [
+                sys.executable,
+                "-m",
+                "harness",
+                "scene",
+                "scenarios/smoke.yaml",
+                "--index",
+                "1",
+                "--save",
+                str(out),
+                "--rerun",
+                str(out / "scene.rrd"),
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=300,
         )
         assert proc.returncode == 0, proc.stderr
         outs.append(out)
