@@ -19,8 +19,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m harness validate scenarios/novel.yaml
-	$(PY) -m harness scene scenarios/novel.yaml --index 0 --save runs/demo/scene0 --rerun runs/demo/scene0/scene.rrd
+	$(PY) -m harness run scenarios/novel.yaml --workers 2
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -131,9 +131,10 @@ class Grouping:
     signature: str = ""
     """:meth:`BackboneConfig.signature` of the configuration it was computed for."""
 
-    def save(self, path: Path) -> None:
-        """Write as an uncompressed ``.npz`` (atomic: temporary file, then rename)."""
+    def save(self, path: Path, **extra: np.ndarray) -> None:
+        """Write as an uncompressed ``.npz`` (atomic: temporary file, then rename), with ``extra`` arrays."""
         arrays: dict[str, np.ndarray] = {
+            **extra,
             "n_points": np.array(self.n_points),
             "signature": np.array(self.signature),
         }
