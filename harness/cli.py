@@ -265,6 +265,20 @@ def cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    """Train a learned method on datasets; checkpoint every epoch, resume when interrupted."""
+    from methods.registry import canonical_name, entry
+    from methods.training import train
+
+    name = canonical_name(args.method)
+    if not entry(name).needs_training:
+        raise HarnessError(f"method '{name}' does not train (it needs no checkpoint)")
+    summary = train(name, task=args.task, data_dirs=args.data, out=args.out, profile=args.profile,
+                    epochs=args.epochs, device=args.device, progress=not args.quiet)
+    print(json.dumps(summary, default=str))
+    return 0
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """The main job: evaluate methods on a scenario and write results, tables, plots, recording."""
     from harness.evaluation.run import run
@@ -379,6 +393,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--repair", action="store_true", help="skip corrupt shards (named in the output)")
     p.set_defaults(func=cmd_stats)
+
+    p = sub.add_parser("train", help="train a learned method on datasets")
+    p.add_argument("method", help="registry name (see `methods`)")
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--data", action="append", required=True, help="dataset directory (repeatable)")
+    p.add_argument("--out", required=True, help="checkpoint file")
+    p.add_argument("--profile", choices=["cpu", "paper"], default="cpu")
+    p.add_argument("--epochs", type=int, help="epochs (default: the profile's)")
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")
     p.add_argument("scenario", help="scenario YAML file")
