@@ -4,7 +4,10 @@ description: >-
   Generalisation to unseen occluder categories: 1-5 occluders of the 4 novel categories
   (dispenser, jar, kettle, folding chair) in front of test-split cabinets and tables. The demo.
 seed: 4000
-scenes: 40
+scenes: 24
+evaluation:
+  points_per_scene: 30
+  sma_proposals_per_scene: 4
 target:
   split: test
 occluders:

@@ -4,7 +4,10 @@ description: >-
   Generalisation to clutter: 1-5 occluders of held-out test shapes of the 8 train categories, in
   front of test-split cabinets and tables. Measures F-score / AP on labelled points and SMA.
 seed: 3000
-scenes: 40
+scenes: 24
+evaluation:
+  points_per_scene: 30
+  sma_proposals_per_scene: 4
 target:
   split: test
 occluders:
