@@ -80,7 +80,9 @@ class BackboneConfig:
     def from_dict(cls, data: dict) -> BackboneConfig:
         """Inverse of :meth:`to_dict`."""
         return cls(
-            sa=tuple(SALevel(s["npoint"], float(s["radius"]), s["nsample"], tuple(s["mlp"])) for s in data["sa"]),
+            sa=tuple(
+                SALevel(s["npoint"], float(s["radius"]), s["nsample"], tuple(s["mlp"])) for s in data["sa"]
+            ),
             fp=tuple(tuple(f) for f in data["fp"]),
             feat_dim=int(data["feat_dim"]),
             in_features=int(data.get("in_features", 3)),
@@ -121,11 +123,11 @@ class Grouping:
     n_points: int
     """Points in the cloud (level 0)."""
     centroids: list[np.ndarray] = field(default_factory=list)
-    """Per SA level ``l``: (m_l,) int64 FPS indices into the points of level ``l - 1``."""
+    """Per SA level ``l``: (m_l,) int32 FPS indices into the points of level ``l - 1``."""
     neighbours: list[np.ndarray] = field(default_factory=list)
-    """Per SA level ``l``: (m_l, nsample) int64 ball-query indices into the points of level ``l - 1``."""
+    """Per SA level ``l``: (m_l, nsample) int32 ball-query indices into the points of level ``l - 1``."""
     interp_index: list[np.ndarray] = field(default_factory=list)
-    """Per level ``l`` in 0..L-1: (n_l, 3) int64 indices of the 3 nearest points of level ``l + 1``."""
+    """Per level ``l`` in 0..L-1: (n_l, 3) int32 indices of the 3 nearest points of level ``l + 1``."""
     interp_weight: list[np.ndarray] = field(default_factory=list)
     """Per level ``l`` in 0..L-1: (n_l, 3) float32 normalised inverse-distance weights."""
     signature: str = ""
@@ -219,12 +221,13 @@ def precompute_grouping(xyz: np.ndarray, config: BackboneConfig = PAPER_BACKBONE
         prev = pts[-1]
         cent = furthest_point_sampling(prev, min(level.npoint, len(prev)))
         centres = prev[cent]
-        grouping.centroids.append(cent)
-        grouping.neighbours.append(ball_query(prev, centres, level.radius, level.nsample))
+        # int32 in memory and on disk (a cloud's grouping is ~0.45 MB); widened to long when stacked
+        grouping.centroids.append(cent.astype(np.int32))
+        grouping.neighbours.append(ball_query(prev, centres, level.radius, level.nsample).astype(np.int32))
         pts.append(centres)
     for fine, coarse in zip(pts[:-1], pts[1:], strict=True):
         idx, weight = three_nn(coarse, fine)
-        grouping.interp_index.append(idx)
+        grouping.interp_index.append(idx.astype(np.int32))
         grouping.interp_weight.append(weight)
     return grouping
 
@@ -257,7 +260,9 @@ def stack_groupings(groupings: Sequence[Grouping], device: torch.device | str = 
     def stack(name: str, dtype: torch.dtype) -> list[Tensor]:
         levels = len(getattr(groupings[0], name))
         return [
-            torch.from_numpy(np.stack([getattr(g, name)[i] for g in groupings])).to(device=device, dtype=dtype)
+            torch.from_numpy(np.stack([getattr(g, name)[i] for g in groupings])).to(
+                device=device, dtype=dtype
+            )
             for i in range(levels)
         ]
 

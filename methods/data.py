@@ -10,8 +10,11 @@ From dataset directories (``harness collect``) to what the networks eat:
   stream (test scenarios are never touched here).
 - :func:`epoch_batches` gives the sample indices of each batch of an epoch: class-balanced by
   oversampling the minority class (SPEC.md section 5, "minority class oversampled"), shuffled
-  by the ``epoch_order`` seed stream. Triplet methods draw whole triplets (anchor, positive,
-  negative); the others draw plain labelled samples (anchors and pairs alike).
+  by the ``epoch_order`` seed stream. When the data has complete triplets, every method draws
+  whole triplets (anchor, positive, negative; balanced on the anchor's label), so all methods
+  see the same batches; the baselines then use the three as plain labelled samples (BCE only),
+  the triplet methods add the triplet term. Without triplets (baselines only), batches are
+  plain labelled samples balanced on their own labels.
 - :func:`collate` stacks a batch's clouds and samples as tensors (:class:`SceneBatch`,
   :class:`SampleBatch`); a triplet's anchor and negative share their cloud, so a batch of 10
   triplets runs the backbone on about 20 clouds, not 30.
@@ -26,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 from torch import Tensor
 
 from harness.errors import HarnessError
@@ -140,7 +144,9 @@ class SampleTable:
     @classmethod
     def concat(cls, tables: Sequence[SampleTable]) -> SampleTable:
         """Rows of several tables in order."""
-        return cls(**{name: np.concatenate([getattr(t, name) for t in tables]) for name in cls.__dataclass_fields__})
+        return cls(
+            **{name: np.concatenate([getattr(t, name) for t in tables]) for name in cls.__dataclass_fields__}
+        )
 
 
 @dataclass
@@ -185,8 +191,14 @@ def split_groups(groups: np.ndarray, *, seed: int, val_fraction: float) -> tuple
     return np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
 
-def split(clouds: list[Cloud], samples: SampleTable, *, seed: int, val_fraction: float,
-          info: dict[str, Any] | None = None) -> TrainingData:
+def split(
+    clouds: list[Cloud],
+    samples: SampleTable,
+    *,
+    seed: int,
+    val_fraction: float,
+    info: dict[str, Any] | None = None,
+) -> TrainingData:
     """A :class:`TrainingData` with the validation split carved by :func:`split_groups`."""
     train, val = split_groups(samples.group, seed=seed, val_fraction=val_fraction)
     return TrainingData(clouds, samples, train, val, triplet_rows(samples, train), dict(info or {}))
@@ -249,7 +261,7 @@ def epoch_batches(
         count = iterations
     batches = []
     for b in range(count):
-        chosen = order[b * size:(b + 1) * size]
+        chosen = order[b * size : (b + 1) * size]
         if triplets:
             rows = data.triplets[chosen]
             batches.append(np.concatenate([rows[:, 0], rows[:, 1], rows[:, 2]]))
@@ -271,6 +283,14 @@ class SceneBatch:
     """(B, 3) float64 centres (world = network frame + centre)."""
     xyz_np: list[np.ndarray]
     """The same points as numpy float32 arrays (for KD-tree queries on the CPU)."""
+    trees: dict[int, cKDTree] = field(default_factory=dict, repr=False)
+    """KD-trees of the clouds, built on first use (:meth:`kdtree`)."""
+
+    def kdtree(self, slot: int) -> cKDTree:
+        """A KD-tree of cloud ``slot`` (network frame), built once."""
+        if slot not in self.trees:
+            self.trees[slot] = cKDTree(self.xyz_np[slot])
+        return self.trees[slot]
 
     @property
     def device(self) -> torch.device:
@@ -303,8 +323,12 @@ class SampleBatch:
     def subset(self, rows: slice) -> SampleBatch:
         """A contiguous slice of the samples (no triplets), for chunked scoring."""
         return SampleBatch(
-            slot=self.slot[rows], point=self.point[rows], target=self.target[rows], robot=self.robot[rows],
-            robot_world=self.robot_world[rows], label=self.label[rows],
+            slot=self.slot[rows],
+            point=self.point[rows],
+            target=self.target[rows],
+            robot=self.robot[rows],
+            robot_world=self.robot_world[rows],
+            label=self.label[rows],
             triplets=torch.zeros((0, 3), dtype=torch.long, device=self.slot.device),
         )
 
@@ -323,15 +347,23 @@ def scene_batch(clouds: Sequence[Cloud], device: torch.device | str) -> SceneBat
 
 
 def sample_batch(
-    scene: SceneBatch, slot: np.ndarray, point: np.ndarray, robot_world: np.ndarray,
-    label: np.ndarray | None = None, triplets: np.ndarray | None = None,
+    scene: SceneBatch,
+    slot: np.ndarray,
+    point: np.ndarray,
+    robot_world: np.ndarray,
+    label: np.ndarray | None = None,
+    triplets: np.ndarray | None = None,
 ) -> SampleBatch:
     """A :class:`SampleBatch` for samples on the clouds of ``scene``."""
     device = scene.device
     slot = np.asarray(slot, dtype=np.int64)
     point = np.asarray(point, dtype=np.int64)
     robot_world = np.asarray(robot_world, dtype=np.float64).reshape(-1, 3)
-    target = np.stack([scene.xyz_np[s][p] for s, p in zip(slot, point, strict=True)]) if len(slot) else np.zeros((0, 3))
+    target = (
+        np.stack([scene.xyz_np[s][p] for s, p in zip(slot, point, strict=True)])
+        if len(slot)
+        else np.zeros((0, 3))
+    )
     robot = np.nan_to_num(robot_world - scene.centre[slot], nan=0.0)
     label = np.zeros(len(slot), dtype=np.float32) if label is None else np.asarray(label, dtype=np.float32)
     triplets = np.zeros((0, 3), dtype=np.int64) if triplets is None else np.asarray(triplets, dtype=np.int64)
@@ -346,8 +378,9 @@ def sample_batch(
     )
 
 
-def collate(data: TrainingData, rows: np.ndarray, device: torch.device | str, *,
-            triplets: bool = False) -> tuple[SceneBatch, SampleBatch]:
+def collate(
+    data: TrainingData, rows: np.ndarray, device: torch.device | str, *, triplets: bool = False
+) -> tuple[SceneBatch, SampleBatch]:
     """Tensors of the samples ``rows`` (triplet layout: anchors, positives, negatives, in order)."""
     rows = np.asarray(rows, dtype=np.int64)
     cloud_ids, slot = np.unique(data.samples.cloud[rows], return_inverse=True)
@@ -385,7 +418,7 @@ def _check_dataset(ds: Any, method_name: str, task: str) -> None:
     if row.data == "gripper" and not gripper:
         raise HarnessError(
             f"{where}: '{method_name}' trains on flying-gripper data (manifest \"gripper\": true) but this "
-            "dataset was collected with the Panda at R (\"gripper\": false); collect it with --gripper"
+            'dataset was collected with the Panda at R ("gripper": false); collect it with --gripper'
         )
     if row.data != "gripper" and gripper:
         raise HarnessError(
@@ -459,15 +492,19 @@ def load_training_data(
         for key in iterator:
             obs = ds.observation(key)
             cache = ds.directory / "cache" / "clouds" / f"{key}.grouping-n{num_points}.npz"
-            cloud, _ = make_cloud(key, obs.xyz, obs.on_target, num_points=num_points, config=config, cache=cache)
+            cloud, _ = make_cloud(
+                key, obs.xyz, obs.on_target, num_points=num_points, config=config, cache=cache
+            )
             cloud_index[(d, key)] = len(clouds)
             clouds.append(cloud)
         cloud = np.array([cloud_index[(d, k)] for k in frame["scene_key"]], dtype=np.int64)
         point = np.array(
-            [nearest_point(_as_obs(clouds[c]), p) for c, p in zip(cloud, frame["point"], strict=True)], dtype=np.int64
+            [nearest_point(_as_obs(clouds[c]), p) for c, p in zip(cloud, frame["point"], strict=True)],
+            dtype=np.int64,
         )
         robot = np.array(
-            [[np.nan] * 3 if r is None or not uses_robot else list(r) for r in frame["robot"]], dtype=np.float64
+            [[np.nan] * 3 if r is None or not uses_robot else list(r) for r in frame["robot"]],
+            dtype=np.float64,
         ).reshape(-1, 3)
         units = frame["unit"].to_numpy()
         unit_ids, group = np.unique(units, return_inverse=True)
@@ -475,13 +512,17 @@ def load_training_data(
         item_key = frame["unit"].astype(str) + "/" + frame["item"].astype(str)
         _, item_id = np.unique(item_key.to_numpy(), return_inverse=True)
         triplet = np.where(complete, item_id + triplet_offset, -1)
-        tables.append(SampleTable(
-            cloud=cloud, point=point, robot=robot,
-            label=frame["label"].to_numpy(dtype=np.float32),
-            triplet=triplet.astype(np.int64),
-            role=np.array([ROLES.get(p, ROLE_ANCHOR) for p in frame["pair"]], dtype=np.int8),
-            group=(group + group_offset).astype(np.int64),
-        ))
+        tables.append(
+            SampleTable(
+                cloud=cloud,
+                point=point,
+                robot=robot,
+                label=frame["label"].to_numpy(dtype=np.float32),
+                triplet=triplet.astype(np.int64),
+                role=np.array([ROLES.get(p, ROLE_ANCHOR) for p in frame["pair"]], dtype=np.int8),
+                group=(group + group_offset).astype(np.int64),
+            )
+        )
         group_offset += len(unit_ids)
         triplet_offset += int(item_id.max()) + 1 if len(item_id) else 0
     samples = SampleTable.concat(tables)
@@ -491,9 +532,13 @@ def load_training_data(
             f"no complete triplet is left for training after the validation split ({len(samples)} samples); "
             "collect more data"
         )
-    info.update(
-        n_samples=len(samples), n_clouds=len(clouds), n_train=len(data.train), n_val=len(data.val),
-        n_train_triplets=len(data.triplets), positives=int(samples.label.sum()),
+    data.info.update(
+        n_samples=len(samples),
+        n_clouds=len(clouds),
+        n_train=len(data.train),
+        n_val=len(data.val),
+        n_train_triplets=len(data.triplets),
+        positives=int(samples.label.sum()),
     )
     return data
 
