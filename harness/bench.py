@@ -170,7 +170,11 @@ def run(*, quick: bool = False) -> dict[str, Any]:
     try:
         from methods import bench as method_bench
 
-        report["methods"] = method_bench.run()
+        report["methods"] = method_bench.run(
+            iterations=1 if quick else 2,
+            threads=(1,) if quick else (1, 2),
+            methods=("w2a",) if quick else method_bench.LEARNED,
+        )
     except ImportError as exc:
         report["methods"] = {"error": f"methods benchmark unavailable: {exc}"}
     report["run_smoke"] = bench_run("scenarios/smoke.yaml", tmp / "run")

@@ -251,6 +251,10 @@ class EvaluationConfig(StrictModel):
     """Fraction of labelled pull points drawn on handles (SPEC.md section 3)."""
     sma_proposals_per_scene: NonNegativeInt = 4
     """SMA interactions per scene, method and task."""
+    proposal_points: PositiveInt = 512
+    """Target points scored per scene for SMA proposals and the recorded heatmap: a furthest-point
+    subset of the observed target, the same for every method (dense O2O scoring of all ~9 000
+    target points costs over a minute per scene on a CPU)."""
     confidence_threshold: UnitFraction = 0.5
     """SMA draws among points scored above this (falls back to the best point)."""
     bootstrap: PositiveInt = 1000

@@ -48,13 +48,15 @@ class Method(ABC):
         *,
         n: int,
         threshold: float,
+        candidates: np.ndarray | None = None,
     ) -> np.ndarray:
         """``n`` target point indices to try (SPEC.md section 6).
 
-        Each proposal draws uniformly among the target points scored above ``threshold``, falling
-        back to the best-scored point when none is.
+        Each proposal draws uniformly among the ``candidates`` (default: every observed target
+        point) scored above ``threshold``, falling back to the best-scored point when none is.
         """
-        candidates = np.flatnonzero(obs.on_target)
+        if candidates is None:
+            candidates = np.flatnonzero(obs.on_target)
         if candidates.size == 0:
             return np.zeros(0, dtype=np.int64)
         scores = self.score(obs, robot_position, task, candidates)

@@ -38,9 +38,11 @@ class RRTCollisionAware(Method):
         *,
         n: int,
         threshold: float,
+        candidates: np.ndarray | None = None,
     ) -> np.ndarray:
-        """``n`` target points drawn uniformly on the observed target object."""
-        candidates = np.flatnonzero(obs.on_target)
+        """``n`` target points drawn uniformly on the observed target object (or the candidates)."""
+        if candidates is None:
+            candidates = np.flatnonzero(obs.on_target)
         if candidates.size == 0:
             return np.zeros(0, dtype=np.int64)
         return rng.choice(candidates, size=n, replace=True).astype(np.int64)

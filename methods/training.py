@@ -84,6 +84,7 @@ class TrainConfig:
 PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(num_points=10_000, batch_triplets=10, epochs=100, iterations_per_epoch=None),
     "cpu": TrainConfig(num_points=10_000, batch_triplets=10, epochs=4, iterations_per_epoch=120),
+    "demo": TrainConfig(num_points=10_000, batch_triplets=10, epochs=1, iterations_per_epoch=40),
 }
 """Training scales (``--profile``).
 
@@ -394,6 +395,8 @@ class LearnedMethod(Method):
             "finished": c.get("finished"),
             "val_ap": c.get("val_ap"),
             "data": [d.get("dir") for d in c.get("data", [])],
+            "data_info": c.get("data_info"),
+            "iterations": c.get("iteration"),
             "config": c.get("config"),
         }
 
@@ -626,6 +629,9 @@ def fit_data(
     start_epoch = 0
     resumed_from = None
     if state is not None:
+        if state.get("exported"):
+            raise HarnessError(f"{out} is an exported weights-only checkpoint ({state['exported']}); it cannot "
+                               "resume training: pass another --out")
         net.load_state_dict(state["state"]["model"])
         optimiser.load_state_dict(state["state"]["optimizer"])
         scheduler.load_state_dict(state["state"]["scheduler"])
@@ -760,6 +766,26 @@ def _summary(
         "data": [d["dir"] for d in header["data"]],
         "data_info": header.get("data_info", {}),
     }
+
+
+def export_weights(path: str | Path, *, half: bool = True) -> Path:
+    """Shrink a finished checkpoint in place for shipping: weights only, optionally float16.
+
+    The optimiser and scheduler state (two thirds of the file with Adam) are dropped, and float
+    weights are stored in half precision (``load_state_dict`` casts them back to float32). The
+    checkpoint keeps its metadata and records ``exported``; it can score but not resume training.
+    """
+    path = Path(path)
+    ckpt = read_checkpoint(path)
+    if not ckpt.get("finished"):
+        raise HarnessError(f"{path}: training has not finished; export only finished checkpoints")
+    model = ckpt["state"]["model"]
+    if half:
+        model = {k: v.half() if torch.is_floating_point(v) else v for k, v in model.items()}
+    ckpt["state"] = {"model": model}
+    ckpt["exported"] = {"dtype": "float16" if half else "float32", "optimizer": "dropped"}
+    _atomic_save(ckpt, path)
+    return path
 
 
 def train(

@@ -58,7 +58,7 @@ def write_recording(
     """Write the recording of the run whose raw data is in ``out`` to ``path``."""
     import rerun as rr
 
-    from harness.evaluation.run import cloud_path
+    from harness.evaluation.run import cloud_path, proposal_candidates
 
     names = list(results["methods"])
     rec = recording.open_recording(path, blueprint=blueprint(names))
@@ -80,7 +80,7 @@ def write_recording(
                 "world/scene/robot",
                 rr.Points3D([scene["spec"]["robots"][0]], colors=[[40, 200, 90]], radii=0.05, labels=["R"]),
             )
-            target = np.flatnonzero(obs.on_target)
+            target = proposal_candidates(obs, scenario.evaluation.proposal_points)
             for name in names:
                 entry = scene["methods"].get(name, {})
                 base = f"world/methods/{name}/{task}"

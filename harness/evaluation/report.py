@@ -254,8 +254,9 @@ def _header(results: dict[str, Any], what: str) -> str:
         if name == "directory":
             continue
         for task, meta in per.items():
-            size = meta.get("train_samples") or meta.get("samples") or "?"
-            trained.append(f"{name}/{task}: profile {meta.get('profile', '?')}, {size} training samples")
+            info = meta.get("data_info") or {}
+            trained.append(f"{name}/{task}: profile {meta.get('profile', '?')}, {meta.get('iterations', '?')} "
+                           f"iterations on {info.get('n_train', '?')} training samples")
     lines = [
         f"{what} — scenario `{sc['name']}` v{sc['version']} ({sc['file']}), seed {sc['seed']}, "
         f"{sc['scenes']} scenes, git {results['git'][:12]}",

@@ -64,6 +64,17 @@ def load_method(name: str, task: str, checkpoints: str) -> tuple[Any, dict[str, 
     return method, dict(getattr(method, "checkpoint_meta", {}) or {}), None
 
 
+def proposal_candidates(obs, count: int) -> np.ndarray:
+    """The target points every method scores for SMA: a furthest-point subset (deterministic)."""
+    import fpsample
+
+    target = np.flatnonzero(obs.on_target)
+    if len(target) <= count:
+        return target
+    pick = fpsample.bucket_fps_kdline_sampling(obs.xyz[target].astype(np.float64), count, h=5, start_idx=0)
+    return np.sort(target[pick])
+
+
 def cloud_path(out: Path, index: int) -> Path:
     """Where the observation of scene ``index`` is kept (for the recording and re-reports)."""
     return out / "cache" / "clouds" / f"scene_{index:04d}.npz"
@@ -146,7 +157,7 @@ def evaluate_scene(
         result["labels"] = labels
         result["timings"]["labels"] = time.perf_counter() - t0
     points = np.array([row["point"] for row in result["labels"]], dtype=np.int64)
-    target = np.flatnonzero(obs.on_target)
+    candidates = proposal_candidates(obs, ev.proposal_points)
     for name in todo:
         t1 = time.perf_counter()
         method, meta, missing = load_method(name, task, checkpoints)
@@ -162,16 +173,11 @@ def evaluate_scene(
                 rk = None if not method.uses_robot else np.asarray(spec.robots[k], dtype=float)
                 scores[sel] = method.score(obs, rk, task, points[sel])
             entry["scores"] = [float(s) for s in scores]
-            dense = method.score(obs, r_arg, task, target)
+            dense = method.score(obs, r_arg, task, candidates)
             entry["dense"] = [round(float(s), 4) for s in dense]
-        proposals = method.propose(
-            obs,
-            r_arg,
-            task,
-            seeding.rng(seed, f"eval/sma/{task}", index),
-            n=ev.sma_proposals_per_scene,
-            threshold=ev.confidence_threshold,
-        )
+        proposals = method.propose(obs, r_arg, task, seeding.rng(seed, f"eval/sma/{task}", index),
+                                   n=ev.sma_proposals_per_scene, threshold=ev.confidence_threshold,
+                                   candidates=candidates)
         rollouts = []
         for k, point in enumerate(proposals):
             attempt = attempt_at(
