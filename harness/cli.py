@@ -273,8 +273,17 @@ def cmd_train(args: argparse.Namespace) -> int:
     name = canonical_name(args.method)
     if not entry(name).needs_training:
         raise HarnessError(f"method '{name}' does not train (it needs no checkpoint)")
-    summary = train(name, task=args.task, data_dirs=args.data, out=args.out, profile=args.profile,
-                    epochs=args.epochs, device=args.device, progress=not args.quiet, seed=args.seed)
+    summary = train(
+        name,
+        task=args.task,
+        data_dirs=args.data,
+        out=args.out,
+        profile=args.profile,
+        epochs=args.epochs,
+        device=args.device,
+        progress=not args.quiet,
+        seed=args.seed,
+    )
     print(json.dumps(summary, default=str))
     return 0
 
@@ -399,8 +408,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", choices=["push", "pull"], required=True)
     p.add_argument("--data", action="append", required=True, help="dataset directory (repeatable)")
     p.add_argument("--out", required=True, help="checkpoint file")
-    p.add_argument("--profile", choices=["cpu", "paper", "demo"], default="cpu",
-                   help="training scale (methods.training.PROFILES)")
+    p.add_argument(
+        "--profile",
+        choices=["cpu", "paper", "demo"],
+        default="cpu",
+        help="training scale (methods.training.PROFILES)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of initialisation, split and batch order")
     p.add_argument("--epochs", type=int, help="epochs (default: the profile's)")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")

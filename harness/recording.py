@@ -90,23 +90,6 @@ def entity_paths(path: Path) -> set[str]:
     return {str(chunk.entity_path) for chunk in RrdReader(str(path)).stream()}
 
 
-def _shape_mesh(shape):
-    """A trimesh of one PhysX collision shape in its body frame (None for planes)."""
-    import sapien
-    import trimesh
-
-    physx = sapien.physx
-    local = shape.local_pose.to_transformation_matrix()
-    if isinstance(shape, physx.PhysxCollisionShapeConvexMesh | physx.PhysxCollisionShapeTriangleMesh):
-        verts = np.asarray(shape.get_vertices(), float) * np.asarray(shape.get_scale(), float)
-        mesh = trimesh.Trimesh(verts, np.asarray(shape.get_triangles()), process=False)
-    elif isinstance(shape, physx.PhysxCollisionShapeBox):
-        mesh = trimesh.creation.box(extents=2.0 * np.asarray(shape.half_size, float))
-    else:
-        return None
-    return mesh.apply_transform(local)
-
-
 class BodyLogger:
     """Logs rigid bodies (robot links, target links) as static meshes plus per-step transforms.
 
@@ -118,10 +101,12 @@ class BodyLogger:
         import rerun as rr
         import trimesh
 
+        from harness.world.shapes import shape_mesh
+
         self.rec = rec
         self.bodies = []
         for name, component in bodies:
-            meshes = [m for m in (_shape_mesh(s) for s in component.get_collision_shapes()) if m is not None]
+            meshes = [m for m in (shape_mesh(s) for s in component.get_collision_shapes()) if m is not None]
             if not meshes:
                 continue
             path = f"{base}/{name}"

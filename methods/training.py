@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import subprocess
 import sys
 import time
 import zlib
@@ -34,6 +33,7 @@ import torch
 from torch import Tensor, nn
 
 from harness.errors import HarnessError
+from harness.provenance import code_version
 from harness.seeding import int_seed
 from harness.world.observation import Observation
 from methods.backbone import PAPER_BACKBONE
@@ -118,21 +118,6 @@ def resolve_device(device: str | torch.device) -> torch.device:
     if name not in ("cpu",) and not name.startswith("cuda"):
         raise HarnessError(f"unknown device '{name}'; allowed: auto, cpu, cuda")
     return torch.device(name)
-
-
-def code_version() -> str:
-    """``git rev-parse HEAD`` of the repository, or ``unknown``."""
-    try:
-        out = subprocess.run(
-            ["git", "-C", str(ROOT), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -630,8 +615,10 @@ def fit_data(
     resumed_from = None
     if state is not None:
         if state.get("exported"):
-            raise HarnessError(f"{out} is an exported weights-only checkpoint ({state['exported']}); it cannot "
-                               "resume training: pass another --out")
+            raise HarnessError(
+                f"{out} is an exported weights-only checkpoint ({state['exported']}); "
+                "it cannot resume training: pass another --out"
+            )
         net.load_state_dict(state["state"]["model"])
         optimiser.load_state_dict(state["state"]["optimizer"])
         scheduler.load_state_dict(state["state"]["scheduler"])

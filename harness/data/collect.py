@@ -13,7 +13,6 @@ atomically; a restarted collection continues after the last committed unit.
 from __future__ import annotations
 
 import json
-import subprocess
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -24,22 +23,8 @@ from harness import seeding
 from harness.data import dataset as ds
 from harness.errors import HarnessError
 from harness.parallel import OrderedRunner
+from harness.provenance import code_version
 from harness.scenario import Scenario, load_scenario
-
-
-def code_version() -> str:
-    """The git commit of the harness (``unknown`` outside a checkout)."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            cwd=Path(__file__).resolve().parent,
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def _settle_positive(spec, scenario: Scenario):

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -20,18 +19,6 @@ import pandas as pd
 from harness import seeding
 from harness.evaluation import metrics
 from harness.scenario import Scenario
-
-PACKAGES = ("torch", "sapien", "mani-skill", "ompl", "rerun-sdk", "numpy", "scikit-learn", "ray")
-
-
-def _versions() -> dict[str, str]:
-    out = {}
-    for name in PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "missing"
-    return out
 
 
 def _labelled(scenes: list[dict[str, Any]]) -> pd.DataFrame:
@@ -60,7 +47,7 @@ def aggregate(
     seconds: float,
 ) -> dict[str, Any]:
     """Every metric with its interval and counts, per method and task, plus the provenance."""
-    from harness.data.collect import code_version
+    from harness.provenance import code_version, package_versions
     from methods.registry import entry
 
     ev = scenario.evaluation
@@ -75,7 +62,7 @@ def aggregate(
         },
         "git": code_version(),
         "command": " ".join(sys.argv),
-        "versions": _versions(),
+        "versions": package_versions(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "methods": list(names),
         "checkpoints": {"directory": str(checkpoints)},
@@ -255,8 +242,10 @@ def _header(results: dict[str, Any], what: str) -> str:
             continue
         for task, meta in per.items():
             info = meta.get("data_info") or {}
-            trained.append(f"{name}/{task}: profile {meta.get('profile', '?')}, {meta.get('iterations', '?')} "
-                           f"iterations on {info.get('n_train', '?')} training samples")
+            trained.append(
+                f"{name}/{task}: profile {meta.get('profile', '?')}, {meta.get('iterations', '?')} "
+                f"iterations on {info.get('n_train', '?')} training samples"
+            )
     lines = [
         f"{what} — scenario `{sc['name']}` v{sc['version']} ({sc['file']}), seed {sc['seed']}, "
         f"{sc['scenes']} scenes, git {results['git'][:12]}",

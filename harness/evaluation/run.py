@@ -175,9 +175,15 @@ def evaluate_scene(
             entry["scores"] = [float(s) for s in scores]
             dense = method.score(obs, r_arg, task, candidates)
             entry["dense"] = [round(float(s), 4) for s in dense]
-        proposals = method.propose(obs, r_arg, task, seeding.rng(seed, f"eval/sma/{task}", index),
-                                   n=ev.sma_proposals_per_scene, threshold=ev.confidence_threshold,
-                                   candidates=candidates)
+        proposals = method.propose(
+            obs,
+            r_arg,
+            task,
+            seeding.rng(seed, f"eval/sma/{task}", index),
+            n=ev.sma_proposals_per_scene,
+            threshold=ev.confidence_threshold,
+            candidates=candidates,
+        )
         rollouts = []
         for k, point in enumerate(proposals):
             attempt = attempt_at(

@@ -177,20 +177,15 @@ def _surface_samples(shape, spacing: float) -> np.ndarray:
     """Points on a collision shape's surface about ``spacing`` apart, in the body frame."""
     import trimesh
 
-    physx = sapien.physx
-    local = shape.local_pose.to_transformation_matrix()
-    if isinstance(shape, physx.PhysxCollisionShapeConvexMesh | physx.PhysxCollisionShapeTriangleMesh):
-        verts = np.asarray(shape.get_vertices(), float) * np.asarray(shape.get_scale(), float)
-        mesh = trimesh.Trimesh(verts, np.asarray(shape.get_triangles()), process=False)
-    elif isinstance(shape, physx.PhysxCollisionShapeBox):
-        mesh = trimesh.creation.box(extents=2.0 * np.asarray(shape.half_size, float))
-    else:
+    from harness.world.shapes import shape_mesh
+
+    mesh = shape_mesh(shape)
+    if mesh is None:
         return np.zeros((0, 3))
     count = max(8, int(mesh.area / spacing**2))
     # Even sampling, seeded: the checker (and so every plan) is deterministic.
     pts, _ = trimesh.sample.sample_surface_even(mesh, count, seed=0)
-    pts = np.concatenate([pts, mesh.vertices])
-    return (local[:3, :3] @ pts.T).T + local[:3, 3]
+    return np.concatenate([pts, mesh.vertices])
 
 
 @dataclass

@@ -185,7 +185,7 @@ def panda_surface_points(n: int = 1000) -> np.ndarray:
     import trimesh
     from mani_skill import PACKAGE_ASSET_DIR
 
-    from harness.recording import _shape_mesh
+    from harness.world.shapes import shape_mesh
 
     scene = sapien.Scene([sapien.physx.PhysxCpuSystem()])
     loader = scene.create_urdf_loader()
@@ -202,7 +202,7 @@ def panda_surface_points(n: int = 1000) -> np.ndarray:
     for link in robot.get_links():
         pose = link.entity_pose.to_transformation_matrix()
         for shape in link.get_collision_shapes():
-            mesh = _shape_mesh(shape)
+            mesh = shape_mesh(shape)
             if mesh is not None:
                 meshes.append(mesh.apply_transform(pose))
     surface = trimesh.util.concatenate(meshes)

@@ -96,6 +96,30 @@ def camera_spec(scenario: Scenario, centre: np.ndarray) -> CameraSpec:
     )
 
 
+def _placed(
+    category: str,
+    shape_id: int,
+    scale: float,
+    yaw: float,
+    source: str,
+    bounds: tuple[float, float, float, float],
+    cx: float,
+    cy: float,
+) -> tuple[OccluderPlacement, Box2D]:
+    """The placement whose footprint (``bounds`` about the shape origin) is centred at (cx, cy)."""
+    x0, x1, y0, y1 = bounds
+    ox, oy = cx - (x0 + x1) / 2.0, cy - (y0 + y1) / 2.0
+    placement = OccluderPlacement(
+        category=category,
+        shape_id=int(shape_id),
+        scale=scale,
+        position=[ox, oy, 0.001],
+        quaternion=yaw_quaternion(yaw),
+        source=source,
+    )
+    return placement, Box2D(ox + x0, ox + x1, oy + y0, oy + y1)
+
+
 def draw_joint_positions(model, scenario: Scenario, rng: np.random.Generator) -> dict[str, float]:
     """Initial joint positions of the target's movable joints (SPEC.md section 2)."""
     init = scenario.target.joint_init
@@ -189,22 +213,11 @@ def _place_occluders(
             # Released code: centre x in [1.01, 1.1] x (min_x - half depth), i.e. just in front.
             cx = float(rng.uniform(*cfg.band)) * (min_x - half_depth)
             cy = y_mid + float(rng.uniform(-1.0, 1.0)) * cfg.lateral * half_width
-            # Place the footprint's centre at (cx, cy): the origin goes where that puts it.
-            ox, oy = cx - (x0 + x1) / 2.0, cy - (y0 + y1) / 2.0
-            box = Box2D(ox + x0, ox + x1, oy + y0, oy + y1)
+            placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy)
             if any(box.overlaps(b) for b in boxes):
                 continue
             boxes.append(box)
-            placed.append(
-                OccluderPlacement(
-                    category=category,
-                    shape_id=int(shape_id),
-                    scale=scale,
-                    position=[ox, oy, 0.001],
-                    quaternion=yaw_quaternion(yaw),
-                    source=source,
-                )
-            )
+            placed.append(placement)
             break
         else:
             discarded.append(
@@ -274,23 +287,13 @@ def add_uninfluential_occluder(
         cx = float(rng.uniform(*scenario.collection.positive_band)) * (float(lo[0]) - (x1 - x0) / 2.0)
         side = 1.0 if rng.random() < 0.5 else -1.0
         cy = y_mid + side * (half_width + (y1 - y0) / 2.0 + float(rng.uniform(0.0, 0.3)))
-        ox, oy = cx - (x0 + x1) / 2.0, cy - (y0 + y1) / 2.0
-        box = Box2D(ox + x0, ox + x1, oy + y0, oy + y1)
+        placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy)
         if any(box.overlaps(b) for b in boxes):
             continue
         if any(box.contains(x, y, ROBOT_BASE_RADIUS) for x, y, _ in spec.robots):
             continue
         out = copy.deepcopy(spec)
-        out.occluders.append(
-            OccluderPlacement(
-                category=category,
-                shape_id=int(shape_id),
-                scale=scale,
-                position=[ox, oy, 0.001],
-                quaternion=yaw_quaternion(yaw),
-                source=source,
-            )
-        )
+        out.occluders.append(placement)
         out.settled = False
         return out
     return None

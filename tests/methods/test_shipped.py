@@ -41,7 +41,12 @@ def test_shipped_checkpoint_loads_and_scores(name, task):
     path = CHECKPOINTS / f"{name}_{task}.pt"
     if not path.is_file():
         pytest.fail(f"{path} is missing: the embedded default needs it (see checkpoints/README.md)")
-    out = subprocess.run([sys.executable, "-c", SCRIPT, name, task, str(CHECKPOINTS)], cwd=ROOT,
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", SCRIPT, name, task, str(CHECKPOINTS)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     assert f"ok {name} {task}" in out.stdout
