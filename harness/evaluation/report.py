@@ -38,6 +38,14 @@ def _labelled(scenes: list[dict[str, Any]]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["scene", "k", "point", "label", "reason", "occluders"])
 
 
+def _command() -> str:
+    """The command line that made the results, as a user would type it."""
+    argv = list(sys.argv)
+    if argv and argv[0].endswith(("__main__.py", "harness")):
+        argv = ["python", "-m", "harness", *argv[1:]]
+    return " ".join(argv)
+
+
 def aggregate(
     scenario: Scenario,
     names: tuple[str, ...],
@@ -61,7 +69,7 @@ def aggregate(
             "description": scenario.description,
         },
         "git": code_version(),
-        "command": " ".join(sys.argv),
+        "command": _command(),
         "versions": package_versions(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "methods": list(names),
