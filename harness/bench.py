@@ -164,8 +164,13 @@ def run(*, quick: bool = False) -> dict[str, Any]:
         for task in ("push", "pull")
         for k in (1, 5)
     }
+    # Issue 4's acceptance figure: 200 random pushes over scenarios/train.yaml scenes.
+    report["interaction"]["push_train_200"] = bench_interactions(
+        "scenarios/train.yaml", "push", 8 if quick else 200
+    )
+    # Enough units that Ray's start-up (a few seconds per worker) is a small share of the time.
     report["collection"] = [
-        bench_collection("scenarios/smoke.yaml", w, 4 if quick else 16, tmp / f"c{w}") for w in (1, 2)
+        bench_collection("scenarios/smoke.yaml", w, 4 if quick else 80, tmp / f"c{w}") for w in (1, 2)
     ]
     try:
         from methods import bench as method_bench

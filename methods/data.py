@@ -425,6 +425,26 @@ def _check_dataset(ds: Any, method_name: str, task: str) -> None:
             f"{where}: '{method_name}' trains on robot data (the Panda at R) but this dataset was collected "
             "with the flying gripper (manifest \"gripper\": true); only 'w2a' trains on gripper data"
         )
+    most = max_occluders(ds)
+    if row.data == "multi_occluder" and most <= 1:
+        raise HarnessError(
+            f"{where}: '{method_name}' trains on multi-occluder scenes but this dataset's scenes have at most "
+            f"{most} occluder (anchors); collect it from a multi-occluder scenario (scenarios/train_multi.yaml)"
+        )
+    if row.data == "one_occluder" and most > 1:
+        raise HarnessError(
+            f"{where}: '{method_name}' trains on one-occluder scenes (SPEC.md section 4) but this dataset has "
+            f"anchor scenes with {most} occluders; use a one-occluder dataset (scenarios/train.yaml)"
+        )
+
+
+def max_occluders(ds: Any) -> int:
+    """The most occluders in any anchor scene of a dataset (positives add one by design)."""
+    import json
+
+    anchors = ds.records[ds.records["pair"] == "anchor"]
+    keys = set(anchors["scene_key"])
+    return max((len(json.loads(ds.specs[k])["occluders"]) for k in keys), default=0)
 
 
 def load_training_data(
