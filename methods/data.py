@@ -426,6 +426,8 @@ def _check_dataset(ds: Any, method_name: str, task: str) -> None:
             "with the flying gripper (manifest \"gripper\": true); only 'w2a' trains on gripper data"
         )
     most = max_occluders(ds)
+    if most is None:
+        return  # specs that do not describe their occluders (hand-made datasets): nothing to check
     if row.data == "multi_occluder" and most <= 1:
         raise HarnessError(
             f"{where}: '{method_name}' trains on multi-occluder scenes but this dataset's scenes have at most "
@@ -438,13 +440,18 @@ def _check_dataset(ds: Any, method_name: str, task: str) -> None:
         )
 
 
-def max_occluders(ds: Any) -> int:
-    """The most occluders in any anchor scene of a dataset (positives add one by design)."""
+def max_occluders(ds: Any) -> int | None:
+    """The most occluders in any anchor scene of a dataset (positives add one by design).
+
+    None when the specs do not list occluders.
+    """
     import json
 
     anchors = ds.records[ds.records["pair"] == "anchor"]
-    keys = set(anchors["scene_key"])
-    return max((len(json.loads(ds.specs[k])["occluders"]) for k in keys), default=0)
+    specs = [json.loads(ds.specs[k]) for k in set(anchors["scene_key"])]
+    if not specs or any("occluders" not in spec for spec in specs):
+        return None
+    return max(len(spec["occluders"]) for spec in specs)
 
 
 def load_training_data(
