@@ -430,8 +430,9 @@ def _check_dataset(ds: Any, method_name: str, task: str) -> None:
         return  # specs that do not describe their occluders (hand-made datasets): nothing to check
     if row.data == "multi_occluder" and most <= 1:
         raise HarnessError(
-            f"{where}: '{method_name}' trains on multi-occluder scenes but this dataset's scenes have at most "
-            f"{most} occluder (anchors); collect it from a multi-occluder scenario (scenarios/train_multi.yaml)"
+            f"{where}: '{method_name}' trains on multi-occluder scenes but this dataset's anchor scenes "
+            f"have at most {most} occluder; collect it from a multi-occluder scenario "
+            "(scenarios/train_multi.yaml)"
         )
     if row.data == "one_occluder" and most > 1:
         raise HarnessError(
