@@ -436,8 +436,8 @@ def _check_dataset(ds: Any, method_name: str, task: str) -> None:
         )
     if row.data == "one_occluder" and most > 1:
         raise HarnessError(
-            f"{where}: '{method_name}' trains on one-occluder scenes (SPEC.md section 4) but this dataset has "
-            f"anchor scenes with {most} occluders; use a one-occluder dataset (scenarios/train.yaml)"
+            f"{where}: '{method_name}' trains on one-occluder scenes (SPEC.md section 4) but this dataset "
+            f"has anchor scenes with {most} occluders; use a one-occluder dataset (scenarios/train.yaml)"
         )
 
 
