@@ -21,7 +21,8 @@ from harness.evaluation import metrics
 from harness.scenario import Scenario
 
 
-def _labelled(scenes: list[dict[str, Any]]) -> pd.DataFrame:
+def _labelled(scenes: list[dict[str, Any]], seed: int, task: str) -> pd.DataFrame:
+    """The labelled points of every scene, with the class-balanced subset flagged."""
     rows = []
     for scene in scenes:
         for k, row in enumerate(scene.get("labels", [])):
@@ -35,7 +36,11 @@ def _labelled(scenes: list[dict[str, Any]]) -> pd.DataFrame:
                     "occluders": scene.get("occluders", 0),
                 }
             )
-    return pd.DataFrame(rows, columns=["scene", "k", "point", "label", "reason", "occluders"])
+    frame = pd.DataFrame(rows, columns=["scene", "k", "point", "label", "reason", "occluders"])
+    picked = metrics.balance(frame["label"].to_numpy(), seeding.rng(seed, f"eval/balance/{task}"))
+    frame["balanced"] = False
+    frame.loc[picked, "balanced"] = True
+    return frame
 
 
 def _command() -> str:
@@ -81,16 +86,11 @@ def aggregate(
         "seconds": seconds,
     }
     for task, scenes in per_task.items():
-        labelled = _labelled(scenes)
-        balanced = metrics.balance(
-            labelled["label"].to_numpy(), seeding.rng(scenario.seed, f"eval/balance/{task}")
-        )
-        labelled["balanced"] = False
-        labelled.loc[balanced, "balanced"] = True
+        labelled = _labelled(scenes, scenario.seed, task)
         out["labels"][task] = {
             "labelled": int(len(labelled)),
             "positives": int(labelled["label"].sum()),
-            "balanced": int(len(balanced)),
+            "balanced": int(labelled["balanced"].sum()),
             "reasons": labelled["reason"].value_counts().to_dict(),
         }
         out["scene_failures"][task] = [s["scene"] for s in scenes if s.get("failed")]
@@ -188,12 +188,7 @@ def predictions(
     """The raw per-point predictions and labels of the labelled set (balanced flag included)."""
     frames = []
     for task, scenes in per_task.items():
-        labelled = _labelled(scenes)
-        balanced = metrics.balance(
-            labelled["label"].to_numpy(), seeding.rng(scenario.seed, f"eval/balance/{task}")
-        )
-        labelled["balanced"] = False
-        labelled.loc[balanced, "balanced"] = True
+        labelled = _labelled(scenes, scenario.seed, task)
         for name in names:
             scores = _scores(name, scenes, labelled)
             if scores is None:
