@@ -22,6 +22,7 @@ METHODS = "random,rrt_ca,ours"
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     outs = []
+    empty = tmp_path_factory.mktemp("no_checkpoints")  # shared: the missing reasons name it
     for k in range(2):
         out = tmp_path_factory.mktemp(f"run{k}")
         proc = subprocess.run(
@@ -34,7 +35,7 @@ def runs(tmp_path_factory):
                 "--methods",
                 METHODS,
                 "--checkpoints",
-                str(out / "no_checkpoints"),
+                str(empty),
                 "--out",
                 str(out),
                 "--quiet",
