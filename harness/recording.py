@@ -57,9 +57,23 @@ def log_observation(rec, index: int, obs: Observation, robots: list[list[float]]
         )
 
 
+def log_mesh(rec, path: str, mesh, color: list[int], *, static: bool = False) -> None:
+    """Log a trimesh as a Rerun Mesh3D of one colour."""
+    import rerun as rr
+
+    rec.log(
+        path,
+        rr.Mesh3D(
+            vertex_positions=mesh.vertices.astype(np.float32),
+            triangle_indices=mesh.faces.astype(np.uint32),
+            albedo_factor=color,
+        ),
+        static=static,
+    )
+
+
 def log_target_parts(rec, index: int, meshes) -> None:
     """The target's movable parts as meshes (one entity per link) and the occluders."""
-    import rerun as rr
 
     base = scene_path(index)
     groups: dict[str, list] = {}
@@ -73,14 +87,7 @@ def log_target_parts(rec, index: int, meshes) -> None:
     for path, parts in groups.items():
         mesh = trimesh.util.concatenate(parts)
         color = [60, 120, 230] if "/target/" in path else [230, 80, 60]
-        rec.log(
-            path,
-            rr.Mesh3D(
-                vertex_positions=mesh.vertices.astype(np.float32),
-                triangle_indices=mesh.faces.astype(np.uint32),
-                albedo_factor=color,
-            ),
-        )
+        log_mesh(rec, path, mesh, color)
 
 
 def entity_paths(path: Path) -> set[str]:
@@ -98,7 +105,6 @@ class BodyLogger:
     """
 
     def __init__(self, rec, base: str, bodies: list[tuple[str, object]], color: list[int]):
-        import rerun as rr
         import trimesh
 
         from harness.world.shapes import shape_mesh
@@ -111,15 +117,7 @@ class BodyLogger:
                 continue
             path = f"{base}/{name}"
             mesh = trimesh.util.concatenate(meshes)
-            rec.log(
-                path,
-                rr.Mesh3D(
-                    vertex_positions=mesh.vertices.astype(np.float32),
-                    triangle_indices=mesh.faces.astype(np.uint32),
-                    albedo_factor=color,
-                ),
-                static=True,
-            )
+            log_mesh(rec, path, mesh, color, static=True)
             self.bodies.append((path, component))
         self.offset = 0.0
 
