@@ -71,6 +71,8 @@ class Interactor:
         """Callables run after every control step with the simulated time (recording)."""
         self._oracle: planning.MeshChecker | None = None
         self._cloud: tuple[int, planning.CloudChecker] | None = None
+        self.sim_steps = 0
+        """Physics steps simulated by the current (or last) attempt."""
 
     # -- scene state -----------------------------------------------------------------------------
     def reset(self, robot_position: list[float] | None) -> None:

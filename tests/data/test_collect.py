@@ -31,23 +31,27 @@ def tiny(tmp_path_factory) -> Path:
     return path
 
 
+def _command(scenario: Path, out: Path, *extra: str) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "harness",
+        "collect",
+        str(scenario),
+        "--task",
+        "push",
+        "--out",
+        str(out),
+        "--limit",
+        str(LIMIT),
+        "--quiet",
+        *extra,
+    ]
+
+
 def _collect(scenario: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "harness",
-            "collect",
-            str(scenario),
-            "--task",
-            "push",
-            "--out",
-            str(out),
-            "--limit",
-            str(LIMIT),
-            "--quiet",
-            *extra,
-        ],
+        _command(scenario, out, *extra),
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -85,20 +89,7 @@ def test_dataset_has_anchors_with_both_pairs(straight):
 def test_killed_and_resumed_gives_identical_records(tiny, straight, tmp_path):
     out = tmp_path / "ds"
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "harness",
-            "collect",
-            str(tiny),
-            "--task",
-            "push",
-            "--out",
-            str(out),
-            "--limit",
-            str(LIMIT),
-            "--quiet",
-        ],
+        _command(tiny, out),
         cwd=ROOT,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
