@@ -246,6 +246,45 @@ def cmd_collect(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_influence(args: argparse.Namespace) -> int:
+    """Occluder influence: the labelled attempts replayed with every occluder removed."""
+    from harness.evaluation.influence import influence
+
+    summary = influence(
+        args.scenario,
+        task=args.task,
+        scenes=args.scenes,
+        workers=args.workers,
+        address=args.address,
+        out=args.out,
+        positives=args.positives,
+        progress=not args.quiet and not args.json,
+    )
+    if args.json:
+        print(json.dumps(summary, sort_keys=True))
+        return 0
+    print(
+        f"{summary['scenario']} {summary['task']}: {summary['attempts']} attempts in "
+        f"{summary['scenes']} scenes "
+        f"({len(summary['failed_scenes'])} failed), {summary['seconds']} s"
+    )
+    print(
+        f"  influence {summary['influence']} (success->failure {summary['success_to_failure']}, "
+        f"failure->success {summary['failure_to_success']}); harness_failures {summary['harness_failures']}"
+    )
+    print(f"  success {summary['success']} (free space {summary['free_success']})")
+    print(f"  by_reason {summary['by_reason']}")
+    print(f"  free-space by_reason {summary['by_free_reason']}")
+    for key in ("by_occluder_count", "by_category"):
+        print(
+            f"  {key}: "
+            + ", ".join(f"{k}: {v['influence']} ({v['attempts']})" for k, v in summary[key].items())
+        )
+    if "positive_agreement" in summary:
+        print(f"  positive pair agreement {summary['positive_agreement']}")
+    return 0
+
+
 def cmd_stats(args: argparse.Namespace) -> int:
     """Print the counts of a dataset."""
     from harness.data.stats import dataset_stats
@@ -396,6 +435,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repair", action="store_true", help="drop a corrupt shard and collect its unit again")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_collect)
+
+    p = sub.add_parser("influence", help="occluder influence: labels replayed with the occluders removed")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--scenes", type=int, help="first N scenes (default: the scenario's scenes)")
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: run inline)")
+    p.add_argument("--address", help="Ray cluster address")
+    p.add_argument("--out", help="cache directory (default runs/influence/<scenario>; resumes)")
+    p.add_argument(
+        "--positives", action="store_true", help="also re-simulate with the positive pair's occluder"
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_influence)
 
     p = sub.add_parser("stats", help="counts of a dataset")
     p.add_argument("dir", help="dataset directory")

@@ -200,6 +200,8 @@ class RobotConfig(StrictModel):
     """Base x as multiples of the target's min x (its front face, negative)."""
     y_range: tuple[float, float] = (-0.75, 0.75)
     """Base y as multiples of the target's half width."""
+    standoff: tuple[float, float] = (0.0, 0.0)
+    """Extra distance (m) in front of the ``x_range`` position, drawn uniformly (released code: 0)."""
     per_scene: PositiveInt = 1
     """Robot positions drawn per scene."""
     positions: list[tuple[float, float]] | None = None
@@ -207,7 +209,7 @@ class RobotConfig(StrictModel):
     redraw_retries: PositiveInt = 100
     """Redraws of a position that falls inside an occluder's box before the scene is discarded."""
 
-    @field_validator("x_range", "y_range", mode="before")
+    @field_validator("x_range", "y_range", "standoff", mode="before")
     @classmethod
     def _ranges(cls, value: Any, info: ValidationInfo) -> Any:
         return _range(value, name=info.field_name)

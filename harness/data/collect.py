@@ -27,9 +27,10 @@ from harness.provenance import code_version
 from harness.scenario import Scenario, load_scenario
 
 
-def _settle_positive(spec, scenario: Scenario):
-    """Build and settle a positive spec; None if its new occluder touches the target or never rests."""
-    from harness.world.scene import World
+def settle_positive(spec, scenario: Scenario):
+    """Build and settle a positive spec; None if its new occluder touches the target, never rests,
+    or stands in the way of the robot's ready pose at any R (R cannot be redrawn: it is the anchor's)."""
+    from harness.world.scene import World, ready_pose_blocked
 
     world = World(spec)
     if world.touching_occluders():
@@ -40,6 +41,9 @@ def _settle_positive(spec, scenario: Scenario):
         world.close()
         return None
     world.record_settled()
+    if not spec.robots or any(r is None for r in spec.robots) or ready_pose_blocked(world):
+        world.close()
+        return None
     return world
 
 
@@ -74,7 +78,7 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
         candidate = add_uninfluential_occluder(spec, scenario, pos_rng)
         if candidate is None:
             break
-        pos_world = _settle_positive(candidate, scenario)
+        pos_world = settle_positive(candidate, scenario)
         if pos_world is not None:
             pos_world.close()
             pos_json = candidate.to_json()

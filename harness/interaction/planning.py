@@ -7,6 +7,10 @@
 - :class:`CloudChecker`: points sampled on the robot's collision shapes against a KD-tree of the
   observed point cloud: what a real robot would know (the RRT-CA baseline).
 
+Both also reject self-collision: every pair of robot links that the Panda's SRDF (shipped with
+ManiSkill) does not exempt as adjacent or never-colliding is checked with fcl. Without it, plans
+drove panda_link5 into panda_link1 and the arm jammed on its way to the start pose.
+
 Plans are reproducible: OMPL's RNG is seeded per attempt and planning stops on a budget of
 validity checks (never on wall time), so a label never depends on machine load.
 """
@@ -31,8 +35,10 @@ WAYPOINT_STEP = 0.03
 """Maximum joint change (rad) between consecutive executed waypoints."""
 CLOUD_CLEARANCE = 0.015
 """A robot surface sample closer than this to an observed point is a collision (metres)."""
-SKIP_LINKS = frozenset({"panda_link0"})
-"""Links never checked: the fixed base stands on the ground by design."""
+BASE_LINK = "panda_link0"
+"""The fixed base: it stands on the ground by design, so it is checked against everything else."""
+SRDF = "robots/panda/panda_v2.srdf"
+"""The Panda's SRDF inside ManiSkill's assets: its ``disable_collisions`` pairs are exempt."""
 
 
 def _fcl_geometry(shape) -> fcl.CollisionGeometry | None:
@@ -79,21 +85,44 @@ class CheckStats:
     seconds: float = 0.0
 
 
+def srdf_exempt_pairs() -> frozenset[frozenset[str]]:
+    """Link pairs the Panda's SRDF exempts from self-collision (adjacent or never in contact)."""
+    import xml.etree.ElementTree as ET
+
+    from mani_skill import PACKAGE_ASSET_DIR
+
+    root = ET.parse(f"{PACKAGE_ASSET_DIR}/{SRDF}").getroot()
+    return frozenset(frozenset((e.get("link1"), e.get("link2"))) for e in root.iter("disable_collisions"))
+
+
 class _RobotShapes:
-    """The robot's collision shapes, posed by forward kinematics."""
+    """The robot's collision shapes, posed by forward kinematics, and its self-collision pairs."""
 
     def __init__(self, robot: RobotModel):
         self.robot = robot
         self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
         for index, link in enumerate(robot.articulation.get_links()):
-            name = robot.link_names[index]
-            if name in SKIP_LINKS:
-                continue
             objects = body_objects(link)
             if objects:
                 self.links.append((index, objects))
+        names = robot.link_names
+        self.base = [obj for index, objects in self.links if names[index] == BASE_LINK for obj, _ in objects]
+        self.moving = [
+            obj for index, objects in self.links if names[index] != BASE_LINK for obj, _ in objects
+        ]
+        exempt = srdf_exempt_pairs() if not robot.gripper else frozenset()
+        self.self_pairs: list[tuple[str, str, fcl.CollisionObject, fcl.CollisionObject]] = []
+        if not robot.gripper:  # the flying gripper's hand and fingers are all adjacent
+            for a, (ia, objs_a) in enumerate(self.links):
+                for ib, objs_b in self.links[a + 1 :]:
+                    if frozenset((names[ia], names[ib])) in exempt:
+                        continue
+                    for oa, _ in objs_a:
+                        for ob_, _ in objs_b:
+                            self.self_pairs.append((names[ia], names[ib], oa, ob_))
 
     def posed(self, qpos: np.ndarray) -> list[fcl.CollisionObject]:
+        """Every robot object, moved to its pose at ``qpos``."""
         poses = self.robot.link_poses(qpos)
         objs = []
         for index, objects in self.links:
@@ -102,40 +131,95 @@ class _RobotShapes:
                 objs.append(obj)
         return objs
 
+    def self_collisions(self, *, first: bool = True) -> list[tuple[str, str]]:
+        """Colliding non-exempt link pairs at the last posed configuration (the first only, by default)."""
+        hits = []
+        request = fcl.CollisionRequest()
+        for name_a, name_b, oa, ob_ in self.self_pairs:
+            if fcl.collide(oa, ob_, request, fcl.CollisionResult()):
+                hits.append((name_a, name_b))
+                if first:
+                    break
+        return hits
+
+
+def _manager(objects: list[fcl.CollisionObject]) -> fcl.DynamicAABBTreeCollisionManager:
+    manager = fcl.DynamicAABBTreeCollisionManager()
+    manager.registerObjects(objects)
+    manager.setup()
+    return manager
+
+
+def _collide(a: fcl.DynamicAABBTreeCollisionManager, b: fcl.DynamicAABBTreeCollisionManager) -> bool:
+    data = fcl.CollisionData()
+    a.collide(b, data, fcl.defaultCollisionCallback)
+    return bool(data.result.is_collision)
+
 
 class MeshChecker:
-    """Robot vs. every collision shape of the scene (oracle geometry), with fcl."""
+    """Robot vs. every collision shape of the scene (oracle geometry) and itself, with fcl.
 
-    def __init__(self, robot: RobotModel, scene_components: list, *, ground: bool = True):
+    ``scene_components`` maps a group name (``target``, ``occluder``) to its rigid components, so
+    :meth:`blocking` can say what a configuration collides with.
+    """
+
+    def __init__(self, robot: RobotModel, scene_components: dict[str, list] | list, *, ground: bool = True):
+        if not isinstance(scene_components, dict):
+            scene_components = {"scene": list(scene_components)}
         self.robot_shapes = _RobotShapes(robot)
-        self.manager = fcl.DynamicAABBTreeCollisionManager()
+        self.groups: dict[str, fcl.DynamicAABBTreeCollisionManager] = {}
         self.scene_objects = []
-        for component in scene_components:
-            pose = component.entity_pose.to_transformation_matrix()
-            for obj, local in body_objects(component):
-                obj.setTransform(_transform(pose @ local))
-                self.scene_objects.append(obj)
+        for group, components in scene_components.items():
+            objects = []
+            for component in components:
+                pose = component.entity_pose.to_transformation_matrix()
+                for obj, local in body_objects(component):
+                    obj.setTransform(_transform(pose @ local))
+                    objects.append(obj)
+            if objects:
+                self.groups[group] = _manager(objects)
+                self.scene_objects.extend(objects)
+        self.ground = None
         if ground:
-            box = fcl.CollisionObject(fcl.Box(50.0, 50.0, 1.0))
-            box.setTransform(fcl.Transform(np.eye(3), np.array([0.0, 0.0, -0.5])))
-            self.scene_objects.append(box)
-        self.manager.registerObjects(self.scene_objects)
-        self.manager.setup()
-        self.robot_manager = fcl.DynamicAABBTreeCollisionManager()
-        self.robot_manager.registerObjects(self.robot_shapes.posed(robot.rest))
-        self.robot_manager.setup()
+            # The ground's top face lies 1 mm below z = 0, where the fixed base stands.
+            self.ground = fcl.CollisionObject(fcl.Box(50.0, 50.0, 1.0))
+            self.ground.setTransform(fcl.Transform(np.eye(3), np.array([0.0, 0.0, -0.501])))
+        self.robot_shapes.posed(robot.rest)
+        self.robot_manager = _manager(self.robot_shapes.base + self.robot_shapes.moving)
+        self.moving_manager = _manager(self.robot_shapes.moving)
         self.stats = CheckStats()
 
-    def valid(self, qpos: np.ndarray) -> bool:
-        """Whether the robot at ``qpos`` touches no scene shape."""
-        t0 = time.perf_counter()
+    def _pose(self, qpos: np.ndarray) -> None:
         self.robot_shapes.posed(qpos)
         self.robot_manager.update()
+        self.moving_manager.update()
+
+    def _hits_ground(self) -> bool:
+        if self.ground is None:
+            return False
         data = fcl.CollisionData()
-        self.robot_manager.collide(self.manager, data, fcl.defaultCollisionCallback)
+        self.moving_manager.collide(self.ground, data, fcl.defaultCollisionCallback)
+        return bool(data.result.is_collision)
+
+    def valid(self, qpos: np.ndarray) -> bool:
+        """Whether the robot at ``qpos`` touches no scene shape, the ground, nor itself."""
+        t0 = time.perf_counter()
+        self._pose(qpos)
+        ok = not any(_collide(self.robot_manager, m) for m in self.groups.values())
+        ok = ok and not self._hits_ground() and not self.robot_shapes.self_collisions()
         self.stats.checks += 1
         self.stats.seconds += time.perf_counter() - t0
-        return not data.result.is_collision
+        return ok
+
+    def blocking(self, qpos: np.ndarray) -> list[str]:
+        """What the robot at ``qpos`` collides with: group names, ``ground`` and/or ``self``."""
+        self._pose(qpos)
+        out = [group for group, m in self.groups.items() if _collide(self.robot_manager, m)]
+        if self._hits_ground():
+            out.append("ground")
+        if self.robot_shapes.self_collisions():
+            out.append("self")
+        return out
 
 
 class CloudChecker:
@@ -147,9 +231,10 @@ class CloudChecker:
         self.robot = robot
         self.tree = cKDTree(np.asarray(cloud_xyz, float))
         self.ground = ground
+        self.robot_shapes = _RobotShapes(robot)
         self.samples: list[tuple[int, np.ndarray]] = []
         for index, link in enumerate(robot.articulation.get_links()):
-            if robot.link_names[index] in SKIP_LINKS:
+            if robot.link_names[index] == BASE_LINK:
                 continue
             pts = []
             for shape in link.get_collision_shapes():
@@ -160,7 +245,7 @@ class CloudChecker:
         self.stats = CheckStats()
 
     def valid(self, qpos: np.ndarray) -> bool:
-        """Whether every robot sample keeps CLOUD_CLEARANCE from the cloud (and stays above ground)."""
+        """Whether every robot sample keeps CLOUD_CLEARANCE from the cloud, above ground; no self-collision."""
         t0 = time.perf_counter()
         poses = self.robot.link_poses(qpos)
         world = np.concatenate([(poses[i][:3, :3] @ p.T).T + poses[i][:3, 3] for i, p in self.samples])
@@ -168,6 +253,9 @@ class CloudChecker:
         if ok:
             dist, _ = self.tree.query(world, k=1, distance_upper_bound=CLOUD_CLEARANCE)
             ok = bool(np.all(np.isinf(dist)))
+        if ok:
+            self.robot_shapes.posed(qpos)
+            ok = not self.robot_shapes.self_collisions()
         self.stats.checks += 1
         self.stats.seconds += time.perf_counter() - t0
         return ok

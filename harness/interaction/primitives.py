@@ -1,7 +1,11 @@
 """Push and pull: one interaction of the robot at R with the target point p, and its honest label.
 
-Protocol (SPEC.md section 3): the TCP's start pose is 0.15 m out along n, approaching along -n.
-The Panda reaches it through an RRT-Connect plan (the flying gripper is teleported there). From
+Protocol (SPEC.md section 3): the start pose puts the hand frame (``panda_hand``, as the released
+code) 0.15 m out along n, approaching along -n, so the fingertips are about 0.05 m out. Its
+inverse kinematics is solved for several rolls about the approach axis and several seeds; the
+solutions that collide (scene or self) are dropped and the one closest to the ready pose is
+kept; none at all is ``ik_fail``, only colliding ones ``approach_blocked`` (the environment is in
+the way). The Panda reaches it through an RRT-Connect plan (the flying gripper is teleported there). From
 the start pose on, the contact rule is enforced after every physics step. Push: the closed hand
 moves straight along -n to 3 cm past p. Pull: the open hand moves to p, closes, and moves back
 0.15 m along n; the grasp holds while the finger opening stays above 0.01 m. Success: the touched
@@ -28,7 +32,9 @@ from harness.interaction.robot import RobotModel, look_rotation, pose_from
 from harness.world.env import CONTROL_FREQ, SIM_FREQ
 
 START_OFFSET = 0.15
-"""Distance of the start pose's TCP from p along n (m)."""
+"""Distance of the start pose's hand frame (``panda_hand``) from p along n (m)."""
+ROLLS = 8
+"""Rolls about the approach axis tried for the start pose (over 180 degrees: the hand is symmetric)."""
 PUSH_DEPTH = 0.03
 """How far past the surface the push goes (m)."""
 GRASP_DEPTH = 0.01
@@ -43,6 +49,10 @@ GRASP_MIN_OPENING = 0.01
 """Finger opening (m) above which a grasp holds (SPEC.md)."""
 CLOSE_STEPS = 25
 """Control steps given to closing the gripper."""
+FINGER_SETTLE_STEPS = 50
+"""At most this many more control steps for the closing fingers to come to rest before the grasp check."""
+FINGER_REST_SPEED = 1e-3
+"""Finger joint speed (m/s) below which the fingers count as at rest."""
 SETTLE_STEPS = 15
 """Control steps held after the whole primitive (to see where the target comes to rest)."""
 HOLD_STEPS = 50
@@ -136,8 +146,10 @@ class Interactor:
         """The mesh checker of this scene (built once, at the spec state)."""
         if self._oracle is None:
             env = self.env
-            comps = [link._objs[0] for link in env.target.get_links()]
-            comps += [actor._objs[0].find_component_by_type(_rigid()) for actor in env.occluders]
+            comps = {
+                "target": [link._objs[0] for link in env.target.get_links()],
+                "occluder": [actor._objs[0].find_component_by_type(_rigid()) for actor in env.occluders],
+            }
             self._oracle = planning.MeshChecker(self.robot, comps)
         return self._oracle
 
@@ -171,34 +183,37 @@ class Interactor:
                 **extra,
             )
 
-        # Inverse kinematics of the start pose, trying rolls about the approach axis.
-        t0 = time.perf_counter()
-        goal = None
-        for hint in self._closing_hints(p, n, attempt):
-            rotation = look_rotation(-n, hint)
-            result = self.robot.ik(pose_from(p + START_OFFSET * n, rotation), self.robot.rest, rng)
-            if result.qpos is not None:
-                goal, start_rotation = result.qpos, rotation
-                break
-        timings["ik"] = time.perf_counter() - t0
-        if goal is None:
-            return done(0, "ik_fail")
-
         grip = GRIP_CLOSED if attempt.task == "push" else GRIP_OPEN
-        goal[self.robot.finger_index] = 0.0 if attempt.task == "push" else 0.04
+        fingers = np.full(len(self.robot.finger_index), 0.0 if attempt.task == "push" else 0.04)
+        if self.gripper or attempt.planner == "oracle":
+            checker = self.oracle_checker()
+        else:
+            checker = self.cloud_checker(cloud_xyz)
+        start_tcp = p + (START_OFFSET - self.robot.hand_to_tcp) * n
+
+        # Inverse kinematics of the start pose: every roll, several seeds, collision-filtered.
+        t0 = time.perf_counter()
+        goal, start_rotation, blocked = self._start_configuration(
+            start_tcp, p, n, attempt, rng, checker, fingers
+        )
+        timings["ik"] = time.perf_counter() - t0
+        if goal is None and not blocked:
+            return done(0, "ik_fail")
+        if goal is None:
+            return done(0, "approach_blocked", contact={"blocked_by": blocked})
+
         if self.gripper:
-            # Where2Act: teleport the flying gripper to the start pose, unless it would be in collision.
-            if not self.oracle_checker().valid(goal):
-                return done(0, "plan_fail", contact={"planner": "goal_invalid"})
+            # Where2Act: teleport the flying gripper to the (collision-free) start pose.
             self._set_robot(goal)
             self._hold(goal, grip)
             timings["plan"], timings["plan_checks"] = 0.0, 1
         else:
-            checker = self.oracle_checker() if attempt.planner == "oracle" else self.cloud_checker(cloud_xyz)
             start = self.robot.rest.copy()
             start[self.robot.finger_index] = goal[self.robot.finger_index]
             planned = planning.plan(checker, self.robot, start, goal, seed=attempt.seed)
             timings["plan"], timings["plan_checks"] = planned.seconds, planned.checks
+            if planned.reason == "start_invalid":
+                return done(0, "start_invalid", contact={"blocked_by": checker_blocking(checker, start)})
             if planned.path is None:
                 return done(0, "plan_fail", contact={"planner": planned.reason})
             t0 = time.perf_counter()
@@ -209,11 +224,11 @@ class Interactor:
                 waypoints.append(q)
             self._follow(waypoints, grip)
             timings["approach"] = time.perf_counter() - t0
-        reached = np.linalg.norm(self.robot.tcp_pose(self.qpos())[:3, 3] - (p + START_OFFSET * n))
+        reached = np.linalg.norm(self.robot.tcp_pose(self.qpos())[:3, 3] - start_tcp)
         if not np.isfinite(reached):
             return done(0, "unstable_sim")
         if reached > REACH_TOLERANCE:
-            return done(0, "plan_fail", contact={"planner": f"start pose missed by {reached:.3f} m"})
+            return done(0, "start_missed", contact={"missed_by": float(reached)})
 
         # From the start pose on: the contact rule, the straight motion, the outcome.
         t0 = time.perf_counter()
@@ -230,12 +245,13 @@ class Interactor:
             monitor.start()
             opening = final_opening = None
             if attempt.task == "push":
-                self._straight(p + START_OFFSET * n, p - PUSH_DEPTH * n, start_rotation, grip, monitor)
+                self._straight(start_tcp, p - PUSH_DEPTH * n, start_rotation, grip, monitor)
             else:
                 grasp = p - GRASP_DEPTH * n
-                self._straight(p + START_OFFSET * n, grasp, start_rotation, grip, monitor)
+                self._straight(start_tcp, grasp, start_rotation, grip, monitor)
                 if monitor.first is None:
                     self._control(self._last_q, GRIP_CLOSED, CLOSE_STEPS)
+                    self._settle_fingers()
                     opening = self._opening()
                     if opening > GRASP_MIN_OPENING:
                         self._straight(grasp, grasp + PULL_DISTANCE * n, start_rotation, GRIP_CLOSED, monitor)
@@ -298,6 +314,66 @@ class Interactor:
             self._follow(waypoints, grip, monitor)
         self._last_q = q
 
+    def _start_configuration(
+        self,
+        start_tcp: np.ndarray,
+        p: np.ndarray,
+        n: np.ndarray,
+        attempt: Attempt,
+        rng: np.random.Generator,
+        checker,
+        fingers: np.ndarray,
+    ) -> tuple[np.ndarray | None, np.ndarray | None, list[str]]:
+        """(joint goal, TCP rotation, what blocked the others) of the start pose.
+
+        Rolls come in groups of preference (a handle pull closes across the handle first); within
+        the first group that has a collision-free solution, the one closest to the ready pose wins.
+        With no collision-free solution anywhere, the third item lists what the solutions hit.
+        """
+        blocked: set[str] = set()
+        for group in self._roll_groups(p, n, attempt):
+            best = None
+            for hint in group:
+                rotation = look_rotation(-n, hint)
+                target = pose_from(start_tcp, rotation)
+                for q in self.robot.ik_solutions(target, rng, fingers=fingers):
+                    if not checker.valid(q):
+                        blocked.update(checker_blocking(checker, q))
+                        continue
+                    cost = self.robot.distance_to_ready(q)
+                    if best is None or cost < best[0] - 1e-9:
+                        best = (cost, q, rotation)
+            if best is not None:
+                return best[1], best[2], []
+        return None, None, sorted(blocked)
+
+    def _roll_groups(self, p: np.ndarray, n: np.ndarray, attempt: Attempt) -> list[list[np.ndarray]]:
+        """Finger closing directions to try, in groups of preference.
+
+        A pull on a handle closes the fingers across the handle: perpendicular to the long axis
+        of the handle piece nearest p (from the simulator's geometry, as a grasp planner would
+        know it). Otherwise ROLLS evenly spaced rolls, horizontal first.
+        """
+        rolls = _rolls(n)
+        if attempt.task != "pull" or not attempt.handle:
+            return [rolls]
+        axis = self._handle_axis(p, n, attempt.link)
+        if axis is None:
+            return [rolls]
+        across = np.cross(n, axis)
+        if np.linalg.norm(across) < 1e-6:
+            return [rolls]
+        return [[across / np.linalg.norm(across)], rolls]
+
+    def _settle_fingers(self) -> None:
+        """Keep closing until the fingers stop moving (pressed on a surface they may still be closing)."""
+        fingers = self.robot.finger_index
+        for _ in range(FINGER_SETTLE_STEPS):
+            speed = np.abs(self.env.agent.robot.get_qvel().numpy().ravel()[fingers]).max()
+            if speed < FINGER_REST_SPEED:
+                return
+            self._control(self._last_q, GRIP_CLOSED)
+
     def _opening(self) -> float:
         q = self.qpos()
         return float(sum(q[i] for i in self.robot.finger_index))
@@ -308,24 +384,6 @@ class Interactor:
         )
         pos = np.concatenate([self.qpos(), self.env.target.get_qpos().numpy().ravel()])
         return bool(np.all(np.isfinite(pos)) and np.all(np.abs(vel) < MAX_JOINT_SPEED))
-
-    def _closing_hints(self, p: np.ndarray, n: np.ndarray, attempt: Attempt) -> list[np.ndarray]:
-        """Finger closing directions to try, best first.
-
-        A pull on a handle closes the fingers across the handle: perpendicular to the long axis
-        of the handle piece nearest p (from the simulator's geometry, as a grasp planner would
-        know it). Otherwise horizontal first, then vertical, then the diagonals.
-        """
-        hints = _default_hints(n)
-        if attempt.task != "pull" or not attempt.handle:
-            return hints
-        axis = self._handle_axis(p, n, attempt.link)
-        if axis is None:
-            return hints
-        across = np.cross(n, axis)
-        if np.linalg.norm(across) < 1e-6:
-            return hints
-        return [across / np.linalg.norm(across), *hints]
 
     def _handle_axis(self, p: np.ndarray, n: np.ndarray, link_name: str) -> np.ndarray | None:
         """Long axis (perpendicular to n) of the handle pieces of the link within 8 cm of p."""
@@ -353,15 +411,23 @@ def _rigid():
     return sapien.physx.PhysxRigidDynamicComponent
 
 
-def _default_hints(n: np.ndarray) -> list[np.ndarray]:
-    """Finger closing directions to try: horizontal first, then vertical, then diagonals."""
+def _rolls(n: np.ndarray) -> list[np.ndarray]:
+    """ROLLS finger closing directions perpendicular to n, evenly over 180 degrees, horizontal first."""
     up = np.array([0.0, 0.0, 1.0])
     horizontal = np.cross(up, n)
     if np.linalg.norm(horizontal) < 1e-6:
         horizontal = np.array([0.0, 1.0, 0.0])
     horizontal /= np.linalg.norm(horizontal)
     vertical = np.cross(n, horizontal)
-    return [horizontal, vertical, horizontal + vertical, horizontal - vertical]
+    angles = np.pi * np.arange(ROLLS) / ROLLS
+    return [np.cos(a) * horizontal + np.sin(a) * vertical for a in angles]
+
+
+def checker_blocking(checker, qpos: np.ndarray) -> list[str]:
+    """What a configuration collides with, as far as the checker can tell."""
+    if hasattr(checker, "blocking"):
+        return checker.blocking(qpos)
+    return ["cloud"]
 
 
 def _link(env, name: str):

@@ -8,6 +8,7 @@ from typing import Any
 REASONS = (
     "success",
     "ik_fail",
+    "approach_blocked",
     "plan_fail",
     "occluder_collision",
     "arm_collision",
@@ -16,8 +17,18 @@ REASONS = (
     "no_motion",
     "wrong_direction",
     "unstable_sim",
+    "start_invalid",
+    "start_missed",
 )
-"""Every label reason (SPEC.md section 3)."""
+"""Every label reason (SPEC.md section 3).
+
+``approach_blocked``: the start pose has IK solutions but every one collides (scene or self).
+``start_invalid``: the ready pose collides; ``start_missed``: the arm did not arrive at the start
+pose along its plan. Both are the harness's failures (with the oracle planner), as is
+``unstable_sim``: :data:`HARNESS_REASONS`.
+"""
+HARNESS_REASONS = frozenset({"start_invalid", "start_missed", "unstable_sim"})
+"""Reasons that blame the harness, not the environment: they must never occur with the oracle planner."""
 
 
 @dataclass

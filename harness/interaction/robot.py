@@ -14,6 +14,8 @@ import numpy as np
 import sapien
 
 TCP_LINK = "panda_hand_tcp"
+HAND_LINK = "panda_hand"
+"""The hand frame: the start pose puts it 0.15 m out along n (released code, SPEC section 3)."""
 HAND_LINKS = frozenset(
     {
         "panda_hand",
@@ -34,6 +36,10 @@ ManiSkill's 'rest' keyframe reaches 0.6 m forward, which at the paper's robot di
 """
 IK_ITERATIONS = 300
 IK_TOLERANCE = 2e-3
+IK_SEEDS = 8
+"""Seeds tried per target pose when collecting several IK solutions (the ready pose first)."""
+IK_DUPLICATE = 1e-2
+"""Two IK solutions closer than this (max joint difference, rad) are the same solution."""
 
 
 def look_rotation(approach: np.ndarray, closing_hint: np.ndarray) -> np.ndarray:
@@ -88,6 +94,14 @@ class RobotModel:
         if not gripper:
             self.rest[self.arm_index] = READY_ARM_QPOS
         self.rest[self.finger_index] = 0.04
+
+        poses = self.link_poses(self.rest) if TCP_LINK in self.link_names else None
+        self.hand_to_tcp = (
+            float(np.linalg.norm(poses[self.link_names.index(HAND_LINK)][:3, 3] - poses[self.tcp][:3, 3]))
+            if poses is not None and HAND_LINK in self.link_names
+            else 0.0
+        )
+        """Distance (m) from the hand frame to the TCP along the approach axis (0.1034 on the Panda)."""
 
     @property
     def dof(self) -> int:
@@ -155,6 +169,50 @@ class RobotModel:
                 else np.clip(seed[self.arm_index] + rng.normal(0.0, 0.5, len(self.arm_index)), lo, hi)
             )
         return IKResult(None, best, tries)
+
+    def ik_solutions(
+        self,
+        target: sapien.Pose,
+        rng: np.random.Generator,
+        *,
+        seeds: int = IK_SEEDS,
+        fingers: np.ndarray | None = None,
+    ) -> list[np.ndarray]:
+        """Distinct TCP IK solutions within joint limits, from the ready pose and random seeds.
+
+        Unlike :meth:`ik` it does not stop at the first solution: the caller filters them for
+        collisions and picks the best, so a colliding first solution never hides a free one.
+        """
+        local = self.root_pose().inv() * target
+        lo, hi = self.lower[self.arm_index], self.upper[self.arm_index]
+        found: list[np.ndarray] = []
+        for attempt in range(seeds):
+            start = self.rest.copy()
+            if attempt:
+                start[self.arm_index] = (
+                    rng.uniform(lo, hi)
+                    if attempt % 2 == 0
+                    else np.clip(self.rest[self.arm_index] + rng.normal(0.0, 0.5, len(lo)), lo, hi)
+                )
+            q, ok, err = self.pinocchio.compute_inverse_kinematics(
+                self.tcp,
+                local,
+                initial_qpos=start,
+                active_qmask=self.active_mask,
+                max_iterations=IK_ITERATIONS,
+            )
+            q = np.asarray(q, dtype=float)
+            q[self.finger_index] = self.rest[self.finger_index] if fingers is None else fingers
+            if not (ok and float(np.abs(err).sum()) < IK_TOLERANCE and self.within_limits(q)):
+                continue
+            if any(np.abs(q[self.arm_index] - f[self.arm_index]).max() < IK_DUPLICATE for f in found):
+                continue
+            found.append(q)
+        return found
+
+    def distance_to_ready(self, qpos: np.ndarray) -> float:
+        """Euclidean joint distance (rad) between ``qpos`` and the ready pose (the arm's effort)."""
+        return float(np.linalg.norm(qpos[self.arm_index] - self.rest[self.arm_index]))
 
 
 def facing_yaw(position: np.ndarray | list[float]) -> float:

@@ -249,15 +249,40 @@ def _place_robots(
         return [[float(x), float(y), 0.0] for x, y in cfg.positions]
     robots = []
     for _ in range(cfg.per_scene):
-        for _ in range(cfg.redraw_retries):
-            x = float(rng.uniform(*cfg.x_range)) * min_x
-            y = y_mid + float(rng.uniform(*cfg.y_range)) * half_width
-            if not any(b.contains(x, y, ROBOT_BASE_RADIUS) for b in boxes):
-                robots.append([x, y, 0.0])
-                break
-        else:
+        position = draw_robot_position(scenario, rng, boxes, min_x=min_x, half_width=half_width, y_mid=y_mid)
+        if position is None:
             raise DraftDiscarded("robot_placement_failed", f"{cfg.redraw_retries} draws inside occluders")
+        robots.append(position)
     return robots
+
+
+def draw_robot_position(
+    scenario: Scenario,
+    rng: np.random.Generator,
+    boxes: list[Box2D],
+    *,
+    min_x: float,
+    half_width: float,
+    y_mid: float,
+) -> list[float] | None:
+    """A robot base position in the scenario's ranges outside every occluder box (None after the retries).
+
+    x is ``x_range`` x the target's front (min x), plus ``standoff`` metres further out.
+    """
+    cfg = scenario.robot
+    for _ in range(cfg.redraw_retries):
+        x = float(rng.uniform(*cfg.x_range)) * min_x - float(rng.uniform(*cfg.standoff))
+        y = y_mid + float(rng.uniform(*cfg.y_range)) * half_width
+        if not any(b.contains(x, y, ROBOT_BASE_RADIUS) for b in boxes):
+            return [x, y, 0.0]
+    return None
+
+
+def target_frame(spec: SceneSpec) -> tuple[float, float, float]:
+    """(min x, half width, y centre) of the spec's target in its closed state."""
+    model = library.target_model(spec.target.category, spec.target.shape_id, spec.target.folder)
+    lo, hi = np.asarray(model.bounds, dtype=float)
+    return float(lo[0]), float(hi[1] - lo[1]) / 2.0, float(hi[1] + lo[1]) / 2.0
 
 
 def add_uninfluential_occluder(

@@ -26,14 +26,12 @@ from harness.world.spec import SceneSpec
 
 MAX_DRAFTS = 20
 """Draws of one scene index before giving up with an error."""
-SETTLE_STEPS = 5000
-"""Physics steps a scene may take to come to rest (SPEC.md: 5000)."""
+SETTLE_MAX_STEPS = 20000
+"""Physics steps a scene may take to come to rest."""
+SETTLE_REST_STEPS = 5000
+"""Consecutive still steps that make a scene at rest (the released code's rule)."""
 SETTLE_TOLERANCE = 1e-6
-"""A scene is at rest when no joint or occluder coordinate changes more than this in one step."""
-SETTLE_CHECK_EVERY = 50
-"""Steps between rest checks."""
-SETTLE_MIN_STEPS = 250
-"""Steps always taken: objects start at rest, so an early check could miss a slow topple."""
+"""A step is still when no joint or occluder coordinate changes more than this."""
 TOUCH_DISTANCE = 1e-3
 """Contact separation below which an occluder counts as touching the target at load."""
 
@@ -113,25 +111,28 @@ class World:
         return sorted(touching)
 
     def settle(self) -> tuple[bool, str]:
-        """Step until at rest (True) or up to SETTLE_STEPS; False with a reason if it never rests."""
+        """Step until ``SETTLE_REST_STEPS`` consecutive still steps (True), within ``SETTLE_MAX_STEPS``.
+
+        False with a reason when the scene blows up (``unstable_sim``) or never rests.
+        """
         t0 = time.perf_counter()
-        start = self.state_vector()
-        previous = start
-        steps = 0
-        while steps < SETTLE_STEPS:
-            self.step(SETTLE_CHECK_EVERY - 1)
-            previous = self.state_vector()
+        start = previous = self.state_vector()
+        steps = still = 0
+        ok, reason = False, "not_settled"
+        while steps < SETTLE_MAX_STEPS:
             self.step(1)
-            steps += SETTLE_CHECK_EVERY
+            steps += 1
             current = self.state_vector()
             if not np.all(np.isfinite(current)) or np.abs(current - start).max() > 1.0:
-                self.timings.settle, self.timings.settle_steps = time.perf_counter() - t0, steps
-                return False, "unstable_sim"
-            if steps >= SETTLE_MIN_STEPS and np.abs(current - previous).max() < SETTLE_TOLERANCE:
-                self.timings.settle, self.timings.settle_steps = time.perf_counter() - t0, steps
-                return True, "settled"
+                ok, reason = False, "unstable_sim"
+                break
+            still = still + 1 if np.abs(current - previous).max() < SETTLE_TOLERANCE else 0
+            previous = current
+            if still >= SETTLE_REST_STEPS:
+                ok, reason = True, "settled"
+                break
         self.timings.settle, self.timings.settle_steps = time.perf_counter() - t0, steps
-        return False, "not_settled"
+        return ok, reason
 
     def record_settled(self) -> None:
         """Write the current (rested) joint positions and occluder poses into the spec."""
@@ -231,7 +232,89 @@ def settle_draft(spec: SceneSpec, scenario: Scenario) -> World:
         world.close()
         raise DraftDiscarded(reason, f"after {world.timings.settle_steps} steps")
     world.record_settled()
+    try:
+        validate_robots(world, scenario)
+    except DraftDiscarded:
+        world.close()
+        raise
     return world
+
+
+def _ready_pose_checker(world: World):
+    """(RobotModel, MeshChecker) of the Panda against the world's target, occluders and ground."""
+    from harness.interaction.planning import MeshChecker
+    from harness.interaction.robot import RobotModel
+
+    robot = RobotModel(world.env.agent, gripper=False)
+    components = {
+        "target": [link._objs[0] for link in world.env.target.get_links()],
+        "occluder": [
+            actor._objs[0].find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
+            for actor in world.env.occluders
+        ],
+    }
+    return robot, MeshChecker(robot, components)
+
+
+def ready_pose_blocked(world: World) -> list[str]:
+    """What the ready pose collides with at any of the spec's robot positions ([] when all are clear)."""
+    robot, checker = _ready_pose_checker(world)
+    blocked: set[str] = set()
+    try:
+        for position in world.spec.robots:
+            world.place_robot(position)
+            blocked.update(checker.blocking(robot.rest))
+    finally:
+        world.place_robot(None)
+    return sorted(blocked)
+
+
+def validate_robots(world: World, scenario: Scenario) -> None:
+    """Make every robot position of a settled scene valid, or raise :class:`DraftDiscarded`.
+
+    Valid: the Panda standing at R in its ready pose touches nothing (the target in its settled,
+    possibly opened state, every occluder, the ground) and not itself. An invalid R is redrawn
+    (outside the occluder boxes, from its own seed stream) up to ``robot.redraw_retries`` times;
+    each rejection is recorded in ``spec.discarded``. Explicit positions are never redrawn.
+    """
+    from harness import seeding
+    from harness.world.sampling import draw_robot_position, occluder_box, target_frame
+
+    spec = world.spec
+    robot, checker = _ready_pose_checker(world)
+    boxes = [occluder_box(o) for o in spec.occluders]
+    min_x, half_width, y_mid = target_frame(spec)
+    try:
+        for k, position in enumerate(spec.robots):
+            rng = seeding.rng(spec.seed, "robot/redraw", spec.index, spec.draft, k)
+            for _ in range(scenario.robot.redraw_retries + 1):
+                world.place_robot(position)
+                blocked = checker.blocking(robot.rest)
+                if not blocked:
+                    break
+                spec.discarded.append(
+                    {
+                        "what": "robot",
+                        "slot": k,
+                        "position": position,
+                        "reason": "ready_pose_collides",
+                        "blocked_by": blocked,
+                    }
+                )
+                if scenario.robot.positions is not None:
+                    raise DraftDiscarded("robot_in_collision", f"explicit robot position {position[:2]}")
+                position = draw_robot_position(
+                    scenario, rng, boxes, min_x=min_x, half_width=half_width, y_mid=y_mid
+                )
+                if position is None:
+                    break
+            else:
+                position = None
+            if position is None:
+                raise DraftDiscarded("robot_placement_failed", f"robot {k}: no collision-free ready pose")
+            spec.robots[k] = position
+    finally:
+        world.place_robot(None)
 
 
 def scene_spec(scenario: Scenario, index: int, *, keep_world: bool = False):

@@ -1,0 +1,213 @@
+"""Occluder influence: how often do the occluders decide an attempt's label?
+
+Each labelled attempt of a scenario (the harness run's labelled points: same scenes, points, R
+and seeds, Panda at R with the oracle planner) is replayed with every occluder removed. The
+influence is the fraction of attempts whose label changes; a benchmark of environment awareness
+needs it well above zero, since a method that ignores the occluders loses exactly that fraction.
+The same pass counts the attempts that failed for a reason of the harness itself (must be 0).
+
+Optionally (``positives``) each scene also gets the contrastive positive's "uninfluential"
+occluder (as data collection places it) and its attempts are re-simulated there: the agreement
+with the original labels says whether that occluder really is uninfluential.
+
+Per-scene results are cached under ``out`` so an interrupted pass resumes.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Any
+
+from harness import seeding
+from harness.errors import HarnessError
+from harness.scenario import load_scenario
+
+
+def _cache(out: Path, task: str, index: int, positives: bool) -> Path:
+    return out / task / f"scene_{index:04d}{'_pos' if positives else ''}.json"
+
+
+def influence_scene(scenario_path: str, task: str, out: str, positives: bool, index: int) -> dict[str, Any]:
+    """Label scene ``index`` with and without its occluders (and with a positive's occluder)."""
+    from harness.data.dataset import write_atomic
+    from harness.interaction.labels import FreeSpace, label_points
+    from harness.interaction.primitives import Interactor
+    from harness.world.scene import build_world, scene_spec
+
+    cache = _cache(Path(out), task, index, positives)
+    if cache.is_file():
+        return json.loads(cache.read_text())
+    scenario = load_scenario(scenario_path)
+    t0 = time.perf_counter()
+    try:
+        spec = scene_spec(scenario, index)
+    except HarnessError as exc:
+        result = {"scene": index, "failed": str(exc), "rows": []}
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(cache, json.dumps(result).encode())
+        return result
+    world = build_world(spec)
+    obs = world.observe()
+    free = FreeSpace(spec)
+    try:
+        rows = label_points(scenario, spec, obs, Interactor(world), task, index, free=free)
+    finally:
+        free.close()
+        world.close()
+    result: dict[str, Any] = {
+        "scene": index,
+        "failed": None,
+        "occluders": [o.category for o in spec.occluders],
+        "occluder_xy": [[round(v, 4) for v in o.position[:2]] for o in spec.occluders],
+        "robots": spec.robots,
+        "target": [spec.target.category, spec.target.shape_id],
+        "rows": rows,
+    }
+    if positives:
+        result["positive"] = _positive_agreement(scenario, spec, obs, rows, task, index)
+    result["seconds"] = time.perf_counter() - t0
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(cache, json.dumps(result).encode())
+    return result
+
+
+def _positive_agreement(scenario, spec, obs, rows, task: str, index: int) -> dict[str, Any] | None:
+    """Re-simulate the scene's attempts with the positive pair's extra occluder; labels per attempt."""
+    from harness.data.collect import settle_positive
+    from harness.interaction.points import attempt_at
+    from harness.interaction.primitives import Interactor
+    from harness.world.sampling import add_uninfluential_occluder
+
+    rng = seeding.rng(scenario.seed, "influence/positive", index)
+    for _ in range(10):
+        candidate = add_uninfluential_occluder(spec, scenario, rng)
+        if candidate is None:
+            return None
+        world = settle_positive(candidate, scenario)
+        if world is None:
+            continue
+        try:
+            interactor = Interactor(world)
+            labels = []
+            for row in rows:
+                attempt = attempt_at(
+                    obs,
+                    row["point"],
+                    task=task,
+                    robot=spec.robots[row["robot"]],
+                    seed=seeding.int_seed(scenario.seed, f"eval/label/{task}", index, row["j"]),
+                )
+                labels.append(int(interactor.run(attempt).label))
+        finally:
+            world.close()
+        return {"labels": labels, "agree": sum(a == r["label"] for a, r in zip(labels, rows, strict=True))}
+    return None
+
+
+def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Influence figures over per-scene results (see the module docstring); JSON-friendly."""
+    rows = [(s, r) for s in scenes if not s.get("failed") for r in s["rows"] if "free_label" in r]
+    n = len(rows)
+
+    def frac(k: int, total: int) -> float | None:
+        return round(k / total, 4) if total else None
+
+    def block(items: list[tuple[dict, dict]]) -> dict[str, Any]:
+        changed = sum(r["label"] != r["free_label"] for _, r in items)
+        return {"attempts": len(items), "influence": frac(changed, len(items))}
+
+    s2f = sum(r["free_label"] == 1 and r["label"] == 0 for _, r in rows)
+    f2s = sum(r["free_label"] == 0 and r["label"] == 1 for _, r in rows)
+    by_count: dict[int, list] = defaultdict(list)
+    by_category: dict[str, list] = defaultdict(list)
+    for s, r in rows:
+        by_count[len(s["occluders"])].append((s, r))
+        for category in sorted(set(s["occluders"])):
+            by_category[category].append((s, r))
+    out: dict[str, Any] = {
+        "scenes": len(scenes),
+        "failed_scenes": [{"scene": s["scene"], "reason": s["failed"]} for s in scenes if s.get("failed")],
+        "attempts": n,
+        "influence": frac(s2f + f2s, n),
+        "success_to_failure": frac(s2f, n),
+        "failure_to_success": frac(f2s, n),
+        "harness_failures": sum(bool(r.get("harness_failure")) for _, r in rows)
+        + sum(r.get("free_reason") in _harness_reasons() for _, r in rows),
+        "success": frac(sum(r["label"] for _, r in rows), n),
+        "free_success": frac(sum(r["free_label"] for _, r in rows), n),
+        "by_reason": dict(sorted(Counter(r["reason"] for _, r in rows).items())),
+        "by_free_reason": dict(sorted(Counter(r["free_reason"] for _, r in rows).items())),
+        "by_occluder_count": {str(k): block(v) for k, v in sorted(by_count.items())},
+        "by_category": {k: block(v) for k, v in sorted(by_category.items())},
+    }
+    positives = [s["positive"] for s in scenes if s.get("positive")]
+    if positives:
+        total = sum(len(p["labels"]) for p in positives)
+        out["positive_agreement"] = {
+            "attempts": total,
+            "agreement": frac(sum(p["agree"] for p in positives), total),
+        }
+    return out
+
+
+def _harness_reasons() -> frozenset[str]:
+    from harness.interaction.record import HARNESS_REASONS
+
+    return HARNESS_REASONS
+
+
+def influence(
+    scenario_path: str | Path,
+    *,
+    task: str,
+    scenes: int | None = None,
+    workers: int = 1,
+    address: str | None = None,
+    out: str | Path | None = None,
+    positives: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Occluder influence of a scenario's first ``scenes`` scenes for ``task`` (resumable under ``out``)."""
+    from harness.parallel import OrderedRunner
+
+    scenario = load_scenario(scenario_path)
+    count = scenes or scenario.scenes
+    available = max(scenario.scenes, scenario.collection.scenes or 0)
+    if count > available:
+        raise HarnessError(
+            f"{scenario_path}: --scenes {count} but the scenario has {available} scenes; "
+            "raise `scenes:` in the file or ask for fewer"
+        )
+    out = Path(out) if out else Path("runs") / "influence" / scenario.name
+    t0 = time.perf_counter()
+    runner = OrderedRunner(
+        influence_scene,
+        (str(Path(scenario_path).resolve()), task, str(out), positives),
+        workers=workers,
+        address=address,
+    )
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=count, unit="scene", dynamic_ncols=True, desc=f"influence {task}")
+    results = []
+    try:
+        for index, result, failures in runner.results(list(range(count))):
+            if result is None:
+                result = {"scene": index, "failed": f"worker failed {failures} times", "rows": []}
+            results.append(result)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        runner.close()
+        if bar is not None:
+            bar.close()
+    summary = summarize(results)
+    summary.update(
+        scenario=scenario.name, task=task, seed=scenario.seed, seconds=round(time.perf_counter() - t0, 1)
+    )
+    return summary
