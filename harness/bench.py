@@ -186,6 +186,83 @@ def run(*, quick: bool = False) -> dict[str, Any]:
     return report
 
 
+INFLUENCE_CASES = (
+    ("scenarios/train.yaml", 24),
+    ("scenarios/test.yaml", 24),
+    ("scenarios/novel.yaml", 24),
+)
+"""(scenario, scenes) of the influence table; each scene labels INFLUENCE_POINTS points per task."""
+INFLUENCE_POINTS = 15
+INFLUENCE_BEGIN, INFLUENCE_END = "<!-- influence:begin -->", "<!-- influence:end -->"
+
+
+def bench_influence(*, workers: int = 2, quick: bool = False) -> list[dict[str, Any]]:
+    """Occluder influence of train, test and novel, push and pull (``harness influence`` summaries)."""
+    import tempfile
+
+    from harness.evaluation.influence import influence
+
+    out = Path(tempfile.mkdtemp(prefix="envaware-influence-"))
+    summaries = []
+    for scenario, scenes in INFLUENCE_CASES:
+        for task in ("push", "pull"):
+            summary = influence(
+                scenario,
+                task=task,
+                scenes=2 if quick else scenes,
+                points=3 if quick else INFLUENCE_POINTS,
+                workers=workers,
+                out=out / Path(scenario).stem,
+                positives=True,
+                progress=False,
+            )
+            summary["file"] = scenario
+            summaries.append(summary)
+    return summaries
+
+
+def influence_markdown(summaries: list[dict[str, Any]], command: str) -> str:
+    """The BENCHMARKS.md section of :func:`bench_influence` (between its begin/end markers)."""
+    lines = [
+        INFLUENCE_BEGIN,
+        "## Occluder influence (Panda at R, oracle planner; every occluder removed and replayed)",
+        "",
+        f"Command: `{command}`  ",
+        f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        "",
+        "| scenario | task | scenes | attempts | influence | success->failure | failure->success "
+        "| success | free-space success | harness failures | positive-pair agreement | seconds |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        agree = s.get("positive_agreement") or {}
+        lines.append(
+            f"| {s['file']} (seed {s['seed']}) | {s['task']} | {s['scenes']} | {s['attempts']} | "
+            f"{s['influence']} | {s['success_to_failure']} | {s['failure_to_success']} | {s['success']} | "
+            f"{s['free_success']} | {s['harness_failures']} | "
+            f"{agree.get('agreement')} ({agree.get('attempts', 0)}) | {s['seconds']} |"
+        )
+    lines += ["", "Reasons (with occluders) and influence by occluder count and category:", ""]
+    for s in summaries:
+        reasons = ", ".join(f"{k} {v}" for k, v in s["by_reason"].items())
+        counts = ", ".join(
+            f"{k}: {v['influence']} ({v['attempts']})" for k, v in s["by_occluder_count"].items()
+        )
+        cats = ", ".join(f"{k}: {v['influence']}" for k, v in s["by_category"].items())
+        lines.append(f"- {s['scenario']} {s['task']}: {reasons}; by count {counts}; by category {cats}")
+    lines += ["", INFLUENCE_END]
+    return "\n".join(lines)
+
+
+def splice_influence(text: str, section: str) -> str:
+    """``text`` with its influence section replaced by ``section`` (appended when it has none)."""
+    if INFLUENCE_BEGIN in text and INFLUENCE_END in text:
+        head, rest = text.split(INFLUENCE_BEGIN, 1)
+        _, tail = rest.split(INFLUENCE_END, 1)
+        return head + section + tail
+    return text.rstrip("\n") + "\n\n" + section + "\n"
+
+
 def markdown(report: dict[str, Any], command: str) -> str:
     """The BENCHMARKS.md text of a report."""
     lines = [

@@ -258,6 +258,7 @@ def cmd_influence(args: argparse.Namespace) -> int:
         address=args.address,
         out=args.out,
         positives=args.positives,
+        points=args.points,
         progress=not args.quiet and not args.json,
     )
     if args.json:
@@ -295,7 +296,8 @@ def cmd_stats(args: argparse.Namespace) -> int:
         return 0
     print(
         f"{args.dir}: scenario {stats['scenario']} seed {stats['seed']} task {stats['task']}, "
-        f"{stats['records']} records, {stats['anchors']} anchors, {stats['dropped']} dropped"
+        f"{stats['records']} records, {stats['anchors']} anchors, {stats['dropped']} dropped, "
+        f"occluder influence {stats['influence']} (simulated records whose free-space label differs)"
     )
     for name in ("anchors_by_label", "by_label", "by_pair", "by_reason", "by_occluder_category"):
         print(f"  {name:<22} " + ", ".join(f"{k}: {v}" for k, v in stats[name].items()))
@@ -377,12 +379,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     from harness import bench
 
+    if args.only == "influence":
+        summaries = bench.bench_influence(workers=args.workers, quick=args.quick)
+        command = f"python -m harness bench --only influence --workers {args.workers}"
+        section = bench.influence_markdown(summaries, command + (" --quick" if args.quick else ""))
+        target = Path("results/BENCHMARKS.md")
+        if not args.quick:
+            target.parent.mkdir(exist_ok=True)
+            target.write_text(bench.splice_influence(target.read_text() if target.is_file() else "", section))
+        print(json.dumps(summaries, default=str) if args.json else section)
+        return 0
     report = bench.run(quick=args.quick)
     command = "python -m harness bench" + (" --quick" if args.quick else "")
     text = bench.markdown(report, command)
     if not args.quick:
         Path("results").mkdir(exist_ok=True)
-        Path("results/BENCHMARKS.md").write_text(text)
+        target = Path("results/BENCHMARKS.md")
+        old = target.read_text() if target.is_file() else ""
+        if bench.INFLUENCE_BEGIN in old and bench.INFLUENCE_END in old:  # kept: made by --only influence
+            kept = old.split(bench.INFLUENCE_BEGIN, 1)[1].split(bench.INFLUENCE_END, 1)[0]
+            text = bench.splice_influence(text, bench.INFLUENCE_BEGIN + kept + bench.INFLUENCE_END)
+        target.write_text(text)
     print(json.dumps(report, default=str) if args.json else text)
     return 0
 
@@ -446,6 +463,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--positives", action="store_true", help="also re-simulate with the positive pair's occluder"
     )
+    p.add_argument("--points", type=int, help="first K labelled points per scene (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_influence)
@@ -492,6 +510,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="measure every stage; writes results/BENCHMARKS.md")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
+    p.add_argument(
+        "--only",
+        choices=["influence"],
+        help="only the occluder-influence section (train, test, novel x push, pull), spliced into the file",
+    )
+    p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence")
     p.set_defaults(func=cmd_bench)
 
     return parser

@@ -83,8 +83,19 @@ class TargetConfig(StrictModel):
     """Shape split of the target objects."""
     joint_init: JointInit = Field(default_factory=JointInit)
     """Initial joint state distribution."""
+    scale: tuple[float, float] = (1.0, 1.0)
+    """Uniform scale range of the procedural targets (1: the generator's real-world furniture sizes);
+    drawn per scene, rounded to 0.05."""
     shape_ids: list[NonNegativeInt] | None = None
     """Explicit shape ids to cycle through (default: every id of the split, drawn at random)."""
+
+    @field_validator("scale", mode="before")
+    @classmethod
+    def _scale(cls, value: Any) -> Any:
+        lo, hi = _range(value, name="target scale", low=0.0)
+        if lo <= 0:
+            raise ValueError(f"target scale range [{lo}, {hi}] must be above 0")
+        return (lo, hi)
 
     @field_validator("categories")
     @classmethod
@@ -130,12 +141,17 @@ class OccluderConfig(StrictModel):
     """Random yaw range of each occluder, degrees."""
     scale: tuple[float, float] = (0.35, 0.35)
     """Scale range (bounding-box diagonal in metres of the normalised shape)."""
+    height: tuple[float, float] = (1.0, 1.0)
+    """Range of an extra z stretch of each occluder after scaling (1: the shape's own proportions)."""
     scale_by_category: dict[str, tuple[float, float]] = {"chair": (0.50, 0.58), "folding_chair": (0.50, 0.58)}
     """Per-category scale ranges that replace ``scale``."""
     source: Literal["procedural"] | DirectorySource = "procedural"
     """``procedural`` (the built-in library) or ``{directory: PATH}``."""
     placement_retries: PositiveInt = 100
     """Tries to place each occluder without overlap before giving up on it."""
+    pick: Literal["category", "shape"] = "shape"
+    """How an occluder's shape is drawn: ``shape`` uniformly over every shape of the categories (a
+    category weighs as many shapes as it has), ``category`` a category uniformly, then one of its shapes."""
 
     @field_validator("count", mode="before")
     @classmethod
@@ -147,7 +163,7 @@ class OccluderConfig(StrictModel):
             return tuple(value)
         return value
 
-    @field_validator("band", "yaw_deg", "scale", mode="before")
+    @field_validator("band", "yaw_deg", "scale", "height", mode="before")
     @classmethod
     def _ranges(cls, value: Any, info: ValidationInfo) -> Any:
         return _range(value, name=info.field_name, low=0.0 if info.field_name != "yaw_deg" else None)

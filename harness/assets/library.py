@@ -17,12 +17,16 @@ from harness.assets.types import OccluderShape
 
 
 @functools.lru_cache(maxsize=256)
-def target_model(category: str, shape_id: int, folder: str | None = None):
-    """The :class:`~harness.assets.loaders.TargetModel` of a procedural id or a user folder."""
+def target_model(category: str, shape_id: int, folder: str | None = None, scale: float = 1.0):
+    """The :class:`~harness.assets.loaders.TargetModel` of a procedural id (scaled) or a user folder."""
     from harness.assets.loaders import load_target_folder
     from harness.assets.targets import target_folder
 
-    path = Path(folder) if folder else target_folder(category, shape_id)
+    if folder and scale != 1.0:
+        raise ValueError(
+            f"{folder}: a user target folder cannot be scaled (scale {scale}); set target.scale 1"
+        )
+    path = Path(folder) if folder else target_folder(category, shape_id, scale=scale)
     return load_target_folder(path)
 
 

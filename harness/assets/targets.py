@@ -118,9 +118,10 @@ def target_split_of(category: str, shape_id: int) -> str:
     return "train" if shape_id < SPLIT_COUNTS[category]["train"] else "test"
 
 
-def target_name(category: str, shape_id: int) -> str:
-    """The folder name of a target: ``<category>_<shape_id:03d>``."""
-    return f"{_check_category(category)}_{_check_shape_id(category, shape_id):03d}"
+def target_name(category: str, shape_id: int, scale: float = 1.0) -> str:
+    """The folder name of a target: ``<category>_<shape_id:03d>`` (plus ``_x<scale>`` when scaled)."""
+    name = f"{_check_category(category)}_{_check_shape_id(category, shape_id):03d}"
+    return name if scale == 1.0 else f"{name}_x{scale:.3f}"
 
 
 def target_rng(category: str, shape_id: int) -> np.random.Generator:
@@ -207,6 +208,8 @@ class TargetSpec:
     """Name of the layout template (``dresser``, ``kitchen``, ...)."""
     dims: dict[str, float]
     """Main dimensions drawn (width, depth, height...)."""
+    scale: float = 1.0
+    """Uniform scale applied to the generated shape (1: the generator's real-world sizes)."""
 
     def bounds(self) -> np.ndarray:
         """Closed-state (2, 3) bounds of every piece."""
@@ -751,8 +754,14 @@ def _clamp_ranges(parts: list[Part]) -> None:
 # generation
 
 
-def build_target(category: str, shape_id: int) -> TargetSpec:
-    """Generate target ``shape_id`` of ``category`` in memory (no files): deterministic."""
+def build_target(category: str, shape_id: int, scale: float = 1.0) -> TargetSpec:
+    """Generate target ``shape_id`` of ``category`` in memory (no files): deterministic.
+
+    ``scale`` multiplies every length (pieces, joint origins, drawer travel; hinge ranges are
+    angles and stay): the same furniture, bigger or smaller, about its bottom centre.
+    """
+    if not scale > 0:
+        raise ValueError(f"target scale must be > 0, got {scale}")
     category = _check_category(category)
     shape_id = _check_shape_id(category, shape_id)
     rng = target_rng(category, shape_id)
@@ -767,6 +776,15 @@ def build_target(category: str, shape_id: int) -> TargetSpec:
         for p in part.pieces:
             p.mesh.apply_transform(move)
     _clamp_ranges(parts)
+    if scale != 1.0:
+        for part in parts:
+            part.anchor = part.anchor * scale
+            for p in part.pieces:
+                p.mesh.apply_scale(scale)
+            if part.joint_type == "prismatic":
+                part.lower, part.upper = part.lower * scale, part.upper * scale
+        spec.dims = {k: v * scale for k, v in spec.dims.items()}
+        spec.scale = scale
     return spec
 
 
@@ -805,7 +823,7 @@ def _inertial(pieces: list[Piece], origin: np.ndarray) -> tuple[float, np.ndarra
 
 
 def _urdf_text(spec: TargetSpec, objs: dict[int, list[str]]) -> str:
-    name = target_name(spec.category, spec.shape_id)
+    name = target_name(spec.category, spec.shape_id, spec.scale)
     out = ['<?xml version="1.0"?>', f'<robot name="{name}">', '  <link name="base"/>']
     for i, part in enumerate(spec.parts):
         link = f"link_{i}"
@@ -869,6 +887,7 @@ def _meta(spec: TargetSpec, objs: dict[int, list[str]]) -> dict:
         "generator_version": GENERATOR_VERSION,
         "category": spec.category,
         "shape_id": spec.shape_id,
+        "scale": spec.scale,
         "split": target_split_of(spec.category, spec.shape_id),
         "layout": spec.layout,
         "dims": {k: round(v, 6) for k, v in spec.dims.items()},
@@ -904,19 +923,20 @@ def _folder_version(folder: Path) -> int | None:
         return None
 
 
-def generate_target(category: str, shape_id: int, out_dir: Path) -> Path:
-    """Write target ``shape_id`` of ``category`` to ``out_dir/<category>_<shape_id:03d>/`` and return it.
+def generate_target(category: str, shape_id: int, out_dir: Path, scale: float = 1.0) -> Path:
+    """Write target ``shape_id`` of ``category`` to ``out_dir/<category>_<shape_id:03d>/`` and return it
+    (``..._x<scale>/`` for a scaled copy).
 
     An existing folder of the same generator version is returned as is. The folder is written
     into a temporary sibling and renamed into place, so concurrent or interrupted calls never
     leave a half-written folder behind.
     """
-    name = target_name(category, shape_id)
+    name = target_name(category, shape_id, scale)
     out_dir = Path(out_dir)
     final = out_dir / name
     if _folder_version(final) == GENERATOR_VERSION:
         return final
-    spec = build_target(category, shape_id)
+    spec = build_target(category, shape_id, scale)
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=out_dir))
     try:
@@ -948,8 +968,10 @@ def default_cache_root() -> Path:
     return root / "targets"
 
 
-def target_folder(category: str, shape_id: int, cache_root: Path | None = None) -> Path:
+def target_folder(
+    category: str, shape_id: int, cache_root: Path | None = None, *, scale: float = 1.0
+) -> Path:
     """The folder of a target in the cache (``cache_root``, default :func:`default_cache_root`), made on
-    demand."""
+    demand (scaled by ``scale``)."""
     root = Path(cache_root) if cache_root is not None else default_cache_root()
-    return generate_target(category, shape_id, root)
+    return generate_target(category, shape_id, root, scale)

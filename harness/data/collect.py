@@ -51,6 +51,7 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
     """Simulate work unit ``unit``: its anchors and their pairs. Returns rows and the specs they name."""
     import numpy as np
 
+    from harness.interaction.labels import FreeSpace
     from harness.interaction.points import attempt_at, draw_point
     from harness.interaction.primitives import Interactor
     from harness.world.observation import Observation
@@ -71,6 +72,14 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
     world = build_world(spec, gripper=gripper)
     obs: Observation = world.observe()
     interactor = Interactor(world)
+    free = FreeSpace(spec, gripper=gripper)
+
+    def free_label(record) -> tuple[int, str]:
+        """The record's label with every occluder removed (same attempt)."""
+        if not spec.occluders:
+            return int(record.label), record.reason
+        replay = free.run(record.attempt)
+        return int(replay.label), replay.reason
 
     positive_key = None
     pos_rng = seeding.rng(seed, "collect/positive", unit)
@@ -114,11 +123,17 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
                 )
             )
         complete = negative is not None and positive_key is not None
-        rows.append(_row(unit, item, "anchor", complete, key, anchor, gripper))
+        anchor_free = free_label(anchor)
+        rows.append(_row(unit, item, "anchor", complete, key, anchor, gripper, free=anchor_free))
         if complete:
-            rows.append(_row(unit, item, "positive", True, positive_key, anchor, gripper, copied=True))
-            rows.append(_row(unit, item, "negative", True, key, negative, gripper))
+            rows.append(
+                _row(
+                    unit, item, "positive", True, positive_key, anchor, gripper, copied=True, free=anchor_free
+                )
+            )
+            rows.append(_row(unit, item, "negative", True, key, negative, gripper, free=free_label(negative)))
     world.close()
+    free.close()
     return {
         "unit": unit,
         "rows": rows,
@@ -129,7 +144,16 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
 
 
 def _row(
-    unit: int, item: int, pair: str, complete: bool, key: str, record, gripper: bool, *, copied: bool = False
+    unit: int,
+    item: int,
+    pair: str,
+    complete: bool,
+    key: str,
+    record,
+    gripper: bool,
+    *,
+    free: tuple[int, str],
+    copied: bool = False,
 ) -> dict[str, Any]:
     a = record.attempt
     return {
@@ -148,6 +172,8 @@ def _row(
         "seed": a.seed,
         "label": int(record.label),
         "reason": record.reason,
+        "free_label": int(free[0]),
+        "free_reason": free[1],
         "joint_delta": float(record.joint_delta),
         "direction_cosine": None if record.direction_cosine is None else float(record.direction_cosine),
         "contact": record.contact,

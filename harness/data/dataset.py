@@ -26,7 +26,8 @@ import pandas as pd
 from harness.errors import HarnessError
 from harness.world.observation import Observation
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""2: records carry their free-space label (every occluder removed); 1 had none."""
 MANIFEST = "manifest.json"
 SHARDS = "shards"
 PAIRS = ("anchor", "positive", "negative")
@@ -47,6 +48,8 @@ COLUMNS = (
     "seed",
     "label",
     "reason",
+    "free_label",
+    "free_reason",
     "joint_delta",
     "direction_cosine",
     "contact",

@@ -21,7 +21,13 @@ def dataset_stats(directory: str | Path, *, repair: bool = False) -> dict[str, A
         for occ in json.loads(spec)["occluders"]:
             categories[occ["category"]] += n
     counts = data.manifest.get("counts", {})
+    simulated = records[records["pair"] != "positive"]  # positives copy their anchor's labels
+    changed = int((simulated["label"] != simulated["free_label"]).sum())
     return {
+        "influence": round(changed / len(simulated), 4) if len(simulated) else None,
+        "free_by_label": {
+            str(k): int(v) for k, v in simulated["free_label"].value_counts().sort_index().items()
+        },
         "records": int(len(records)),
         "anchors": int(len(anchors)),
         "by_label": {str(k): int(v) for k, v in records["label"].value_counts().sort_index().items()},

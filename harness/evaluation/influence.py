@@ -26,18 +26,21 @@ from harness.errors import HarnessError
 from harness.scenario import load_scenario
 
 
-def _cache(out: Path, task: str, index: int, positives: bool) -> Path:
-    return out / task / f"scene_{index:04d}{'_pos' if positives else ''}.json"
+def _cache(out: Path, task: str, index: int, positives: bool, points: int | None) -> Path:
+    tag = ("_pos" if positives else "") + (f"_p{points}" if points else "")
+    return out / task / f"scene_{index:04d}{tag}.json"
 
 
-def influence_scene(scenario_path: str, task: str, out: str, positives: bool, index: int) -> dict[str, Any]:
+def influence_scene(
+    scenario_path: str, task: str, out: str, positives: bool, points: int | None, index: int
+) -> dict[str, Any]:
     """Label scene ``index`` with and without its occluders (and with a positive's occluder)."""
     from harness.data.dataset import write_atomic
     from harness.interaction.labels import FreeSpace, label_points
     from harness.interaction.primitives import Interactor
     from harness.world.scene import build_world, scene_spec
 
-    cache = _cache(Path(out), task, index, positives)
+    cache = _cache(Path(out), task, index, positives, points)
     if cache.is_file():
         return json.loads(cache.read_text())
     scenario = load_scenario(scenario_path)
@@ -51,9 +54,18 @@ def influence_scene(scenario_path: str, task: str, out: str, positives: bool, in
         return result
     world = build_world(spec)
     obs = world.observe()
+    boxes: dict[int, list] = {}
+    for mesh in world.labelled_meshes():
+        if mesh.occluder >= 0:
+            lo, hi = mesh.mesh.bounds
+            box = boxes.setdefault(mesh.occluder, [lo.copy(), hi.copy()])
+            box[0], box[1] = (
+                [min(a, b) for a, b in zip(box[0], lo, strict=True)],
+                [max(a, b) for a, b in zip(box[1], hi, strict=True)],
+            )
     free = FreeSpace(spec)
     try:
-        rows = label_points(scenario, spec, obs, Interactor(world), task, index, free=free)
+        rows = label_points(scenario, spec, obs, Interactor(world), task, index, free=free, points=points)
     finally:
         free.close()
         world.close()
@@ -62,6 +74,10 @@ def influence_scene(scenario_path: str, task: str, out: str, positives: bool, in
         "failed": None,
         "occluders": [o.category for o in spec.occluders],
         "occluder_xy": [[round(v, 4) for v in o.position[:2]] for o in spec.occluders],
+        "occluder_boxes": [
+            [[round(float(v), 4) for v in boxes[k][0]], [round(float(v), 4) for v in boxes[k][1]]]
+            for k in sorted(boxes)
+        ],
         "robots": spec.robots,
         "target": [spec.target.category, spec.target.shape_id],
         "rows": rows,
@@ -134,7 +150,7 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
         "influence": frac(s2f + f2s, n),
         "success_to_failure": frac(s2f, n),
         "failure_to_success": frac(f2s, n),
-        "harness_failures": sum(bool(r.get("harness_failure")) for _, r in rows)
+        "harness_failures": sum(r["reason"] in _harness_reasons() for _, r in rows)
         + sum(r.get("free_reason") in _harness_reasons() for _, r in rows),
         "success": frac(sum(r["label"] for _, r in rows), n),
         "free_success": frac(sum(r["free_label"] for _, r in rows), n),
@@ -168,9 +184,14 @@ def influence(
     address: str | None = None,
     out: str | Path | None = None,
     positives: bool = False,
+    points: int | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Occluder influence of a scenario's first ``scenes`` scenes for ``task`` (resumable under ``out``)."""
+    """Occluder influence of a scenario's first ``scenes`` scenes for ``task`` (resumable under ``out``).
+
+    ``points`` labels only the first ``points`` evaluation points of each scene (a prefix of the
+    harness run's labelled points).
+    """
     from harness.parallel import OrderedRunner
 
     scenario = load_scenario(scenario_path)
@@ -185,7 +206,7 @@ def influence(
     t0 = time.perf_counter()
     runner = OrderedRunner(
         influence_scene,
-        (str(Path(scenario_path).resolve()), task, str(out), positives),
+        (str(Path(scenario_path).resolve()), task, str(out), positives, points),
         workers=workers,
         address=address,
     )
@@ -208,6 +229,10 @@ def influence(
             bar.close()
     summary = summarize(results)
     summary.update(
-        scenario=scenario.name, task=task, seed=scenario.seed, seconds=round(time.perf_counter() - t0, 1)
+        scenario=scenario.name,
+        task=task,
+        seed=scenario.seed,
+        points_per_scene=points or scenario.evaluation.points_per_scene,
+        seconds=round(time.perf_counter() - t0, 1),
     )
     return summary

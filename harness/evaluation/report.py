@@ -51,6 +51,23 @@ def _command() -> str:
     return " ".join(argv)
 
 
+def _influence(scenes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Occluder influence of the run's labelled points (their free-space labels, see harness influence)."""
+    from harness.evaluation.influence import summarize
+
+    return summarize(
+        [
+            {
+                "scene": s["scene"],
+                "failed": s.get("failed"),
+                "occluders": s.get("occluder_categories", []),
+                "rows": s.get("labels", []),
+            }
+            for s in scenes
+        ]
+    )
+
+
 def aggregate(
     scenario: Scenario,
     names: tuple[str, ...],
@@ -82,6 +99,7 @@ def aggregate(
         "metrics": {},
         "breakdown": {},
         "labels": {},
+        "influence": {},
         "scene_failures": {},
         "seconds": seconds,
     }
@@ -94,6 +112,7 @@ def aggregate(
             "reasons": labelled["reason"].value_counts().to_dict(),
         }
         out["scene_failures"][task] = [s["scene"] for s in scenes if s.get("failed")]
+        out["influence"][task] = _influence(scenes)
         for name in names:
             m = out["metrics"].setdefault(name, {})
             m[task] = _method_metrics(

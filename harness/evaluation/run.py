@@ -3,7 +3,8 @@
 Per task and scene (one work item, cached on disk so an interrupted run resumes):
 1. the settled scene and its observation (from the scenario seed);
 2. ``points_per_scene`` target points on movable parts, labelled once by simulation with the
-   Panda at R and the oracle planner, shared by every method;
+   Panda at R and the oracle planner, shared by every method, and labelled again with every
+   occluder removed (the run's occluder influence, :mod:`harness.evaluation.influence`);
 3. each method's scores of those points (and of every target point, for the recording);
 4. each method's SMA proposals (same seed stream for every method), executed in simulation with
    the robot at R, planned around the method's planner geometry (RRT-CA: the observed cloud).
@@ -88,7 +89,8 @@ def evaluate_scene(
     scenario_path: str, task: str, methods: tuple[str, ...], checkpoints: str, out: str, index: int
 ) -> dict[str, Any]:
     """Labels, scores and SMA rollouts of one scene for one task (cached; resumes per method)."""
-    from harness.interaction.points import attempt_at, draw_point
+    from harness.interaction.labels import FreeSpace, label_points
+    from harness.interaction.points import attempt_at
     from harness.interaction.primitives import Interactor
     from harness.world.scene import build_world, scene_spec
 
@@ -113,6 +115,7 @@ def evaluate_scene(
             "failed": None,
             "spec": json.loads(spec.to_json()),
             "occluders": len(spec.occluders),
+            "occluder_categories": [o.category for o in spec.occluders],
             "methods": {},
             "timings": {},
         }
@@ -130,31 +133,11 @@ def evaluate_scene(
     interactor = Interactor(world)
     robot = spec.robots[0]
     if "labels" not in result:
-        labels = []
-        for j in range(ev.points_per_scene):
-            rng = seeding.rng(seed, f"eval/points/{task}", index, j)
-            point = draw_point(obs, task, rng, handle_fraction=ev.handle_fraction)
-            if point < 0:
-                continue
-            r = robot if len(spec.robots) == 1 else spec.robots[j % len(spec.robots)]
-            record = interactor.run(
-                attempt_at(
-                    obs,
-                    point,
-                    task=task,
-                    robot=r,
-                    seed=seeding.int_seed(seed, f"eval/label/{task}", index, j),
-                )
-            )
-            labels.append(
-                {
-                    "point": point,
-                    "robot": j % len(spec.robots),
-                    "label": record.label,
-                    "reason": record.reason,
-                }
-            )
-        result["labels"] = labels
+        free = FreeSpace(spec)
+        try:
+            result["labels"] = label_points(scenario, spec, obs, interactor, task, index, free=free)
+        finally:
+            free.close()
         result["timings"]["labels"] = time.perf_counter() - t0
     points = np.array([row["point"] for row in result["labels"]], dtype=np.int64)
     candidates = proposal_candidates(obs, ev.proposal_points)

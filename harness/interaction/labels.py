@@ -63,18 +63,20 @@ def label_points(
     index: int,
     *,
     free: FreeSpace | None = None,
+    points: int | None = None,
 ) -> list[dict[str, Any]]:
     """The evaluation's labelled points of scene ``index`` for ``task`` (and their free-space labels).
 
     Points and seeds come from the streams ``eval/points/<task>`` and ``eval/label/<task>`` at
-    (index, j), so the harness run and ``harness influence`` label exactly the same attempts.
+    (index, j), so the harness run and ``harness influence`` label exactly the same attempts;
+    ``points`` keeps the first ``points`` of them (default: the scenario's ``points_per_scene``).
     """
     from harness.interaction.points import attempt_at, draw_point
     from harness.interaction.record import HARNESS_REASONS
 
     seed, ev = scenario.seed, scenario.evaluation
     rows = []
-    for j in range(ev.points_per_scene):
+    for j in range(ev.points_per_scene if points is None else points):
         rng = seeding.rng(seed, f"eval/points/{task}", index, j)
         point = draw_point(obs, task, rng, handle_fraction=ev.handle_fraction)
         if point < 0:

@@ -33,6 +33,14 @@ CHECK_RESOLUTION = 0.004
 """OMPL's motion-validation resolution as a fraction of the joint space's extent."""
 WAYPOINT_STEP = 0.03
 """Maximum joint change (rad) between consecutive executed waypoints."""
+PLAN_CLEARANCE = 0.02
+"""The oracle planner keeps the robot this far from occluders and the ground (m): its shapes are grown.
+
+Shortcut paths graze obstacles, and the heavily damped arm tracks a fast path a few centimetres
+off; without the clearance collision-free plans brushed occluders on the way to the start pose."""
+TARGET_CLEARANCE = 0.005
+"""The (smaller) clearance from the target: the start pose is a few centimetres from its surface,
+where the arm moves slowly and tracks closely; 2 cm there blocked one start pose in four."""
 CLOUD_CLEARANCE = 0.015
 """A robot surface sample closer than this to an observed point is a collision (metres)."""
 BASE_LINK = "panda_link0"
@@ -41,25 +49,35 @@ SRDF = "robots/panda/panda_v2.srdf"
 """The Panda's SRDF inside ManiSkill's assets: its ``disable_collisions`` pairs are exempt."""
 
 
-def _fcl_geometry(shape) -> fcl.CollisionGeometry | None:
-    """fcl geometry of one PhysX collision shape (None for planes: the ground is handled apart)."""
+def _fcl_geometry(shape, margin: float = 0.0) -> fcl.CollisionGeometry | None:
+    """fcl geometry of one PhysX collision shape grown by ``margin`` (None for planes: the ground is apart).
+
+    A mesh is grown by moving the vertices of its convex hull ``margin`` along their normals (the
+    robot's links are convex pieces, so this is a close outer bound of the Minkowski sum).
+    """
     physx = sapien.physx
     if isinstance(shape, physx.PhysxCollisionShapeConvexMesh | physx.PhysxCollisionShapeTriangleMesh):
         verts = np.asarray(shape.get_vertices(), float) * np.asarray(shape.get_scale(), float)
         tris = np.asarray(shape.get_triangles(), np.int32)
+        if margin > 0:
+            import trimesh
+
+            hull = trimesh.Trimesh(verts, tris, process=True).convex_hull
+            grown = trimesh.Trimesh(hull.vertices + margin * hull.vertex_normals, process=True).convex_hull
+            verts, tris = np.asarray(grown.vertices, float), np.asarray(grown.faces, np.int32)
         model = fcl.BVHModel()
         model.beginModel(len(verts), len(tris))
         model.addSubModel(verts, tris)
         model.endModel()
         return model
     if isinstance(shape, physx.PhysxCollisionShapeBox):
-        return fcl.Box(*(2.0 * np.asarray(shape.half_size, float)))
+        return fcl.Box(*(2.0 * (np.asarray(shape.half_size, float) + margin)))
     if isinstance(shape, physx.PhysxCollisionShapeSphere):
-        return fcl.Sphere(float(shape.radius))
+        return fcl.Sphere(float(shape.radius) + margin)
     if isinstance(shape, physx.PhysxCollisionShapeCapsule):
-        return fcl.Capsule(float(shape.radius), 2.0 * float(shape.half_length))
+        return fcl.Capsule(float(shape.radius) + margin, 2.0 * float(shape.half_length))
     if isinstance(shape, physx.PhysxCollisionShapeCylinder):
-        return fcl.Cylinder(float(shape.radius), 2.0 * float(shape.half_length))
+        return fcl.Cylinder(float(shape.radius) + margin, 2.0 * (float(shape.half_length) + margin))
     return None
 
 
@@ -67,11 +85,11 @@ def _transform(matrix: np.ndarray) -> fcl.Transform:
     return fcl.Transform(matrix[:3, :3], matrix[:3, 3])
 
 
-def body_objects(component) -> list[tuple[fcl.CollisionObject, np.ndarray]]:
-    """fcl objects of a rigid body's shapes, each with its local pose (4x4) in the body frame."""
+def body_objects(component, margin: float = 0.0) -> list[tuple[fcl.CollisionObject, np.ndarray]]:
+    """fcl objects of a rigid body's shapes (grown by ``margin``), each with its local pose in the body."""
     out = []
     for shape in component.get_collision_shapes():
-        geometry = _fcl_geometry(shape)
+        geometry = _fcl_geometry(shape, margin)
         if geometry is not None:
             out.append((fcl.CollisionObject(geometry), shape.local_pose.to_transformation_matrix()))
     return out
@@ -96,15 +114,22 @@ def srdf_exempt_pairs() -> frozenset[frozenset[str]]:
 
 
 class _RobotShapes:
-    """The robot's collision shapes, posed by forward kinematics, and its self-collision pairs."""
+    """The robot's collision shapes, posed by forward kinematics, and its self-collision pairs.
 
-    def __init__(self, robot: RobotModel):
+    Against the scene the shapes are grown by ``margin`` (the planner's clearance); the
+    self-collision pairs use the exact shapes.
+    """
+
+    def __init__(self, robot: RobotModel, margin: float = 0.0):
         self.robot = robot
+        self.margin = margin
         self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
+        self.exact: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
         for index, link in enumerate(robot.articulation.get_links()):
-            objects = body_objects(link)
+            objects = body_objects(link, margin)
             if objects:
                 self.links.append((index, objects))
+                self.exact.append((index, body_objects(link) if margin > 0 else objects))
         names = robot.link_names
         self.base = [obj for index, objects in self.links if names[index] == BASE_LINK for obj, _ in objects]
         self.moving = [
@@ -113,8 +138,8 @@ class _RobotShapes:
         exempt = srdf_exempt_pairs() if not robot.gripper else frozenset()
         self.self_pairs: list[tuple[str, str, fcl.CollisionObject, fcl.CollisionObject]] = []
         if not robot.gripper:  # the flying gripper's hand and fingers are all adjacent
-            for a, (ia, objs_a) in enumerate(self.links):
-                for ib, objs_b in self.links[a + 1 :]:
+            for a, (ia, objs_a) in enumerate(self.exact):
+                for ib, objs_b in self.exact[a + 1 :]:
                     if frozenset((names[ia], names[ib])) in exempt:
                         continue
                     for oa, _ in objs_a:
@@ -129,6 +154,10 @@ class _RobotShapes:
             for obj, local in objects:
                 obj.setTransform(_transform(poses[index] @ local))
                 objs.append(obj)
+        if self.margin > 0:
+            for index, objects in self.exact:
+                for obj, local in objects:
+                    obj.setTransform(_transform(poses[index] @ local))
         return objs
 
     def self_collisions(self, *, first: bool = True) -> list[tuple[str, str]]:
@@ -157,16 +186,28 @@ def _collide(a: fcl.DynamicAABBTreeCollisionManager, b: fcl.DynamicAABBTreeColli
 
 
 class MeshChecker:
-    """Robot vs. every collision shape of the scene (oracle geometry) and itself, with fcl.
+    """Robot (grown by ``margin``; ``target_margin`` near the target) vs. every collision shape of the
+    scene (oracle geometry) and itself.
 
     ``scene_components`` maps a group name (``target``, ``occluder``) to its rigid components, so
     :meth:`blocking` can say what a configuration collides with.
     """
 
-    def __init__(self, robot: RobotModel, scene_components: dict[str, list] | list, *, ground: bool = True):
+    def __init__(
+        self,
+        robot: RobotModel,
+        scene_components: dict[str, list] | list,
+        *,
+        ground: bool = True,
+        margin: float = PLAN_CLEARANCE,
+        target_margin: float = TARGET_CLEARANCE,
+    ):
         if not isinstance(scene_components, dict):
             scene_components = {"scene": list(scene_components)}
-        self.robot_shapes = _RobotShapes(robot)
+        self.robot_shapes = _RobotShapes(robot, margin)
+        self.near_shapes = (
+            _RobotShapes(robot, target_margin) if target_margin != margin else self.robot_shapes
+        )
         self.groups: dict[str, fcl.DynamicAABBTreeCollisionManager] = {}
         self.scene_objects = []
         for group, components in scene_components.items():
@@ -187,12 +228,23 @@ class MeshChecker:
         self.robot_shapes.posed(robot.rest)
         self.robot_manager = _manager(self.robot_shapes.base + self.robot_shapes.moving)
         self.moving_manager = _manager(self.robot_shapes.moving)
+        self.near_manager = self.robot_manager
+        if self.near_shapes is not self.robot_shapes:
+            self.near_shapes.posed(robot.rest)
+            self.near_manager = _manager(self.near_shapes.base + self.near_shapes.moving)
         self.stats = CheckStats()
 
     def _pose(self, qpos: np.ndarray) -> None:
         self.robot_shapes.posed(qpos)
         self.robot_manager.update()
         self.moving_manager.update()
+        if self.near_manager is not self.robot_manager:
+            self.near_shapes.posed(qpos)
+            self.near_manager.update()
+
+    def _hits(self, group: str) -> bool:
+        manager = self.near_manager if group == "target" else self.robot_manager
+        return _collide(manager, self.groups[group])
 
     def _hits_ground(self) -> bool:
         if self.ground is None:
@@ -205,7 +257,7 @@ class MeshChecker:
         """Whether the robot at ``qpos`` touches no scene shape, the ground, nor itself."""
         t0 = time.perf_counter()
         self._pose(qpos)
-        ok = not any(_collide(self.robot_manager, m) for m in self.groups.values())
+        ok = not any(self._hits(group) for group in self.groups)
         ok = ok and not self._hits_ground() and not self.robot_shapes.self_collisions()
         self.stats.checks += 1
         self.stats.seconds += time.perf_counter() - t0
@@ -214,7 +266,7 @@ class MeshChecker:
     def blocking(self, qpos: np.ndarray) -> list[str]:
         """What the robot at ``qpos`` collides with: group names, ``ground`` and/or ``self``."""
         self._pose(qpos)
-        out = [group for group, m in self.groups.items() if _collide(self.robot_manager, m)]
+        out = [group for group in self.groups if self._hits(group)]
         if self._hits_ground():
             out.append("ground")
         if self.robot_shapes.self_collisions():
@@ -245,7 +297,7 @@ class CloudChecker:
         self.stats = CheckStats()
 
     def valid(self, qpos: np.ndarray) -> bool:
-        """Whether every robot sample keeps CLOUD_CLEARANCE from the cloud, above ground; no self-collision."""
+        """Whether every robot sample keeps CLOUD_CLEARANCE from cloud and ground; no self-collision."""
         t0 = time.perf_counter()
         poses = self.robot.link_poses(qpos)
         world = np.concatenate([(poses[i][:3, :3] @ p.T).T + poses[i][:3, 3] for i, p in self.samples])

@@ -185,6 +185,11 @@ class Interactor:
 
         grip = GRIP_CLOSED if attempt.task == "push" else GRIP_OPEN
         fingers = np.full(len(self.robot.finger_index), 0.0 if attempt.task == "push" else 0.04)
+        # The fingers start as they will be all along the approach (closed for a push): the planner
+        # checks the path with them so, and fingers closing on the way would sweep space unchecked.
+        ready = self.robot.rest.copy()
+        ready[self.robot.finger_index] = fingers
+        self._set_robot(ready)
         if self.gripper or attempt.planner == "oracle":
             checker = self.oracle_checker()
         else:
@@ -208,8 +213,7 @@ class Interactor:
             self._hold(goal, grip)
             timings["plan"], timings["plan_checks"] = 0.0, 1
         else:
-            start = self.robot.rest.copy()
-            start[self.robot.finger_index] = goal[self.robot.finger_index]
+            start = ready
             planned = planning.plan(checker, self.robot, start, goal, seed=attempt.seed)
             timings["plan"], timings["plan_checks"] = planned.seconds, planned.checks
             if planned.reason == "start_invalid":

@@ -109,7 +109,9 @@ class EnvAwareEnv(BaseEnv):
         ground.initial_pose = sapien.Pose()
         self.ground = ground.build_static(name="ground")
 
-        model = library.target_model(spec.target.category, spec.target.shape_id, spec.target.folder)
+        model = library.target_model(
+            spec.target.category, spec.target.shape_id, spec.target.folder, spec.target.scale
+        )
         loader = self.scene.create_urdf_loader()
         loader.fix_root_link = True
         loader.name = "target"
@@ -132,7 +134,7 @@ class EnvAwareEnv(BaseEnv):
             shape = library.occluder_shape(placement.category, placement.shape_id, placement.source)
             b = self.scene.create_actor_builder()
             for path in library.occluder_part_files(shape):
-                b.add_convex_collision_from_file(str(path), scale=[placement.scale] * 3, density=300)
+                b.add_convex_collision_from_file(str(path), scale=placement.scale_xyz(), density=300)
             b.initial_pose = sapien.Pose(p=placement.position, q=placement.quaternion)
             self.occluders.append(b.build(name=f"occluder_{k}"))
 

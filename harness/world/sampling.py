@@ -105,6 +105,7 @@ def _placed(
     bounds: tuple[float, float, float, float],
     cx: float,
     cy: float,
+    height: float = 1.0,
 ) -> tuple[OccluderPlacement, Box2D]:
     """The placement whose footprint (``bounds`` about the shape origin) is centred at (cx, cy)."""
     x0, x1, y0, y1 = bounds
@@ -116,8 +117,24 @@ def _placed(
         position=[ox, oy, 0.001],
         quaternion=yaw_quaternion(yaw),
         source=source,
+        height=height,
     )
     return placement, Box2D(ox + x0, ox + x1, oy + y0, oy + y1)
+
+
+def pick_occluder(candidates: list[tuple[str, int]], pick: str, rng: np.random.Generator) -> tuple[str, int]:
+    """One (category, shape id) of ``candidates``: uniform over shapes, or over categories then shapes."""
+    if pick == "category":
+        categories = sorted({c for c, _ in candidates})
+        category = categories[int(rng.integers(len(categories)))]
+        candidates = [c for c in candidates if c[0] == category]
+    return candidates[int(rng.integers(len(candidates)))]
+
+
+def _height(cfg, rng: np.random.Generator) -> float:
+    """An occluder's z stretch (no draw when the range is a single value, so other draws keep their place)."""
+    lo, hi = cfg.height
+    return float(rng.uniform(lo, hi)) if hi > lo else float(lo)
 
 
 def draw_joint_positions(model, scenario: Scenario, rng: np.random.Generator) -> dict[str, float]:
@@ -153,7 +170,10 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
 
         ids = target_shape_ids(category, cfg.split)
         shape_id = int(ids[int(t_rng.integers(len(ids)))])
-    model = library.target_model(category, shape_id)
+    lo_s, hi_s = cfg.scale
+    # Quantised to 0.05 so a scale range makes a handful of cached target folders, not one per scene.
+    scale = round(round(float(t_rng.uniform(lo_s, hi_s)) / 0.05) * 0.05, 3) if hi_s > lo_s else float(lo_s)
+    model = library.target_model(category, shape_id, None, scale)
     joints = draw_joint_positions(model, scenario, seeding.rng(seed, "joints", index, draft))
     lo, hi = np.asarray(model.bounds, dtype=float)
     min_x = float(lo[0])
@@ -182,7 +202,7 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
         seed=seed,
         index=index,
         draft=draft,
-        target=TargetPlacement(category=category, shape_id=shape_id, joint_positions=joints),
+        target=TargetPlacement(category=category, shape_id=shape_id, joint_positions=joints, scale=scale),
         occluders=occluders,
         robots=robots,
         camera=camera_spec(scenario, (lo + hi) / 2.0),
@@ -202,10 +222,11 @@ def _place_occluders(
     boxes: list[Box2D] = []
     discarded: list[dict] = []
     for slot in range(count):
-        category, shape_id = candidates[int(rng.integers(len(candidates)))]
+        category, shape_id = pick_occluder(candidates, cfg.pick, rng)
         shape = library.occluder_shape(category, shape_id, source)
         verts = np.concatenate([p.vertices for p in shape.parts])
         scale = float(rng.uniform(*cfg.scale_range(category)))
+        height = _height(cfg, rng)
         for _ in range(cfg.placement_retries):
             yaw = math.radians(float(rng.uniform(*cfg.yaw_deg)))
             x0, x1, y0, y1 = footprint(verts * scale, yaw)
@@ -213,7 +234,7 @@ def _place_occluders(
             # Released code: centre x in [1.01, 1.1] x (min_x - half depth), i.e. just in front.
             cx = float(rng.uniform(*cfg.band)) * (min_x - half_depth)
             cy = y_mid + float(rng.uniform(-1.0, 1.0)) * cfg.lateral * half_width
-            placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy)
+            placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy, height)
             if any(box.overlaps(b) for b in boxes):
                 continue
             boxes.append(box)
@@ -280,7 +301,9 @@ def draw_robot_position(
 
 def target_frame(spec: SceneSpec) -> tuple[float, float, float]:
     """(min x, half width, y centre) of the spec's target in its closed state."""
-    model = library.target_model(spec.target.category, spec.target.shape_id, spec.target.folder)
+    model = library.target_model(
+        spec.target.category, spec.target.shape_id, spec.target.folder, spec.target.scale
+    )
     lo, hi = np.asarray(model.bounds, dtype=float)
     return float(lo[0]), float(hi[1] - lo[1]) / 2.0, float(hi[1] + lo[1]) / 2.0
 
@@ -297,22 +320,25 @@ def add_uninfluential_occluder(
     import copy
 
     cfg = scenario.occluders
-    model = library.target_model(spec.target.category, spec.target.shape_id, spec.target.folder)
+    model = library.target_model(
+        spec.target.category, spec.target.shape_id, spec.target.folder, spec.target.scale
+    )
     lo, hi = np.asarray(model.bounds, dtype=float)
     half_width, y_mid = float(hi[1] - lo[1]) / 2.0, float(hi[1] + lo[1]) / 2.0
     source = "procedural" if cfg.source == "procedural" else str(cfg.source.directory)
     candidates = library.occluder_candidates(source=source, categories=cfg.category_list(), split=cfg.split)
     boxes = [occluder_box(o) for o in spec.occluders]
     for _ in range(cfg.placement_retries):
-        category, shape_id = candidates[int(rng.integers(len(candidates)))]
+        category, shape_id = pick_occluder(candidates, cfg.pick, rng)
         shape = library.occluder_shape(category, shape_id, source)
         scale = float(rng.uniform(*cfg.scale_range(category)))
+        height = _height(cfg, rng)
         yaw = math.radians(float(rng.uniform(*cfg.yaw_deg)))
         x0, x1, y0, y1 = footprint(np.concatenate([p.vertices for p in shape.parts]) * scale, yaw)
         cx = float(rng.uniform(*scenario.collection.positive_band)) * (float(lo[0]) - (x1 - x0) / 2.0)
         side = 1.0 if rng.random() < 0.5 else -1.0
         cy = y_mid + side * (half_width + (y1 - y0) / 2.0 + float(rng.uniform(0.0, 0.3)))
-        placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy)
+        placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy, height)
         if any(box.overlaps(b) for b in boxes):
             continue
         if any(box.contains(x, y, ROBOT_BASE_RADIUS) for x, y, _ in spec.robots):

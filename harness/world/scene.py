@@ -110,12 +110,14 @@ class World:
         self.env.reset_objects()
         return sorted(touching)
 
-    def settle(self) -> tuple[bool, str]:
-        """Step until ``SETTLE_REST_STEPS`` consecutive still steps (True), within ``SETTLE_MAX_STEPS``.
+    def settle(self, rest_steps: int | None = None) -> tuple[bool, str]:
+        """Step until ``rest_steps`` (default ``SETTLE_REST_STEPS``) consecutive still steps (True),
+        within ``SETTLE_MAX_STEPS``.
 
         False with a reason when the scene blows up (``unstable_sim``) or never rests.
         """
         t0 = time.perf_counter()
+        rest_steps = SETTLE_REST_STEPS if rest_steps is None else rest_steps
         start = previous = self.state_vector()
         steps = still = 0
         ok, reason = False, "not_settled"
@@ -128,7 +130,7 @@ class World:
                 break
             still = still + 1 if np.abs(current - previous).max() < SETTLE_TOLERANCE else 0
             previous = current
-            if still >= SETTLE_REST_STEPS:
+            if still >= rest_steps:
                 ok, reason = True, "settled"
                 break
         self.timings.settle, self.timings.settle_steps = time.perf_counter() - t0, steps
@@ -181,7 +183,7 @@ class World:
             matrix = actor._objs[0].pose.to_transformation_matrix()
             for part in shape.parts:
                 mesh = part.copy()
-                mesh.apply_scale(placement.scale)
+                mesh.apply_scale(placement.scale_xyz())
                 meshes.append(camera.LabelledMesh(mesh.apply_transform(matrix), occluder=k))
         return meshes
 

@@ -13,7 +13,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-SPEC_VERSION = 1
+SPEC_VERSION = 2
+"""2: target scale, robots validated against the settled scene; 1: neither."""
 
 
 @dataclass
@@ -28,6 +29,8 @@ class TargetPlacement:
     """Initial position of every movable joint, by joint name."""
     folder: str | None = None
     """A PartNet-Mobility-style folder to load instead of the procedural shape."""
+    scale: float = 1.0
+    """Uniform scale of the procedural shape (every length; see ``target.scale`` of the scenario)."""
 
 
 @dataclass
@@ -46,6 +49,12 @@ class OccluderPlacement:
     """(w, x, y, z) orientation; a pure yaw until the scene settles."""
     source: str = "procedural"
     """``procedural`` or the mesh directory it was read from."""
+    height: float = 1.0
+    """Extra stretch of the scaled shape along z (1: the shape's own proportions)."""
+
+    def scale_xyz(self) -> list[float]:
+        """Per-axis scale of the normalised shape: ``scale`` across, ``scale * height`` up."""
+        return [self.scale, self.scale, self.scale * self.height]
 
 
 @dataclass

@@ -27,6 +27,9 @@ def test_committed_dataset_reads(name):
     data = Dataset(DATA / name)
     assert len(list(data.triplets())) == 60
     assert data.manifest["gripper"] == name.endswith("gripper")
+    # Every record carries its free-space label (the same attempt with every occluder removed).
+    assert data.records["free_label"].isin([0, 1]).all()
+    assert data.records["free_reason"].notna().all()
 
 
 def test_occluder_count_decides_which_methods_may_train():

@@ -119,3 +119,12 @@ def test_report_regenerates_tables(runs):
     )
     assert proc.returncode == 0, proc.stderr
     assert (out / "sma.csv").read_text() == before
+
+
+def test_results_carry_occluder_influence(runs):
+    results = json.loads((runs[0] / "results.json").read_text())
+    for task in ("push", "pull"):
+        inf = results["influence"][task]
+        assert inf["attempts"] == results["labels"][task]["labelled"]
+        assert inf["harness_failures"] == 0
+        assert 0.0 <= inf["influence"] <= 1.0

@@ -100,7 +100,7 @@ def test_point_beyond_reach_is_ik_fail(drawer_scene):
     assert record.reason == "ik_fail" and record.label == 0
 
 
-def test_box_on_the_approach_blocks_the_push(drawer_scene):
+def test_box_on_the_approach_blocks_the_push_and_free_space_does_not(drawer_scene):
     world, spec, link, point, scenario = drawer_scene
     blocked = copy.deepcopy(spec)
     blocked.settled = False
@@ -108,6 +108,10 @@ def test_box_on_the_approach_blocks_the_push(drawer_scene):
     bounds = library.occluder_shape("box", 0).bounds()
     scale = float(point[2] + 0.15) / float(bounds[1][2])
     back = float(bounds[1][0]) * scale
+    front = float(point[0]) - 0.04 - back - (float(bounds[1][0]) - float(bounds[0][0])) * scale
+    # The robot stands clear of the box (its ready pose must be valid) with p within reach.
+    robot = [front - 0.3, float(point[1]), 0.0]
+    blocked.robots = [robot]
     blocked.occluders = [
         OccluderPlacement(
             "box",
@@ -120,11 +124,46 @@ def test_box_on_the_approach_blocks_the_push(drawer_scene):
     w = settle_draft(blocked, scenario)
     try:
         assert len(w.spec.occluders) == 1, w.spec.discarded
-        record = Interactor(w).run(_push(point, link, spec.robots[0]))
+        assert w.spec.robots[0] == robot, "the ready pose at R is clear of the box"
+        record = Interactor(w).run(_push(point, link, robot))
     finally:
         w.close()
     assert record.label == 0
-    assert record.reason in ("occluder_collision", "plan_fail"), record
+    assert record.reason in ("occluder_collision", "approach_blocked"), record
+    if record.reason == "approach_blocked":
+        assert "occluder" in record.contact["blocked_by"]
+    free = Interactor(world).run(_push(point, link, robot))
+    assert free.reason == "success", free
+
+
+def test_planned_path_is_free_of_self_collision(drawer_scene):
+    """A plan to a start pose far to the side: every waypoint clears the scene and the arm itself."""
+    from harness.interaction import planning
+    from harness.interaction.robot import look_rotation, pose_from
+
+    world, spec, link, point, _ = drawer_scene
+    interactor = Interactor(world)
+    interactor.reset(spec.robots[0])
+    checker = interactor.oracle_checker()
+    robot = interactor.robot
+    side = np.array([point[0] - 0.1, point[1] - 0.35, 0.15])
+    rng = np.random.default_rng(0)
+    goals = [
+        q
+        for q in robot.ik_solutions(
+            pose_from(side, look_rotation(np.array([1.0, 0, 0]), np.array([0, 1.0, 0]))), rng
+        )
+        if checker.valid(q)
+    ]
+    assert goals, "the side pose has a collision-free IK solution"
+    result = planning.plan(checker, robot, robot.rest.copy(), goals[0], seed=3)
+    assert result.path is not None, result.reason
+    for waypoint in result.path:
+        q = robot.rest.copy()
+        q[robot.arm_index] = waypoint
+        checker.robot_shapes.posed(q)
+        assert checker.robot_shapes.self_collisions() == []
+        assert checker.valid(q)
 
 
 def test_pull_handle_in_free_space_succeeds(drawer_scene):

@@ -41,7 +41,7 @@ def test_occluders_never_overlap_and_stand_in_the_band(test_scenario):
     assert len(drafts) >= 8
     many = 0
     for spec in drafts:
-        model = library.target_model(spec.target.category, spec.target.shape_id)
+        model = library.target_model(spec.target.category, spec.target.shape_id, None, spec.target.scale)
         min_x = float(model.bounds[0][0])
         boxes = [occluder_box(o) for o in spec.occluders]
         many += len(boxes) > 1
@@ -51,7 +51,9 @@ def test_occluders_never_overlap_and_stand_in_the_band(test_scenario):
                 assert not a.overlaps(b)
         for x, y, _ in spec.robots:
             assert not any(b.contains(x, y, ROBOT_BASE_RADIUS) for b in boxes)
-            assert 2.3 * min_x - 1e-9 >= x >= 2.6 * min_x - 1e-9
+            lo, hi = test_scenario.robot.x_range
+            near, far = test_scenario.robot.standoff
+            assert lo * min_x - near + 1e-9 >= x >= hi * min_x - far - 1e-9
     assert many > 0
 
 

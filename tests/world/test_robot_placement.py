@@ -1,0 +1,66 @@
+"""Robot positions are valid in the settled scene: the ready pose touches nothing, not even itself."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harness.scenario import load_scenario
+from harness.world.sampling import DraftDiscarded, draft_scene, target_frame
+from harness.world.scene import _ready_pose_checker, ready_pose_blocked, settle_draft
+from tests.conftest import SCENARIOS
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def crowded():
+    """Train scenes with several robots each and joints often wide open: many chances to collide."""
+    scenario = load_scenario(SCENARIOS / "train_multi.yaml")
+    robot = scenario.robot.model_copy(update={"per_scene": 3})
+    joints = scenario.target.joint_init.model_copy(update={"random_fraction": 1.0})
+    target = scenario.target.model_copy(update={"joint_init": joints})
+    return scenario.model_copy(update={"robot": robot, "target": target})
+
+
+def test_ready_pose_is_clear_at_every_accepted_robot_position(crowded):
+    accepted = redrawn = 0
+    for index in range(6):
+        spec = draft_scene(crowded, index, 0)
+        try:
+            world = settle_draft(spec, crowded)
+        except DraftDiscarded as exc:
+            assert exc.reason, "a discarded draft says why"
+            continue
+        try:
+            assert ready_pose_blocked(world) == []
+            robot, checker = _ready_pose_checker(world)
+            for position in spec.robots:
+                world.place_robot(position)
+                # The base itself is outside every occluder and every (opened) target part.
+                assert checker.valid(robot.rest)
+            min_x, _, _ = target_frame(spec)
+            assert all(x < min_x for x, _, _ in spec.robots), "robots stand in front of the target"
+            accepted += len(spec.robots)
+            redrawn += sum(d.get("what") == "robot" for d in spec.discarded)
+        finally:
+            world.close()
+    assert accepted >= 9
+    # The check is not vacuous: with every joint drawn open some drawn positions collide and are redrawn.
+    assert redrawn >= 1
+
+
+def test_checker_sees_self_collision_and_the_ready_pose_is_free(crowded):
+    spec = draft_scene(crowded, 0, 0)
+    world = settle_draft(spec, crowded)
+    try:
+        robot, checker = _ready_pose_checker(world)
+        world.place_robot(spec.robots[0])
+        assert "self" not in checker.blocking(robot.rest)
+        folded = robot.rest.copy()
+        folded[robot.arm_index] = [0.0, 0.0, 0.0, -0.07, 0.0, 0.0, 0.0]
+        # Hand folded back onto link 5 (joint 6 at 0): the SRDF does not exempt that pair.
+        assert "self" in checker.blocking(folded)
+        assert np.isfinite(robot.hand_to_tcp) and abs(robot.hand_to_tcp - 0.1034) < 1e-3
+    finally:
+        world.close()
