@@ -187,24 +187,25 @@ def run(*, quick: bool = False) -> dict[str, Any]:
 
 
 INFLUENCE_CASES = (
-    ("scenarios/train.yaml", 24),
-    ("scenarios/test.yaml", 24),
-    ("scenarios/novel.yaml", 24),
+    ("scenarios/train.yaml", 20, True),
+    ("scenarios/test.yaml", 20, False),
+    ("scenarios/novel.yaml", 20, False),
 )
-"""(scenario, scenes) of the influence table; each scene labels INFLUENCE_POINTS points per task."""
-INFLUENCE_POINTS = 15
+"""(scenario, scenes, positives) of the influence table; each scene labels INFLUENCE_POINTS points
+per task. The positive pair's agreement is a property of the training data: train only."""
+INFLUENCE_POINTS = 10
 INFLUENCE_BEGIN, INFLUENCE_END = "<!-- influence:begin -->", "<!-- influence:end -->"
 
 
 def bench_influence(*, workers: int = 2, quick: bool = False) -> list[dict[str, Any]]:
     """Occluder influence of train, test and novel, push and pull (``harness influence`` summaries)."""
-    import tempfile
-
     from harness.evaluation.influence import influence
 
-    out = Path(tempfile.mkdtemp(prefix="envaware-influence-"))
+    # A fixed folder (ignored by git), so an interrupted call resumes and the influence map can
+    # be drawn from it: python -m harness.world.figures --influence runs/bench-influence/*
+    out = Path("runs") / ("bench-influence-quick" if quick else "bench-influence")
     summaries = []
-    for scenario, scenes in INFLUENCE_CASES:
+    for scenario, scenes, positives in INFLUENCE_CASES:
         for task in ("push", "pull"):
             summary = influence(
                 scenario,
@@ -213,7 +214,7 @@ def bench_influence(*, workers: int = 2, quick: bool = False) -> list[dict[str, 
                 points=3 if quick else INFLUENCE_POINTS,
                 workers=workers,
                 out=out / Path(scenario).stem,
-                positives=True,
+                positives=positives,
                 progress=False,
             )
             summary["file"] = scenario
@@ -240,7 +241,8 @@ def influence_markdown(summaries: list[dict[str, Any]], command: str) -> str:
             f"| {s['file']} (seed {s['seed']}) | {s['task']} | {s['scenes']} | {s['attempts']} | "
             f"{s['influence']} | {s['success_to_failure']} | {s['failure_to_success']} | {s['success']} | "
             f"{s['free_success']} | {s['harness_failures']} | "
-            f"{agree.get('agreement')} ({agree.get('attempts', 0)}) | {s['seconds']} |"
+            f"{(str(agree.get('agreement')) + ' (' + str(agree.get('attempts')) + ')') if agree else '-'} | "
+            f"{s['seconds']} |"
         )
     lines += ["", "Reasons (with occluders) and influence by occluder count and category:", ""]
     for s in summaries:

@@ -21,7 +21,11 @@ pytestmark = pytest.mark.sim
 
 
 def _cabinet_with_drawer():
-    """The first train cabinet with a drawer whose front is at least 0.25 m above the ground."""
+    """The first train cabinet with a drawer whose front centre is 0.5-0.85 m above the ground.
+
+    (A floor-standing Panda points its hand horizontally forward only from about 0.5 m up: its
+    joint limits, not the harness, make lower frontal pushes ``ik_fail``.)
+    """
     for shape_id in target_shape_ids("cabinet", "train"):
         model = library.target_model("cabinet", shape_id)
         for name, geometry in model.links.items():
@@ -31,7 +35,7 @@ def _cabinet_with_drawer():
             pose = model.link_poses[name]
             front = [p for p, h in zip(geometry.parts, geometry.handle, strict=True) if not h][0]
             centre = pose[:3, :3] @ front.bounds.mean(axis=0) + pose[:3, 3]
-            if centre[2] > 0.25:
+            if 0.5 < centre[2] < 0.85:
                 return shape_id, model, name, joint, front, pose
     raise AssertionError("no cabinet with a raised drawer")
 
@@ -48,7 +52,7 @@ def drawer_scene():
     centre = pose[:3, :3] @ front.bounds.mean(axis=0) + pose[:3, 3]
     face_x = pose[0, 3] + front.bounds[0][0] * pose[0, 0] - half_open[joint.name]
     point = np.array([face_x, centre[1], centre[2]])
-    robot = [2.4 * float(lo[0]), float(centre[1]), 0.0]
+    robot = [2.4 * float(lo[0]) - 0.3, float(centre[1]), 0.0]  # the default stand-off: 0.2-0.4 m
     spec = SceneSpec(
         scenario="drawer_test",
         scenario_version=1,
@@ -60,6 +64,19 @@ def drawer_scene():
         camera=camera_spec(scenario, (lo + hi) / 2),
     )
     world = settle_draft(spec, scenario)
+    # Snap the point onto the drawer's front as the camera sees it: frontal, and at least 8 cm from
+    # its handle (the fingertips start 5 cm out, where a protruding handle would be in the way).
+    obs = world.observe()
+    on_link = obs.link == obs.link_names.index(link)
+    handle = obs.xyz[obs.handle]  # of every link: a neighbouring drawer's handle is in the way too
+    front_points = np.flatnonzero(on_link & ~obs.handle & (obs.normal[:, 0] < -0.99))
+    front_points = front_points[obs.xyz[front_points, 0] < obs.xyz[front_points, 0].min() + 0.01]  # outer face
+    if len(handle):
+        clear = np.linalg.norm(obs.xyz[front_points][:, None] - handle[None], axis=2).min(axis=1) > 0.08
+        front_points = front_points[clear]
+    assert front_points.size, "the drawer front is visible"
+    nearest = front_points[np.argmin(np.linalg.norm(obs.xyz[front_points][:, 1:] - point[1:], axis=1))]
+    point = obs.xyz[nearest].astype(float)
     yield world, spec, link, point, scenario
     world.close()
 
@@ -104,27 +121,26 @@ def test_box_on_the_approach_blocks_the_push_and_free_space_does_not(drawer_scen
     world, spec, link, point, scenario = drawer_scene
     blocked = copy.deepcopy(spec)
     blocked.settled = False
-    # A box of the library, taller than p, its back face 4 cm in front of the drawer: on the approach.
-    bounds = library.occluder_shape("box", 0).bounds()
-    scale = float(point[2] + 0.15) / float(bounds[1][2])
+    # A bottle of the library, taller than p, its back 3 cm in front of the drawer: on the approach.
+    bounds = library.occluder_shape("bottle", 0).bounds()
+    scale = float(point[2] + 0.1) / float(bounds[1][2])
     back = float(bounds[1][0]) * scale
-    front = float(point[0]) - 0.04 - back - (float(bounds[1][0]) - float(bounds[0][0])) * scale
-    # The robot stands clear of the box (its ready pose must be valid) with p within reach.
-    robot = [front - 0.3, float(point[1]), 0.0]
+    # 15 cm further back than the fixture's R, so the ready pose stays clear of the bottle.
+    robot = [spec.robots[0][0] - 0.15, spec.robots[0][1], 0.0]
     blocked.robots = [robot]
     blocked.occluders = [
         OccluderPlacement(
-            "box",
+            "bottle",
             0,
             scale=scale,
-            position=[float(point[0]) - 0.04 - back, float(point[1]), 0.001],
+            position=[float(point[0]) - 0.03 - back, float(point[1]), 0.001],
             quaternion=yaw_quaternion(0.0),
         )
     ]
     w = settle_draft(blocked, scenario)
     try:
         assert len(w.spec.occluders) == 1, w.spec.discarded
-        assert w.spec.robots[0] == robot, "the ready pose at R is clear of the box"
+        assert w.spec.robots[0] == robot, "the ready pose at R is clear of the bottle"
         record = Interactor(w).run(_push(point, link, robot))
     finally:
         w.close()
@@ -168,6 +184,7 @@ def test_planned_path_is_free_of_self_collision(drawer_scene):
 
 def test_pull_handle_in_free_space_succeeds(drawer_scene):
     world, spec, link, point, _ = drawer_scene
+    world.env.reset_objects()  # earlier tests leave the drawer where their last attempt moved it
     obs = world.observe()
     on_link = (obs.link == obs.link_names.index(link)) & obs.handle & (obs.normal[:, 0] < -0.99)
     candidates = np.flatnonzero(on_link)
@@ -200,6 +217,7 @@ def test_rrt_ca_plans_around_the_cloud(drawer_scene):
     from methods.registry import method_class
 
     world, spec, link, point, _ = drawer_scene
+    world.env.reset_objects()  # earlier tests leave the drawer where their last attempt moved it
     obs = world.observe()
     method = method_class("rrt_ca")()
     picks = method.propose(
