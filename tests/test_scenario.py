@@ -135,3 +135,25 @@ def test_cli_validate_exit_codes(write_yaml):
     )
     assert out.returncode == 2
     assert "kettle" in out.stderr and str(bad) in out.stderr
+
+
+def test_base_departs_from_the_released_world_as_documented():
+    # The model's defaults are the released code's; base.yaml holds our departures (docs/PROTOCOL.md).
+    base = load_scenario(SCENARIOS / "base.yaml")
+    assert base.occluders.band == (1.2, 1.8) and base.occluders.scale == (0.5, 0.7)
+    assert base.occluders.scale_range("chair") == (0.9, 1.1)
+    assert base.robot.standoff == (0.2, 0.4) and base.version == 2
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("target:\n  scale: [0, 1]\n", "above 0"),
+        ("robot:\n  standoff: [0.4, 0.2]\n", "min > max"),
+        ("occluders:\n  height: [2, 1]\n", "min > max"),
+        ("occluders:\n  pick: shapes\n", "pick"),
+    ],
+)
+def test_world_knobs_are_checked(write_yaml, text, fragment):
+    with pytest.raises(ScenarioError, match=fragment):
+        load_scenario(write_yaml("bad.yaml", "name: bad\n" + text))

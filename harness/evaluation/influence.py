@@ -175,6 +175,31 @@ def _harness_reasons() -> frozenset[str]:
     return HARNESS_REASONS
 
 
+def _check_cache(out: Path, scenario) -> None:
+    """Refuse a cache folder made from another scenario or code version (its labels would be stale)."""
+    import hashlib
+
+    from harness.data.dataset import write_atomic
+    from harness.provenance import code_version
+
+    key = {
+        "scenario": hashlib.sha1(scenario.model_dump_json(exclude={"source_file"}).encode()).hexdigest(),
+        "code_version": code_version(),
+    }
+    manifest = out / "manifest.json"
+    if manifest.is_file():
+        found = json.loads(manifest.read_text())
+        stale = [k for k in key if found.get(k) != key[k]]
+        if stale:
+            raise HarnessError(
+                f"{out}: cached labels were made with another {' and '.join(stale).replace('_', ' ')} "
+                f"({', '.join(f'{k} {found.get(k)}' for k in stale)}); pass another --out or delete {out}"
+            )
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(manifest, json.dumps(key, indent=1).encode())
+
+
 def influence(
     scenario_path: str | Path,
     *,
@@ -203,6 +228,7 @@ def influence(
             "raise `scenes:` in the file or ask for fewer"
         )
     out = Path(out) if out else Path("runs") / "influence" / scenario.name
+    _check_cache(out, scenario)
     t0 = time.perf_counter()
     runner = OrderedRunner(
         influence_scene,

@@ -444,3 +444,18 @@ def test_sapien_loads_and_settles(key, sample_root, models):
         scene.step()
     span = np.array([j.limit[0][1] - j.limit[0][0] for j in joints])
     assert np.all(np.abs(art.qpos - half) < 0.02 * span), (art.qpos, half)
+
+
+def test_scaled_target_scales_every_length_but_not_angles(tmp_path):
+    base, big = targets.build_target("cabinet", 3), targets.build_target("cabinet", 3, 2.0)
+    np.testing.assert_allclose(big.bounds(), 2.0 * base.bounds(), atol=1e-9)
+    for a, b in zip(base.parts, big.parts, strict=True):
+        np.testing.assert_allclose(b.anchor, 2.0 * a.anchor, atol=1e-9)
+        factor = 2.0 if a.joint_type == "prismatic" else 1.0
+        assert b.lower == pytest.approx(factor * a.lower) and b.upper == pytest.approx(factor * a.upper)
+    folder = targets.generate_target("cabinet", 3, tmp_path, 2.0)
+    assert folder.name == "cabinet_003_x2.000" and load_target_folder(folder).bounds[1][2] == pytest.approx(
+        2.0 * base.bounds()[1][2], abs=1e-5
+    )
+    with pytest.raises(ValueError, match="scale"):
+        targets.build_target("cabinet", 3, 0.0)

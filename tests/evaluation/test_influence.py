@@ -123,3 +123,16 @@ def test_too_many_scenes_is_a_clear_error(tmp_path):
         timeout=120,
     )
     assert proc.returncode == 2 and "--scenes 99" in proc.stderr
+
+
+def test_cache_of_another_scenario_is_refused(tmp_path):
+    from harness.errors import HarnessError
+    from harness.evaluation.influence import _check_cache
+    from harness.scenario import load_scenario
+
+    smoke = load_scenario(ROOT / "scenarios" / "smoke.yaml")
+    _check_cache(tmp_path, smoke)
+    _check_cache(tmp_path, smoke)  # same inputs: reused
+    other = smoke.model_copy(update={"seed": smoke.seed + 1})
+    with pytest.raises(HarnessError, match="another scenario"):
+        _check_cache(tmp_path, other)

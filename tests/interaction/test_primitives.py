@@ -70,7 +70,9 @@ def drawer_scene():
     on_link = obs.link == obs.link_names.index(link)
     handle = obs.xyz[obs.handle]  # of every link: a neighbouring drawer's handle is in the way too
     front_points = np.flatnonzero(on_link & ~obs.handle & (obs.normal[:, 0] < -0.99))
-    front_points = front_points[obs.xyz[front_points, 0] < obs.xyz[front_points, 0].min() + 0.01]  # outer face
+    front_points = front_points[
+        obs.xyz[front_points, 0] < obs.xyz[front_points, 0].min() + 0.01
+    ]  # outer face
     if len(handle):
         clear = np.linalg.norm(obs.xyz[front_points][:, None] - handle[None], axis=2).min(axis=1) > 0.08
         front_points = front_points[clear]

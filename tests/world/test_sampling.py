@@ -71,3 +71,22 @@ def test_other_streams_do_not_shift(test_scenario):
     assert a.target == b.target and a.occluders == b.occluders
     assert len(b.robots) == 3 and b.robots[0] == a.robots[0]
     assert np.isfinite(np.asarray(b.robots)).all()
+
+
+def test_free_space_spec_drops_only_the_occluders(test_scenario):
+    from harness.interaction.labels import free_space_spec
+
+    spec = _drafts(test_scenario)[0]
+    free = free_space_spec(spec)
+    assert free.occluders == [] and spec.occluders, "the original keeps its occluders"
+    assert free.robots == spec.robots and free.target == spec.target and free.camera == spec.camera
+
+
+def test_category_pick_weighs_categories_equally():
+    from harness.world.sampling import pick_occluder
+
+    candidates = [("bowl", i) for i in range(90)] + [("chair", 0)]
+    rng = np.random.default_rng(0)
+    by_shape = sum(pick_occluder(candidates, "shape", rng)[0] == "chair" for _ in range(400))
+    by_category = sum(pick_occluder(candidates, "category", rng)[0] == "chair" for _ in range(400))
+    assert by_shape < 20 and 150 < by_category < 250
