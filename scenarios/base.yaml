@@ -1,4 +1,4 @@
-# Shared defaults of the paper's protocol (../shared/SPEC.md); the other scenarios include this.
+# Shared defaults of the benchmark (the paper's protocol, docs/PROTOCOL.md); the other scenarios include this.
 name: base
 version: 2
 description: >-
