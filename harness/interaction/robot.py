@@ -134,6 +134,13 @@ class RobotModel:
             np.all(q >= self.lower[self.arm_index] - 1e-6) and np.all(q <= self.upper[self.arm_index] + 1e-6)
         )
 
+    def _solve(self, local: sapien.Pose, start: np.ndarray) -> tuple[np.ndarray, bool, float]:
+        """One Pinocchio IK solve of the TCP pose ``local`` (robot root frame) from ``start``."""
+        q, ok, err = self.pinocchio.compute_inverse_kinematics(
+            self.tcp, local, initial_qpos=start, active_qmask=self.active_mask, max_iterations=IK_ITERATIONS
+        )
+        return np.asarray(q, dtype=float), bool(ok), float(np.abs(err).sum())
+
     def ik(
         self, target: sapien.Pose, seed: np.ndarray, rng: np.random.Generator | None = None, *, tries: int = 6
     ) -> IKResult:
@@ -146,16 +153,8 @@ class RobotModel:
         best = np.inf
         start = np.asarray(seed, dtype=float).copy()
         for attempt in range(tries):
-            q, ok, err = self.pinocchio.compute_inverse_kinematics(
-                self.tcp,
-                local,
-                initial_qpos=start,
-                active_qmask=self.active_mask,
-                max_iterations=IK_ITERATIONS,
-            )
-            residual = float(np.abs(err).sum())
+            q, ok, residual = self._solve(local, start)
             best = min(best, residual)
-            q = np.asarray(q, dtype=float)
             q[self.finger_index] = seed[self.finger_index]
             if ok and residual < IK_TOLERANCE and self.within_limits(q):
                 return IKResult(q, residual, attempt + 1)
@@ -194,16 +193,9 @@ class RobotModel:
                     if attempt % 2 == 0
                     else np.clip(self.rest[self.arm_index] + rng.normal(0.0, 0.5, len(lo)), lo, hi)
                 )
-            q, ok, err = self.pinocchio.compute_inverse_kinematics(
-                self.tcp,
-                local,
-                initial_qpos=start,
-                active_qmask=self.active_mask,
-                max_iterations=IK_ITERATIONS,
-            )
-            q = np.asarray(q, dtype=float)
+            q, ok, residual = self._solve(local, start)
             q[self.finger_index] = self.rest[self.finger_index] if fingers is None else fingers
-            if not (ok and float(np.abs(err).sum()) < IK_TOLERANCE and self.within_limits(q)):
+            if not (ok and residual < IK_TOLERANCE and self.within_limits(q)):
                 continue
             if any(np.abs(q[self.arm_index] - f[self.arm_index]).max() < IK_DUPLICATE for f in found):
                 continue
