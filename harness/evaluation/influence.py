@@ -23,6 +23,7 @@ from typing import Any
 
 from harness import seeding
 from harness.errors import HarnessError
+from harness.interaction.record import HARNESS_REASONS
 from harness.scenario import load_scenario
 
 
@@ -150,8 +151,8 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
         "influence": frac(s2f + f2s, n),
         "success_to_failure": frac(s2f, n),
         "failure_to_success": frac(f2s, n),
-        "harness_failures": sum(r["reason"] in _harness_reasons() for _, r in rows)
-        + sum(r.get("free_reason") in _harness_reasons() for _, r in rows),
+        "harness_failures": sum(r["reason"] in HARNESS_REASONS for _, r in rows)
+        + sum(r.get("free_reason") in HARNESS_REASONS for _, r in rows),
         "success": frac(sum(r["label"] for _, r in rows), n),
         "free_success": frac(sum(r["free_label"] for _, r in rows), n),
         "by_reason": dict(sorted(Counter(r["reason"] for _, r in rows).items())),
@@ -167,12 +168,6 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
             "agreement": frac(sum(p["agree"] for p in positives), total),
         }
     return out
-
-
-def _harness_reasons() -> frozenset[str]:
-    from harness.interaction.record import HARNESS_REASONS
-
-    return HARNESS_REASONS
 
 
 def _check_cache(out: Path, scenario) -> None:

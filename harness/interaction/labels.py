@@ -72,7 +72,6 @@ def label_points(
     ``points`` keeps the first ``points`` of them (default: the scenario's ``points_per_scene``).
     """
     from harness.interaction.points import attempt_at, draw_point
-    from harness.interaction.record import HARNESS_REASONS
 
     seed, ev = scenario.seed, scenario.evaluation
     rows = []
@@ -96,7 +95,6 @@ def label_points(
             "robot": k,
             "label": int(record.label),
             "reason": record.reason,
-            "harness_failure": record.reason in HARNESS_REASONS,
             "xyz": [round(float(v), 4) for v in attempt.point],
             "link": attempt.link,
             "handle": bool(attempt.handle),

@@ -146,9 +146,9 @@ class _RobotShapes:
                         for ob_, _ in objs_b:
                             self.self_pairs.append((names[ia], names[ib], oa, ob_))
 
-    def posed(self, qpos: np.ndarray) -> list[fcl.CollisionObject]:
-        """Every robot object, moved to its pose at ``qpos``."""
-        poses = self.robot.link_poses(qpos)
+    def posed(self, qpos: np.ndarray, poses: list[np.ndarray] | None = None) -> list[fcl.CollisionObject]:
+        """Every robot object, moved to its pose at ``qpos`` (``poses``: its link poses, if known)."""
+        poses = self.robot.link_poses(qpos) if poses is None else poses
         objs = []
         for index, objects in self.links:
             for obj, local in objects:
@@ -306,7 +306,7 @@ class CloudChecker:
             dist, _ = self.tree.query(world, k=1, distance_upper_bound=CLOUD_CLEARANCE)
             ok = bool(np.all(np.isinf(dist)))
         if ok:
-            self.robot_shapes.posed(qpos)
+            self.robot_shapes.posed(qpos, poses)
             ok = not self.robot_shapes.self_collisions()
         self.stats.checks += 1
         self.stats.seconds += time.perf_counter() - t0

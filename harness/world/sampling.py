@@ -320,11 +320,7 @@ def add_uninfluential_occluder(
     import copy
 
     cfg = scenario.occluders
-    model = library.target_model(
-        spec.target.category, spec.target.shape_id, spec.target.folder, spec.target.scale
-    )
-    lo, hi = np.asarray(model.bounds, dtype=float)
-    half_width, y_mid = float(hi[1] - lo[1]) / 2.0, float(hi[1] + lo[1]) / 2.0
+    min_x, half_width, y_mid = target_frame(spec)
     source = "procedural" if cfg.source == "procedural" else str(cfg.source.directory)
     candidates = library.occluder_candidates(source=source, categories=cfg.category_list(), split=cfg.split)
     boxes = [occluder_box(o) for o in spec.occluders]
@@ -335,7 +331,7 @@ def add_uninfluential_occluder(
         height = _height(cfg, rng)
         yaw = math.radians(float(rng.uniform(*cfg.yaw_deg)))
         x0, x1, y0, y1 = footprint(np.concatenate([p.vertices for p in shape.parts]) * scale, yaw)
-        cx = float(rng.uniform(*scenario.collection.positive_band)) * (float(lo[0]) - (x1 - x0) / 2.0)
+        cx = float(rng.uniform(*scenario.collection.positive_band)) * (min_x - (x1 - x0) / 2.0)
         side = 1.0 if rng.random() < 0.5 else -1.0
         cy = y_mid + side * (half_width + (y1 - y0) / 2.0 + float(rng.uniform(0.0, 0.3)))
         placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy, height)

@@ -1,0 +1,2 @@
+include: ../../scenarios/train.yaml
+name: abl_a3

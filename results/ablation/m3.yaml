@@ -1,0 +1,2 @@
+include: ../../scenarios/train_multi.yaml
+name: abl_m3
