@@ -18,8 +18,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# The demo writes under runs/ (ignored by git), so it never rewrites the committed results/novel/.
 demo: $(STAMP)
-	$(PY) -m harness run scenarios/novel.yaml --workers 2
+	$(PY) -m harness run scenarios/novel.yaml --workers 2 --out runs/demo/novel
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -29,11 +29,28 @@ def cmd_validate(args: argparse.Namespace) -> int:
             failed += 1
             continue
         occ = scenario.occluders
+        problems: list[str] = []
+        if not isinstance(occ.source, str):
+            from harness.assets.occluders import check_mesh_directory
+
+            usable, problems = check_mesh_directory(occ.source.directory)
+            if not usable:
+                print(
+                    f"{path}: occluders.source.directory: no usable file in {occ.source.directory}:",
+                    file=sys.stderr,
+                )
+                for line in problems:
+                    print(f"  {line}", file=sys.stderr)
+                failed += 1
+                continue
         print(
             f"{path}: ok ({scenario.name} v{scenario.version}, task {scenario.task}, "
-            f"{scenario.scenes} scenes, occluders {occ.count_range()} of "
-            f"{','.join(occ.category_list())} [{occ.split}], seed {scenario.seed})"
+            f"{scenario.scenes} scenes, occluders {occ.describe()}, seed {scenario.seed})"
         )
+        if problems:
+            print(f"{path}: warning: {len(problems)} unusable occluder file(s) skipped:", file=sys.stderr)
+            for line in problems:
+                print(f"  {line}", file=sys.stderr)
     return 2 if failed else 0
 
 
@@ -49,14 +66,16 @@ def cmd_methods(args: argparse.Namespace) -> int:
                 "family": m.family,
                 "needs_training": m.needs_training,
                 "data": m.data,
+                "paper": m.paper,
             }
             for m in METHODS.values()
         ]
         print(json.dumps(rows))
         return 0
+    print(f"{'table title':<12} {'name':<11} {'training':<15} {'data':<20} what it is")
     for m in METHODS.values():
         training = "needs training" if m.needs_training else "no training"
-        print(f"{m.name:<11} {m.title:<12} family={m.family:<9} {training:<15} data={m.data}")
+        print(f"{m.title:<12} {m.name:<11} {training:<15} data={m.data:<15} {m.paper}")
     return 0
 
 
@@ -346,15 +365,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     out = args.out or f"results/{results['scenario']['name']}"
-    from harness.evaluation.report import tables
+    from harness.evaluation.report import footer, tables
 
     for name, frame in tables(results).items():
         print(f"\n{name}:\n{frame.to_string(index=False)}")
-    missing = {
-        m: r for m, per in results["metrics"].items() for r in [next(iter(per.values()))["missing"]] if r
-    }
-    for name, reason in missing.items():
-        print(f"missing {name}: {reason}")
+    print()
+    for line in footer(results):
+        print(line)
     print(
         f"\nwrote {out}/results.json, tables, plots"
         + ("" if rerun is False else " and the recording")

@@ -34,3 +34,21 @@ def package_versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[name] = "missing"
     return out
+
+
+def display_path(path: str | Path) -> str:
+    """A path as results quote it: relative to the repository when inside it, else absolute.
+
+    Committed tables must not carry the absolute path of the machine that made them.
+    """
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(ROOT))
+    except ValueError:
+        return str(p)
+
+
+def resolve_display_path(text: str | Path) -> Path:
+    """The path a :func:`display_path` string names (relative ones are below the repository)."""
+    p = Path(text)
+    return p if p.is_absolute() else ROOT / p

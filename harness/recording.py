@@ -97,6 +97,20 @@ def entity_paths(path: Path) -> set[str]:
     return {str(chunk.entity_path) for chunk in RrdReader(str(path)).stream()}
 
 
+def entity_columns(path: Path) -> dict[str, set[str]]:
+    """Per entity path of a recording file, the names of its columns: timelines and components.
+
+    ``"sim_time" in entity_columns(f)[p]`` says an entity was logged on the ``sim_time`` timeline;
+    ``"Transform3D:translation"`` that it was moved.
+    """
+    from rerun.chunk import RrdReader
+
+    out: dict[str, set[str]] = {}
+    for chunk in RrdReader(str(path)).stream():
+        out.setdefault(str(chunk.entity_path), set()).update(chunk.to_record_batch().schema.names)
+    return out
+
+
 class BodyLogger:
     """Logs rigid bodies (robot links, target links) as static meshes plus per-step transforms.
 

@@ -53,8 +53,14 @@ class StrictModel(BaseModel):
 
 def _range(value: Any, *, name: str, low: float | None = None) -> tuple[float, float]:
     """Validate a [min, max] pair (a scalar means [v, v])."""
-    if isinstance(value, int | float):
+    if isinstance(value, int | float) and not isinstance(value, bool):
         value = (value, value)
+    if (
+        not isinstance(value, list | tuple)
+        or len(value) != 2
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    ):
+        raise ValueError(f"{name} must be a number or [min, max] (two numbers), got {value!r}")
     lo, hi = value
     if lo > hi:
         raise ValueError(f"{name} range [{lo}, {hi}] has min > max; write [min, max]")
@@ -119,8 +125,19 @@ class DirectorySource(StrictModel):
     @field_validator("directory")
     @classmethod
     def _exists(cls, path: Path) -> Path:
+        from harness.assets.occluders import MESH_EXTENSIONS, mesh_directory_files
+
         if not path.is_dir():
             raise ValueError(f"mesh directory '{path}' does not exist; point it at a folder of meshes")
+        try:
+            found = mesh_directory_files(path)
+        except OSError as err:
+            raise ValueError(f"mesh directory '{path}' cannot be read: {err}") from None
+        if not found:
+            raise ValueError(
+                f"mesh directory '{path}' holds no occluder file (looked for "
+                f"{', '.join((*MESH_EXTENSIONS, '.urdf'))}); put meshes or URDFs in it"
+            )
         return path.resolve()
 
 
@@ -207,6 +224,16 @@ class OccluderConfig(StrictModel):
     def scale_range(self, category: str) -> tuple[float, float]:
         """The scale range that applies to ``category``."""
         return self.scale_by_category.get(category, self.scale)
+
+    def describe(self) -> str:
+        """Where the occluders come from, in words (validate, results.json and table headers)."""
+        lo, hi = self.count_range()
+        count = f"{lo}" if lo == hi else f"{lo}-{hi}"
+        if isinstance(self.source, DirectorySource):
+            from harness.provenance import display_path
+
+            return f"{count} per scene from mesh folder {display_path(self.source.directory)}"
+        return f"{count} per scene, procedural {','.join(self.category_list())} [{self.split}]"
 
 
 class RobotConfig(StrictModel):
@@ -359,6 +386,17 @@ class Scenario(StrictModel):
         except HarnessError as exc:
             raise ValueError(str(exc)) from None
 
+    def digest(self) -> str:
+        """A hash of everything that decides the scenario's scenes, labels and rollouts.
+
+        The method list, the description and the file's location decide none of them, so
+        they are left out: adding a method to a scenario keeps its cached labels.
+        """
+        import hashlib
+
+        body = self.model_dump_json(exclude={"source_file", "methods", "description"})
+        return hashlib.sha256(body.encode()).hexdigest()[:16]
+
     def tasks(self) -> tuple[Task, ...]:
         """The tasks as a tuple."""
         return TASKS if self.task == "both" else (self.task,)
@@ -437,13 +475,26 @@ def _field_path(loc: tuple[Any, ...]) -> str:
 def _format(path: Path, exc: ValidationError) -> str:
     lines = []
     seen: set[str] = set()
+    wheres = [_field_path(tuple(err["loc"])) for err in exc.errors()]
     for err in exc.errors():
         where = _field_path(tuple(err["loc"]))
+        if (
+            where == "occluders.source"
+            and err["type"] == "literal_error"
+            and sum(w == where or w.startswith("occluders.source.") for w in wheres) > 1
+        ):
+            continue  # the folder branch has its own error; "not 'procedural'" would only confuse
         msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             msg = f"unknown key '{err['loc'][-1]}'"
         elif err["type"] == "literal_error":
             msg = f"got {err.get('input')!r}; {msg}{did_you_mean(err.get('input'), _expected(err))}"
+        if where == "occluders.source" and err["type"] in ("literal_error", "model_type", "dict_type"):
+            # A union of a literal and a folder model: pydantic reports one error per branch.
+            msg = (
+                f"got {err.get('input')!r}; write `source: procedural` (the built-in library) or "
+                "`source: {directory: PATH}` (a folder of meshes or URDFs)"
+            )
         line = f"{path}: {where}: {msg}"
         if line not in seen:
             seen.add(line)

@@ -50,20 +50,20 @@ class Method(ABC):
         threshold: float,
         candidates: np.ndarray | None = None,
     ) -> np.ndarray:
-        """``n`` target point indices to try (SPEC.md section 6).
+        """``n`` distinct target point indices to try (SPEC.md section 6).
 
-        Each proposal draws uniformly among the ``candidates`` (default: every observed target
-        point) scored above ``threshold``, falling back to the best-scored point when none is.
+        Proposals are drawn without replacement: uniformly among the ``candidates`` (default:
+        every observed target point) scored above ``threshold``, then, when fewer than ``n`` are,
+        the best-scored remaining candidates in order of score. ``n`` proposals are therefore
+        ``min(n, len(candidates))`` different points: a method never spends two trials on one point.
         """
         if candidates is None:
             candidates = np.flatnonzero(obs.on_target)
+        candidates = np.asarray(candidates, dtype=np.int64)
         if candidates.size == 0:
             return np.zeros(0, dtype=np.int64)
-        scores = self.score(obs, robot_position, task, candidates)
-        confident = candidates[scores > threshold]
-        if confident.size == 0:
-            return np.full(n, candidates[int(np.argmax(scores))], dtype=np.int64)
-        return rng.choice(confident, size=n, replace=True).astype(np.int64)
+        scores = np.asarray(self.score(obs, robot_position, task, candidates), dtype=float)
+        return distinct_proposals(candidates, scores, rng, n=n, threshold=threshold)
 
     def save(self, path: Path) -> None:
         """Write a checkpoint."""
@@ -73,3 +73,22 @@ class Method(ABC):
     def load(cls, path: Path) -> Method:
         """Read a checkpoint written by :meth:`save`."""
         raise NotImplementedError(f"method '{cls.name}' has no checkpoint")
+
+
+def distinct_proposals(
+    candidates: np.ndarray, scores: np.ndarray, rng: np.random.Generator, *, n: int, threshold: float
+) -> np.ndarray:
+    """``min(n, len(candidates))`` different candidates: the confident ones first, then the best.
+
+    Confident candidates (score above ``threshold``) are drawn uniformly without replacement;
+    if fewer than ``n`` are confident, the rest are the highest-scored of the others (ties
+    broken by candidate order, so the result is deterministic given ``rng``).
+    """
+    confident = np.flatnonzero(scores > threshold)
+    take = min(n, confident.size)
+    picked = rng.choice(confident, size=take, replace=False) if take else np.zeros(0, dtype=np.int64)
+    if take < n:
+        rest = np.flatnonzero(scores <= threshold)
+        order = rest[np.argsort(-scores[rest], kind="stable")]
+        picked = np.concatenate([picked, order[: n - take]])
+    return candidates[picked.astype(np.int64)]

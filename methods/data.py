@@ -33,6 +33,7 @@ from scipy.spatial import cKDTree
 from torch import Tensor
 
 from harness.errors import HarnessError
+from harness.provenance import display_path
 from harness.seeding import rng
 from methods.backbone import (
     PAPER_BACKBONE,
@@ -490,7 +491,8 @@ def load_training_data(
     for d, directory in enumerate(data_dirs):
         ds = Dataset(directory)
         _check_dataset(ds, method_name, task)
-        info["data"].append({"dir": str(Path(directory).resolve()), "manifest": ds.manifest})
+        # Relative to the repository when inside it: checkpoints are committed and shared.
+        info["data"].append({"dir": display_path(directory), "manifest": ds.manifest})
         frame = ds.complete()
         if len(frame) == 0:
             anchors = int((ds.records["pair"] == "anchor").sum()) if len(ds.records) else 0

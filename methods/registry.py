@@ -33,20 +33,90 @@ class MethodEntry:
     """The method's name in the paper's tables."""
     data: str = "one_occluder"
     """Training data it expects: ``one_occluder``, ``multi_occluder``, ``gripper`` or ``none``."""
+    paper: str = ""
+    """What the method is, as the paper (and the work it cites) names it."""
 
 
 METHODS: dict[str, MethodEntry] = {
     e.name: e
     for e in (
-        MethodEntry("w2a", "methods.where2act:Where2Act", "where2act", True, "W2A", "gripper"),
-        MethodEntry("w2a_r", "methods.where2act:Where2ActRobot", "where2act", True, "W2A-R"),
-        MethodEntry("o2o", "methods.o2o:O2OAfford", "o2o", True, "O2O"),
-        MethodEntry("o2o_m", "methods.o2o:O2OAffordMulti", "o2o", True, "O2O-M", "multi_occluder"),
-        MethodEntry("ours_no_of", "methods.envaware:OursNoField", "ours", True, "Ours w/o OF"),
-        MethodEntry("ours_no_cl", "methods.envaware:OursNoContrastive", "ours", True, "Ours w/o CL"),
-        MethodEntry("ours", "methods.envaware:EnvironmentAware", "ours", True, "Ours"),
-        MethodEntry("rrt_ca", "methods.rrt_ca:RRTCollisionAware", "planning", False, "RRT-CA", "none"),
-        MethodEntry("random", "methods.random:RandomScores", "floor", False, "Random", "none"),
+        MethodEntry(
+            "w2a",
+            "methods.where2act:Where2Act",
+            "where2act",
+            True,
+            "W2A",
+            "gripper",
+            "Where2Act (Mo et al., ICCV 2021): flying-gripper actionable affordance",
+        ),
+        MethodEntry(
+            "w2a_r",
+            "methods.where2act:Where2ActRobot",
+            "where2act",
+            True,
+            "W2A-R",
+            paper="Where2Act with the robot arm and a robot encoder (robot-aware, environment-blind)",
+        ),
+        MethodEntry(
+            "o2o",
+            "methods.o2o:O2OAfford",
+            "o2o",
+            True,
+            "O2O",
+            paper="O2O-Afford (Mo et al., CoRL 2021): object-object affordance, robot and scene as inputs",
+        ),
+        MethodEntry(
+            "o2o_m",
+            "methods.o2o:O2OAffordMulti",
+            "o2o",
+            True,
+            "O2O-M",
+            "multi_occluder",
+            "O2O-Afford trained on scenes with multiple occluders",
+        ),
+        MethodEntry(
+            "ours_no_of",
+            "methods.envaware:OursNoField",
+            "ours",
+            True,
+            "Ours w/o OF",
+            paper="Environment-aware affordance without the occluder field (ablation)",
+        ),
+        MethodEntry(
+            "ours_no_cl",
+            "methods.envaware:OursNoContrastive",
+            "ours",
+            True,
+            "Ours w/o CL",
+            paper="Environment-aware affordance without contrastive learning (ablation)",
+        ),
+        MethodEntry(
+            "ours",
+            "methods.envaware:EnvironmentAware",
+            "ours",
+            True,
+            "Ours",
+            paper="Learning Environment-Aware Affordance for 3D Articulated Object Manipulation "
+            "under Occlusions (NeurIPS 2023)",
+        ),
+        MethodEntry(
+            "rrt_ca",
+            "methods.rrt_ca:RRTCollisionAware",
+            "planning",
+            False,
+            "RRT-CA",
+            "none",
+            "Collision-avoidance RRT-Connect planner (OMPL) on the observed cloud, uniform points",
+        ),
+        MethodEntry(
+            "random",
+            "methods.random:RandomScores",
+            "floor",
+            False,
+            "Random",
+            "none",
+            "Uniform random scores (a floor, not in the paper)",
+        ),
     )
 }
 

@@ -40,9 +40,9 @@ class RRTCollisionAware(Method):
         threshold: float,
         candidates: np.ndarray | None = None,
     ) -> np.ndarray:
-        """``n`` target points drawn uniformly on the observed target object (or the candidates)."""
+        """``n`` distinct target points drawn uniformly on the observed target (or the candidates)."""
         if candidates is None:
             candidates = np.flatnonzero(obs.on_target)
         if candidates.size == 0:
             return np.zeros(0, dtype=np.int64)
-        return rng.choice(candidates, size=n, replace=True).astype(np.int64)
+        return rng.choice(candidates, size=min(n, candidates.size), replace=False).astype(np.int64)

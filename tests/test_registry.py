@@ -39,7 +39,11 @@ def test_cli_methods_lists_all_without_torch():
         check=True,
     )
     lines = out.stdout.strip().splitlines()
-    assert [line.split()[0] for line in lines[:-1]] == NAMES
+    rows = lines[1:-1]  # a header line, then one line per method: its table title first
+    assert len(rows) == len(NAMES)
+    for line, name in zip(rows, NAMES, strict=True):
+        row = registry.METHODS[name]
+        assert line.startswith(row.title) and f" {name} " in line and row.paper in line
     assert lines[-1] == "False"
 
 
@@ -64,6 +68,21 @@ def test_random_method_scores_and_proposes():
     assert s1.shape == (50,) and np.all((0 <= s1) & (s1 <= 1))
     assert np.array_equal(s1, method.score(obs, np.zeros(3), "push", points))
     props = method.propose(obs, None, "push", np.random.default_rng(1), n=5, threshold=0.5)
-    assert props.shape == (5,) and np.all(s1[props] > 0.5)
+    assert props.shape == (5,) and np.all(s1[props] > 0.5) and len(set(props.tolist())) == 5
     best = method.propose(obs, None, "push", np.random.default_rng(1), n=2, threshold=1.0)
-    assert np.all(best == np.argmax(s1))
+    assert best.tolist() == np.argsort(-s1)[:2].tolist()
+
+
+def test_proposals_are_distinct_points():
+    """Confident points first (without replacement), then the best-scored others; never a repeat."""
+    from methods.base import distinct_proposals
+
+    cands = np.array([10, 11, 12, 13, 14, 15])
+    scores = np.array([0.9, 0.1, 0.8, 0.3, 0.2, 0.4])
+    got = distinct_proposals(cands, scores, np.random.default_rng(0), n=4, threshold=0.5)
+    assert sorted(got[:2].tolist()) == [10, 12] and got[2:].tolist() == [15, 13]
+    everything = distinct_proposals(cands, scores, np.random.default_rng(0), n=20, threshold=0.5)
+    assert sorted(everything.tolist()) == cands.tolist()
+    rrt = registry.method_class("rrt_ca")()
+    picks = rrt.propose(_obs(), None, "push", np.random.default_rng(0), n=80, threshold=0.5)
+    assert len(picks) == len(set(picks.tolist())) == 50

@@ -81,6 +81,7 @@ def test_missing_mesh_directory(write_yaml, tmp_path):
 
 def test_mesh_directory_relative_to_including_file(write_yaml, tmp_path):
     (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "box.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     write_yaml("parent.yaml", "name: p\noccluders:\n  source:\n    directory: meshes\n")
     sub = tmp_path / "sub"
     sub.mkdir()

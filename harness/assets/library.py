@@ -31,20 +31,39 @@ def target_model(category: str, shape_id: int, folder: str | None = None, scale:
 
 
 @functools.lru_cache(maxsize=16)
-def _directory_shapes(directory: str) -> tuple[OccluderShape, ...]:
-    from harness.assets.occluders import load_mesh_directory
+def _directory_shapes(directory: str) -> dict[tuple[str, int], OccluderShape]:
+    """A mesh folder's shapes by (category, per-category id); an unusable folder raises HarnessError.
 
-    return tuple(load_mesh_directory(Path(directory)))
+    Files that cannot be loaded are skipped and listed once on stderr.
+    """
+    import sys
+
+    from harness.assets.occluders import load_mesh_directory
+    from harness.errors import HarnessError
+
+    skipped: list[str] = []
+    try:
+        shapes = load_mesh_directory(Path(directory), skipped=skipped)
+    except (OSError, ValueError) as err:
+        raise HarnessError(
+            f"occluders.source.directory {directory}: {err}; fix or remove the files, or point the "
+            "scenario at another folder"
+        ) from None
+    if skipped:
+        print(f"warning: {directory}: skipped {len(skipped)} unusable file(s):", file=sys.stderr)
+        for line in skipped:
+            print(f"  {line}", file=sys.stderr)
+    return {(shape.category, shape.shape_id): shape for shape in shapes}
 
 
 def occluder_candidates(*, source: str, categories: list[str], split: str) -> list[tuple[str, int]]:
     """Every (category, shape_id) a scene may draw, in a fixed order.
 
-    For a mesh directory the shape id is the index in the directory's sorted listing and the
-    category is the folder name of the mesh (scenario categories do not filter it).
+    For a mesh directory the category is the folder that holds the mesh and the shape id its
+    index within that category, in path order (scenario categories do not filter it).
     """
     if source != "procedural":
-        return [(shape.category, i) for i, shape in enumerate(_directory_shapes(source))]
+        return list(_directory_shapes(source))
     from harness.assets.occluders import shape_ids
 
     return [(c, i) for c in categories for i in shape_ids(c, split)]
@@ -53,7 +72,15 @@ def occluder_candidates(*, source: str, categories: list[str], split: str) -> li
 def occluder_shape(category: str, shape_id: int, source: str = "procedural") -> OccluderShape:
     """The normalised occluder shape of a placement."""
     if source != "procedural":
-        return _directory_shapes(source)[shape_id]
+        shapes = _directory_shapes(source)
+        if (category, shape_id) not in shapes:
+            from harness.errors import HarnessError
+
+            raise HarnessError(
+                f"{source}: no occluder {category}#{shape_id} in the mesh folder (it has "
+                f"{len(shapes)} shapes); the folder changed since the scene was drawn: draw it again"
+            )
+        return shapes[(category, shape_id)]
     from harness.assets.occluders import occluder_shape as procedural
 
     return procedural(category, shape_id)

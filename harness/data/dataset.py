@@ -127,9 +127,11 @@ def read_shard(path: Path) -> pd.DataFrame:
         frame = table.to_pandas()
         frame.attrs["unit_meta"] = json.loads((table.schema.metadata or {}).get(UNIT_META, b"{}"))
     except Exception as exc:  # pyarrow raises several types for damaged files
+        directory = path.parent.parent if path.parent.name == SHARDS else path.parent
         raise HarnessError(
-            f"{path}: corrupt or truncated shard ({type(exc).__name__}: {exc}); "
-            "rerun with --repair to skip it (its work unit is then collected again)"
+            f"{path}: corrupt or truncated shard ({type(exc).__name__}: {exc}); collect its unit "
+            f"again with `python -m harness collect SCENARIO --out {directory} --repair` (the rest "
+            "of the dataset is kept)"
         ) from None
     missing = [c for c in (*COLUMNS, "spec") if c not in frame.columns]
     if missing:

@@ -172,15 +172,10 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
 
 def _check_cache(out: Path, scenario) -> None:
     """Refuse a cache folder made from another scenario or code version (its labels would be stale)."""
-    import hashlib
-
     from harness.data.dataset import write_atomic
     from harness.provenance import code_version
 
-    key = {
-        "scenario": hashlib.sha1(scenario.model_dump_json(exclude={"source_file"}).encode()).hexdigest(),
-        "code_version": code_version(),
-    }
+    key = {"scenario": scenario.digest(), "code_version": code_version()}
     manifest = out / "manifest.json"
     if manifest.is_file():
         found = json.loads(manifest.read_text())

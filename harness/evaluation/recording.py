@@ -1,14 +1,16 @@
 """The Rerun recording of a harness run: the methods compared side by side on the same scenes.
 
-Entity paths (timeline ``scene`` steps through the scenes):
+Entity paths (timeline ``scene`` steps through the scenes; push and pull in separate trees):
 - ``world/scene/cloud`` (coloured by segment), ``world/scene/robot`` (the base position R);
-- ``world/methods/<method>/<task>/affordance``: the method's heatmap over the target points;
-- ``world/methods/<method>/<task>/proposals``: its SMA proposals as arrows along the approach,
+- ``world/<task>/methods/<method>/affordance``: the method's heatmap over the target points;
+- ``world/<task>/methods/<method>/proposals``: its SMA proposals as arrows along the approach,
   green on success, red on failure;
-- ``world/replay/<method>/<task>/...``: the first SMA execution of scene 0 replayed on the
-  ``sim_time`` timeline (robot and target links moving);
-- ``metrics/<method>/<task>/{f_score,ap,sma}`` as scalars.
-The blueprint shows one 3D view per method next to each other.
+- ``world/<task>/replay/<method>/...``: the method's first SMA rollout that moved the arm (the
+  first scene and proposal whose plan was executed), re-simulated on the ``sim_time`` timeline:
+  the scene's cloud, then the robot and target links as meshes with one transform per step;
+- ``metrics/<task>/<metric>/<method>``: each metric as a series over the ``scene`` timeline,
+  computed on scenes 0..i, so the line ends at the run's value.
+The blueprint has one tab per task, each with one 3D view per method, and the metric series.
 """
 
 from __future__ import annotations
@@ -31,21 +33,36 @@ def _heat(scores: np.ndarray) -> np.ndarray:
     return (low * (1 - s) + high * s).astype(np.uint8)
 
 
-def blueprint(methods: list[str]):
-    """One 3D view per method (each with the scene cloud), plus the metrics over time."""
+NOT_MOVED = frozenset({"ik_fail", "approach_blocked", "plan_fail", "start_invalid"})
+"""Reasons with which a rollout ends before the arm leaves its ready pose (nothing to replay)."""
+
+
+def blueprint(methods: list[str], tasks: list[str]):
+    """Per task a tab: one 3D view per method (scene cloud, heatmap, proposals, replay) and the metrics."""
     import rerun.blueprint as rrb
 
-    views = [
-        rrb.Spatial3DView(
-            name=m,
-            origin="world",
-            contents=["+ world/scene/**", f"+ world/methods/{m}/**", f"+ world/replay/{m}/**"],
+    tabs = []
+    for task in tasks:
+        views = [
+            rrb.Spatial3DView(
+                name=f"{m} {task}",
+                origin="world",
+                contents=[
+                    "+ world/scene/**",
+                    f"+ world/{task}/methods/{m}/**",
+                    f"+ world/{task}/replay/{m}/**",
+                ],
+            )
+            for m in methods
+        ]
+        series = rrb.Horizontal(
+            *(
+                rrb.TimeSeriesView(name=f"{task} {key}", origin=f"metrics/{task}/{key}")
+                for key in ("f_score", "ap", "sma")
+            )
         )
-        for m in methods
-    ]
-    return rrb.Blueprint(
-        rrb.Vertical(rrb.Grid(*views), rrb.TimeSeriesView(origin="metrics"), row_shares=[4, 1])
-    )
+        tabs.append(rrb.Vertical(rrb.Grid(*views), series, row_shares=[3, 1], name=task))
+    return rrb.Blueprint(rrb.Tabs(*tabs))
 
 
 def write_recording(
@@ -54,6 +71,7 @@ def write_recording(
     per_task: dict[str, list[dict[str, Any]]],
     scenario: Scenario,
     out: Path,
+    checkpoints: Path,
 ) -> Path:
     """Write the recording of the run whose raw data is in ``out`` to ``path``."""
     import rerun as rr
@@ -61,7 +79,7 @@ def write_recording(
     from harness.evaluation.run import cloud_path, proposal_candidates
 
     names = list(results["methods"])
-    rec = recording.open_recording(path, blueprint=blueprint(names))
+    rec = recording.open_recording(path, blueprint=blueprint(names, list(per_task)))
     for task, scenes in per_task.items():
         for scene in scenes:
             if scene.get("failed"):
@@ -83,7 +101,7 @@ def write_recording(
             target = proposal_candidates(obs, scenario.evaluation.proposal_points)
             for name in names:
                 entry = scene["methods"].get(name, {})
-                base = f"world/methods/{name}/{task}"
+                base = f"world/{task}/methods/{name}"
                 if entry.get("dense") is not None and len(entry["dense"]) == len(target):
                     rec.log(
                         f"{base}/affordance",
@@ -102,19 +120,62 @@ def write_recording(
                             labels=[r["reason"] for r in rollouts],
                         ),
                     )
-    for name in names:
-        for task, m in results["metrics"][name].items():
-            for key in ("f_score", "ap", "sma"):
-                if m.get(key) is not None:
-                    rec.set_time("scene", sequence=0)
-                    rec.log(f"metrics/{name}/{task}/{key}", rr.Scalars(m[key]))
-    _replay_first_rollouts(rec, per_task, names, scenario, out, results["checkpoints"]["directory"])
+    _log_metric_series(rec, results, per_task, scenario)
+    _replay_first_rollouts(rec, per_task, names, scenario, out, checkpoints)
     rec.flush()
     return path
 
 
-def _replay_first_rollouts(rec, per_task, names, scenario: Scenario, out: Path, checkpoints: str) -> None:
-    """Re-simulate scene 0's first SMA execution of each method (deterministic) for playback."""
+def _log_metric_series(rec, results: dict[str, Any], per_task, scenario: Scenario) -> None:
+    """F-score, AP and SMA of each method over scenes 0..i, a series per method (ends at the run's value)."""
+    import rerun as rr
+
+    from harness.evaluation import metrics
+    from harness.evaluation.report import _labelled, _scores
+
+    for task, scenes in per_task.items():
+        labelled = _labelled(scenes, scenario.seed, task)
+        balanced = labelled[labelled["balanced"]]
+        for name in results["methods"]:
+            if results["metrics"][name][task]["missing"]:
+                continue
+            title = results["metrics"][name][task]["title"] or name
+            for key in ("f_score", "ap", "sma"):
+                rec.log(f"metrics/{task}/{key}/{name}", rr.SeriesLines(names=title), static=True)
+            scores = _scores(name, scenes, balanced)
+            wins: list[float] = []
+            for scene in scenes:
+                index = scene["scene"]
+                rec.set_time("scene", sequence=index)
+                wins += [float(r["label"]) for r in scene.get("methods", {}).get(name, {}).get("sma", [])]
+                if wins:
+                    rec.log(f"metrics/{task}/sma/{name}", rr.Scalars(metrics.sma(np.asarray(wins))))
+                if scores is None:
+                    continue
+                upto = (balanced["scene"] <= index).to_numpy()
+                y = balanced["label"].to_numpy()[upto]
+                if len(y) and y.min() != y.max():
+                    rec.log(f"metrics/{task}/f_score/{name}", rr.Scalars(metrics.f_score(y, scores[upto])))
+                    rec.log(
+                        f"metrics/{task}/ap/{name}", rr.Scalars(metrics.average_precision(y, scores[upto]))
+                    )
+
+
+def first_moved_rollout(scenes: list[dict[str, Any]], name: str) -> tuple[dict[str, Any], int] | None:
+    """(scene, proposal index) of the method's first SMA rollout whose arm moved, or None."""
+    for scene in scenes:
+        if scene.get("failed"):
+            continue
+        for k, rollout in enumerate(scene.get("methods", {}).get(name, {}).get("sma") or []):
+            if rollout["reason"] not in NOT_MOVED:
+                return scene, k
+    return None
+
+
+def _replay_first_rollouts(rec, per_task, names, scenario: Scenario, out: Path, checkpoints: Path) -> None:
+    """Re-simulate each method's first rollout that moved (deterministic: same seeds) for playback."""
+    import rerun as rr
+
     from harness import seeding
     from harness.evaluation.run import cloud_path, load_method
     from harness.interaction.points import attempt_at
@@ -123,40 +184,41 @@ def _replay_first_rollouts(rec, per_task, names, scenario: Scenario, out: Path, 
     from harness.world.spec import SceneSpec
 
     for task, scenes in per_task.items():
-        scene = next((s for s in scenes if not s.get("failed") and s.get("scene") == 0), None)
-        if scene is None:
-            continue
-        spec = SceneSpec.from_json(json.dumps(scene["spec"]))
-        obs = Observation.load(cloud_path(out, 0))
-        world = build_world(spec)
-        interactor = Interactor(world)
-        offset = 0.0
         for name in names:
-            rollouts = scene["methods"].get(name, {}).get("sma") or []
-            if not rollouts:
+            found = first_moved_rollout(scenes, name)
+            if found is None:
                 continue
-            method, _, _ = load_method(name, task, checkpoints)
+            scene, k = found
+            index = scene["scene"]
+            spec = SceneSpec.from_json(json.dumps(scene["spec"]))
+            obs = Observation.load(cloud_path(out, index))
+            method, _, _ = load_method(name, task, str(checkpoints))
             planner = getattr(method, "planner", "oracle")
-            base = f"world/replay/{name}/{task}"
+            world = build_world(spec)
+            base = f"world/{task}/replay/{name}"
+            rec.set_time("scene", sequence=index)
+            rec.set_time("sim_time", duration=0.0)
+            rec.log(
+                f"{base}/cloud",
+                rr.Points3D(obs.xyz, colors=recording.SEGMENT_COLORS[obs.segment], radii=0.003),
+            )
             robot = [(link.name, link._objs[0]) for link in world.env.agent.robot.get_links()]
             links = [(link.name, link._objs[0]) for link in world.env.target.get_links()]
-            loggers = [
+            interactor = Interactor(world)
+            interactor.observers[:] = [
                 recording.BodyLogger(rec, f"{base}/robot", robot, [230, 230, 230]),
                 recording.BodyLogger(rec, f"{base}/target", links, [60, 120, 230]),
             ]
-            for logger in loggers:
-                logger.offset = offset
-            interactor.observers[:] = loggers
             attempt = attempt_at(
                 obs,
-                rollouts[0]["point"],
+                scene["methods"][name]["sma"][k]["point"],
                 task=task,
                 robot=spec.robots[0],
                 planner=planner,
-                seed=seeding.int_seed(scenario.seed, f"eval/sma/{task}/exec", 0, 0),
+                seed=seeding.int_seed(scenario.seed, f"eval/sma/{task}/exec", index, k),
             )
             record = interactor.run(attempt, cloud_xyz=obs.xyz)
             recording.log_attempt(rec, f"{base}/attempt", record)
-            offset += 10.0
-        interactor.observers.clear()
-        world.close()
+            interactor.observers.clear()
+            world.close()
+        rec.reset_time()

@@ -77,7 +77,7 @@ def aggregate(
     seconds: float,
 ) -> dict[str, Any]:
     """Every metric with its interval and counts, per method and task, plus the provenance."""
-    from harness.provenance import code_version, package_versions
+    from harness.provenance import code_version, display_path, package_versions
     from methods.registry import entry
 
     ev = scenario.evaluation
@@ -85,7 +85,8 @@ def aggregate(
         "scenario": {
             "name": scenario.name,
             "version": scenario.version,
-            "file": str(scenario.source_file),
+            "file": display_path(scenario.source_file),
+            "occluders": scenario.occluders.describe(),
             "seed": scenario.seed,
             "scenes": scenario.scenes,
             "description": scenario.description,
@@ -95,7 +96,7 @@ def aggregate(
         "versions": package_versions(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "methods": list(names),
-        "checkpoints": {"directory": str(checkpoints)},
+        "checkpoints": {"directory": display_path(checkpoints)},
         "metrics": {},
         "breakdown": {},
         "labels": {},
@@ -111,7 +112,9 @@ def aggregate(
             "balanced": int(labelled["balanced"].sum()),
             "reasons": labelled["reason"].value_counts().to_dict(),
         }
-        out["scene_failures"][task] = [s["scene"] for s in scenes if s.get("failed")]
+        out["scene_failures"][task] = [
+            {"scene": s["scene"], "reason": s["failed"]} for s in scenes if s.get("failed")
+        ]
         out["influence"][task] = _influence(scenes)
         for name in names:
             m = out["metrics"].setdefault(name, {})
@@ -123,9 +126,12 @@ def aggregate(
                 ev.bootstrap,
                 seeding.rng(scenario.seed, f"eval/bootstrap/{task}", 0),
             )
-            metas = [s["methods"][name].get("meta") for s in scenes if name in s.get("methods", {})]
-            if metas and metas[0]:
-                out["checkpoints"].setdefault(name, {})[task] = metas[0]
+            used = [s["methods"][name] for s in scenes if name in s.get("methods", {})]
+            used = [e for e in used if not e.get("missing")]
+            if used and (used[0].get("inputs") or {}).get("checkpoint"):
+                meta = dict(used[0].get("meta") or {})
+                meta.update(used[0]["inputs"])
+                out["checkpoints"].setdefault(name, {})[task] = meta
             out["breakdown"].setdefault(name, {})[task] = {
                 str(c): _method_metrics(
                     name,
@@ -173,6 +179,7 @@ def _method_metrics(
         "n_labelled": int(len(labelled)),
         "n_balanced": int(labelled["balanced"].sum()) if "balanced" in labelled else 0,
         "n_sma": 0,
+        "n_sma_points": 0,
     }
     if missing:
         return res
@@ -190,12 +197,17 @@ def _method_metrics(
             res["ap_ci"] = metrics.bootstrap_ci(
                 groups, lambda i: metrics.average_precision(y[i], scores[i]), n=bootstrap, rng=rng
             )
-    rollouts = [(s["scene"], r["label"]) for s in scenes for r in s["methods"].get(name, {}).get("sma", [])]
+    rollouts = [
+        (s["scene"], r["point"], r["label"])
+        for s in scenes
+        for r in s["methods"].get(name, {}).get("sma", [])
+    ]
     if rollouts:
-        groups = np.array([g for g, _ in rollouts])
-        wins = np.array([w for _, w in rollouts], dtype=float)
+        groups = np.array([g for g, _, _ in rollouts])
+        wins = np.array([w for _, _, w in rollouts], dtype=float)
         res["sma"] = metrics.sma(wins)
         res["n_sma"] = int(len(wins))
+        res["n_sma_points"] = len({(g, p) for g, p, _ in rollouts})
         if bootstrap and rng is not None:
             res["sma_ci"] = metrics.bootstrap_ci(groups, lambda i: metrics.sma(wins[i]), n=bootstrap, rng=rng)
     return res
@@ -231,7 +243,11 @@ def _pct(value: float | None, ci: list[float] | None = None) -> str:
 
 
 def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
-    """The affordance (F-score / AP) and SMA tables as DataFrames (rows: methods)."""
+    """The affordance (F-score / AP) and SMA tables as DataFrames (rows: methods).
+
+    The SMA table has a ``<task> trials`` column per task: how many rollouts the value is over
+    and how many distinct (scene, point) pairs they tried.
+    """
     tasks = sorted({t for m in results["metrics"].values() for t in m}, key=["push", "pull"].index)
     aff_rows, sma_rows = [], []
     for name in results["methods"]:
@@ -243,6 +259,7 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
             r = per[task]
             if r["missing"]:
                 a[task] = s[task] = "missing"
+                s[f"{task} trials"] = "0"
                 continue
             a[task] = (
                 f"{_pct(r['f_score'], r['f_score_ci'])} / {_pct(r['ap'], r['ap_ci'])}"
@@ -250,9 +267,12 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
                 else "– (no scores)"
             )
             s[task] = _pct(r["sma"], r["sma_ci"])
+            s[f"{task} trials"] = f"{r.get('n_sma', 0)} ({r.get('n_sma_points', 0)} points)"
         aff_rows.append(a)
         sma_rows.append(s)
-    return {"affordance": pd.DataFrame(aff_rows), "sma": pd.DataFrame(sma_rows)}
+    order = ["method", *tasks, *(f"{t} trials" for t in tasks)]
+    sma = pd.DataFrame(sma_rows)
+    return {"affordance": pd.DataFrame(aff_rows), "sma": sma[[c for c in order if c in sma]]}
 
 
 def _header(results: dict[str, Any], what: str) -> str:
@@ -264,33 +284,57 @@ def _header(results: dict[str, Any], what: str) -> str:
             continue
         for task, meta in per.items():
             info = meta.get("data_info") or {}
+            digest = f" sha256 {meta['sha256'][:12]}" if meta.get("sha256") else ""
             trained.append(
-                f"{name}/{task}: profile {meta.get('profile', '?')}, {meta.get('iterations', '?')} "
-                f"iterations on {info.get('n_train', '?')} training samples"
+                f"{name}/{task}: {Path(meta.get('checkpoint', '?')).name}{digest}, profile "
+                f"{meta.get('profile', '?')}, {meta.get('iterations', '?')} iterations on "
+                f"{info.get('n_train', '?')} training samples"
             )
+    occ = sc.get("occluders")
     lines = [
         f"{what} — scenario `{sc['name']}` v{sc['version']} ({sc['file']}), seed {sc['seed']}, "
         f"{sc['scenes']} scenes, git {results['git'][:12]}",
         f"Command: `{results['command']}`; generated {results['created']} by harness.evaluation.report.",
         "Values in %, 95% bootstrap intervals over scenes in brackets; F-score / AP on the "
-        "class-balanced labelled set (SPEC.md section 6).",
+        "class-balanced labelled set (docs/PROTOCOL.md).",
         f"Checkpoints: {ck['directory']}" + (f" ({'; '.join(trained)})" if trained else ""),
     ]
+    if occ:
+        lines.append(f"Occluders: {occ}")
     return "\n".join(f"> {line}" for line in lines)
 
 
+def footer(results: dict[str, Any]) -> list[str]:
+    """What the tables do not show but must say: failed scenes and missing methods, with reasons."""
+    lines = []
+    total = results["scenario"]["scenes"]
+    for task, failed in results.get("scene_failures", {}).items():
+        failed = [f if isinstance(f, dict) else {"scene": f, "reason": "?"} for f in failed]
+        if failed:
+            listed = "; ".join(f"scene {f['scene']}: {f['reason']}" for f in failed)
+            lines.append(f"{task}: {total - len(failed)} of {total} scenes; {len(failed)} failed: {listed}")
+        else:
+            lines.append(f"{task}: {total} of {total} scenes")
+    for name in results["methods"]:
+        for task, r in results["metrics"][name].items():
+            if r.get("missing"):
+                lines.append(f"{r['title'] or name} ({task}) missing: {r['missing']}")
+    return lines
+
+
 def write_tables(results: dict[str, Any], out: Path) -> None:
-    """affordance.{md,csv,tex} and sma.{md,csv,tex}."""
+    """affordance.{md,csv,tex} and sma.{md,csv,tex}; the Markdown ends with :func:`footer`."""
+    notes = "".join(f"\n- {line}" for line in footer(results))
     for name, frame in tables(results).items():
         title = "F-score / AP" if name == "affordance" else "Sample Manipulation Accuracy"
-        md = _header(results, title) + "\n\n" + frame.to_markdown(index=False) + "\n"
+        md = _header(results, title) + "\n\n" + frame.to_markdown(index=False) + "\n" + notes + "\n"
         (out / f"{name}.md").write_text(md)
         frame.to_csv(out / f"{name}.csv", index=False)
         (out / f"{name}.tex").write_text(frame.to_latex(index=False, escape=True))
 
 
 def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None:
-    """Precision-recall curves per task and SMA bars with intervals."""
+    """Precision-recall curves per task and SMA bars with intervals (same axes in every panel)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -298,7 +342,8 @@ def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None
     from sklearn.metrics import precision_recall_curve
 
     tasks = list(next(iter(results["metrics"].values())).keys()) if results["metrics"] else []
-    fig, axes = plt.subplots(1, max(1, len(tasks)), figsize=(5 * max(1, len(tasks)), 4), squeeze=False)
+    panels = max(1, len(tasks))
+    fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 5.5), squeeze=False, sharex=True, sharey=True)
     for ax, task in zip(axes[0], tasks, strict=False):
         for name in results["methods"]:
             sel = preds[(preds["method"] == name) & (preds["task"] == task) & preds["balanced"]]
@@ -310,28 +355,38 @@ def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None
         ax.set_title(f"{task}: precision-recall")
         ax.set_xlabel("recall")
         ax.set_ylabel("precision")
-        ax.legend(fontsize=7)
+        ax.set_xlim(0.0, 1.0)
+        ax.set_ylim(0.0, 1.02)
+        if ax.get_legend_handles_labels()[0]:
+            # Below the axes, so no curve end hides behind it.
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
     fig.tight_layout()
-    fig.savefig(out / "pr_curves.png", dpi=120)
+    fig.savefig(out / "pr_curves.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 
-    fig, axes = plt.subplots(1, max(1, len(tasks)), figsize=(5 * max(1, len(tasks)), 4), squeeze=False)
+    fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 4.5), squeeze=False, sharey=True)
     for ax, task in zip(axes[0], tasks, strict=False):
-        names = [n for n in results["methods"] if results["metrics"][n][task]["sma"] is not None]
-        vals = [100 * results["metrics"][n][task]["sma"] for n in names]
-        cis = [
-            results["metrics"][n][task]["sma_ci"] or [v / 100, v / 100]
-            for n, v in zip(names, vals, strict=True)
-        ]
-        err = np.array([[v - 100 * c[0], 100 * c[1] - v] for v, c in zip(vals, cis, strict=True)]).T
-        ax.bar(range(len(names)), vals, yerr=err if len(names) else None, capsize=3)
+        names = list(results["methods"])
+        rows = [results["metrics"][n][task] for n in names]
+        vals = [100 * r["sma"] if r["sma"] is not None else 0.0 for r in rows]
+        lo = [100 * r["sma_ci"][0] if r.get("sma_ci") else v for r, v in zip(rows, vals, strict=True)]
+        hi = [100 * r["sma_ci"][1] if r.get("sma_ci") else v for r, v in zip(rows, vals, strict=True)]
+        err = np.array(
+            [[v - a for v, a in zip(vals, lo, strict=True)], [b - v for v, b in zip(vals, hi, strict=True)]]
+        )
+        ax.bar(range(len(names)), vals, yerr=err if names else None, capsize=3, color="tab:blue")
+        for x, (r, v, top) in enumerate(zip(rows, vals, hi, strict=True)):
+            # A value label on every bar: a 0 bar is invisible, a missing method has none at all.
+            text = "missing" if r["missing"] else ("–" if r["sma"] is None else f"{v:.0f}")
+            ax.text(x, top + 1.5, text, ha="center", va="bottom", fontsize=7)
         ax.set_xticks(
             range(len(names)),
-            [results["metrics"][n][task]["title"] for n in names],
+            [r["title"] or n for r, n in zip(rows, names, strict=True)],
             rotation=45,
             ha="right",
             fontsize=8,
         )
+        ax.set_ylim(0.0, 105.0)
         ax.set_ylabel("SMA (%)")
         ax.set_title(f"{task}: sample manipulation accuracy")
     fig.tight_layout()
@@ -358,13 +413,22 @@ def write_all(
     write_plots(results, preds, out)
     if rerun is not False:
         from harness.evaluation.recording import write_recording
+        from harness.provenance import resolve_display_path
 
-        write_recording(Path(rerun) if rerun else out / "recording.rrd", results, per_task, scenario, out)
+        write_recording(
+            Path(rerun) if rerun else out / "recording.rrd",
+            results,
+            per_task,
+            scenario,
+            out,
+            resolve_display_path(results["checkpoints"]["directory"]),
+        )
 
 
 def regenerate(directory: str | Path) -> dict[str, Any]:
     """``harness report DIR``: recompute metrics, tables and plots from the saved raw data."""
     from harness.errors import HarnessError
+    from harness.provenance import resolve_display_path
     from harness.scenario import load_scenario
 
     out = Path(directory)
@@ -372,7 +436,7 @@ def regenerate(directory: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise HarnessError(f"{out}: no results.json; run `python -m harness run SCENARIO --out {out}` first")
     old = json.loads(path.read_text())
-    scenario = load_scenario(old["scenario"]["file"])
+    scenario = load_scenario(resolve_display_path(old["scenario"]["file"]))
     names = tuple(old["methods"])
     per_task = {}
     for task in scenario.tasks():
@@ -382,7 +446,7 @@ def regenerate(directory: str | Path) -> dict[str, Any]:
         scenario,
         names,
         per_task,
-        checkpoints=Path(old["checkpoints"]["directory"]),
+        checkpoints=resolve_display_path(old["checkpoints"]["directory"]),
         seconds=old.get("seconds", 0.0),
     )
     results["command"] = old["command"]

@@ -15,6 +15,7 @@ over scenes, and the outputs (see :mod:`harness.evaluation.report`).
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -25,9 +26,11 @@ import numpy as np
 from harness import seeding
 from harness.data.dataset import write_atomic
 from harness.errors import HarnessError
+from harness.provenance import ROOT as REPO
+from harness.provenance import display_path
 from harness.scenario import load_scenario
 
-CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
+CHECKPOINTS = REPO / "checkpoints"
 """The shipped checkpoints (``<method>_<task>.pt``), the embedded default of ``harness run``."""
 
 
@@ -36,9 +39,56 @@ def checkpoint_path(directory: Path, method: str, task: str) -> Path:
     return Path(directory) / f"{method}_{task}.pt"
 
 
+def _file_stamp(path: Path) -> tuple[int, int] | None:
+    """(size, mtime_ns) of a file, or None when it is absent: the part of a cache key that sees edits."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_size, st.st_mtime_ns
+
+
 @functools.lru_cache(maxsize=64)
+def _sha256(path: str, stamp: tuple[int, int]) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def method_inputs(name: str, task: str, checkpoints: str) -> dict[str, Any]:
+    """What a method's cached scores depend on besides the scene: its checkpoint file and digest.
+
+    A changed (restored, retrained, other ``--checkpoints``) checkpoint has another digest, so
+    the method is recomputed; a method that needs no checkpoint depends on none.
+    """
+    from methods.registry import entry
+
+    if not entry(name).needs_training:
+        return {"checkpoint": None, "sha256": None}
+    path = checkpoint_path(Path(checkpoints), name, task)
+    stamp = _file_stamp(path)
+    return {
+        "checkpoint": display_path(path),
+        "sha256": _sha256(str(path), stamp) if stamp is not None else None,
+    }
+
+
 def load_method(name: str, task: str, checkpoints: str) -> tuple[Any, dict[str, Any], str | None]:
-    """(method or None, checkpoint metadata, reason it is missing or None)."""
+    """(method or None, checkpoint metadata, reason it is missing or None).
+
+    Loaded methods are memoised per checkpoint file *state* (size and mtime), so a file replaced
+    while a worker lives is read again.
+    """
+    path = checkpoint_path(Path(checkpoints), name, task)
+    return _load_method(name, task, checkpoints, _file_stamp(path))
+
+
+@functools.lru_cache(maxsize=64)
+def _load_method(
+    name: str, task: str, checkpoints: str, stamp: tuple[int, int] | None
+) -> tuple[Any, dict[str, Any], str | None]:
     from methods.registry import entry, method_class
 
     row = entry(name)
@@ -49,20 +99,30 @@ def load_method(name: str, task: str, checkpoints: str) -> tuple[Any, dict[str, 
     if not row.needs_training:
         return cls(), {}, None
     path = checkpoint_path(Path(checkpoints), name, task)
-    if not path.is_file():
+    if stamp is None:
         return (
             None,
             {},
             (
-                f"no checkpoint at {path}; train one with `python -m harness train {name} "
-                f"--task {task} --data DIR --out {path}`"
+                f"no checkpoint at {display_path(path)}; train one with `python -m harness train {name} "
+                f"--task {task} --data DIR --out {display_path(path)}`"
             ),
         )
     try:
         method = cls.load(path)
     except Exception as exc:  # a mismatched or damaged checkpoint: the method is reported missing
-        return None, {}, f"{path}: {exc}"
+        return None, {}, f"{display_path(path)}: {exc}"
     return method, dict(getattr(method, "checkpoint_meta", {}) or {}), None
+
+
+def scene_inputs(scenario) -> dict[str, str]:
+    """What a scene's cached labels depend on: the scenario's contents and the code version.
+
+    See :meth:`~harness.scenario.Scenario.digest` for what of the scenario counts.
+    """
+    from harness.provenance import code_version
+
+    return {"scenario": scenario.digest(), "code_version": code_version()}
 
 
 def proposal_candidates(obs, count: int) -> np.ndarray:
@@ -97,21 +157,30 @@ def evaluate_scene(
     scenario = load_scenario(scenario_path)
     seed, ev = scenario.seed, scenario.evaluation
     cache = _scene_cache(Path(out), task, index)
+    key = scene_inputs(scenario)
     result: dict[str, Any] = json.loads(cache.read_text()) if cache.is_file() else {}
-    todo = [m for m in methods if m not in result.get("methods", {})]
-    if result and not todo:
+    if result and result.get("inputs") != key:
+        result = {}  # made from another scenario or code version: every label is stale
+    inputs = {m: method_inputs(m, task, checkpoints) for m in methods}
+    done = result.get("methods", {})
+    # A method is reused only if it ran (not missing) on exactly the same checkpoint.
+    todo = [
+        m for m in methods if m not in done or done[m].get("missing") or done[m].get("inputs") != inputs[m]
+    ]
+    if result and (result.get("failed") or not todo):
         return result
     t0 = time.perf_counter()
     if not result:
         try:
             spec = scene_spec(scenario, index)
         except HarnessError as exc:
-            result = {"scene": index, "task": task, "failed": str(exc), "methods": {}}
+            result = {"scene": index, "task": task, "inputs": key, "failed": str(exc), "methods": {}}
             _save(cache, result)
             return result
         result = {
             "scene": index,
             "task": task,
+            "inputs": key,
             "failed": None,
             "spec": json.loads(spec.to_json()),
             "occluders": len(spec.occluders),
@@ -144,7 +213,7 @@ def evaluate_scene(
     for name in todo:
         t1 = time.perf_counter()
         method, meta, missing = load_method(name, task, checkpoints)
-        entry: dict[str, Any] = {"missing": missing, "meta": meta}
+        entry: dict[str, Any] = {"missing": missing, "meta": meta, "inputs": inputs[name]}
         if method is None:
             result["methods"][name] = entry
             continue
@@ -178,7 +247,14 @@ def evaluate_scene(
                 seed=seeding.int_seed(seed, f"eval/sma/{task}/exec", index, k),
             )
             record = interactor.run(attempt, cloud_xyz=obs.xyz)
-            rollouts.append({"point": int(point), "label": record.label, "reason": record.reason})
+            rollouts.append(
+                {
+                    "point": int(point),
+                    "label": record.label,
+                    "reason": record.reason,
+                    "steps": record.sim_steps,
+                }
+            )
         entry["sma"] = rollouts
         entry["seconds"] = time.perf_counter() - t1
         result["methods"][name] = entry
@@ -253,4 +329,11 @@ def run(
         scenario, names, per_task, checkpoints=checkpoints, seconds=time.perf_counter() - t0
     )
     report.write_all(results, per_task, out, rerun=rerun, scenario=scenario)
+    built = [s for scenes in per_task.values() for s in scenes if not s.get("failed")]
+    if not built:
+        reasons = sorted({s["failed"] for scenes in per_task.values() for s in scenes})
+        raise HarnessError(
+            f"{scenario_path}: no scene could be built ({'; '.join(reasons)}); fix the scenario "
+            f"(the empty results are in {out})"
+        )
     return results

@@ -17,6 +17,7 @@ validity checks (never on wall time), so a label never depends on machine load.
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 
@@ -323,8 +324,16 @@ def _surface_samples(shape, spacing: float) -> np.ndarray:
     if mesh is None:
         return np.zeros((0, 3))
     count = max(8, int(mesh.area / spacing**2))
-    # Even sampling, seeded: the checker (and so every plan) is deterministic.
-    pts, _ = trimesh.sample.sample_surface_even(mesh, count, seed=0)
+    # Even sampling, seeded: the checker (and so every plan) is deterministic. It may return a few
+    # points short of ``count`` (the mesh vertices are added anyway), which trimesh logs as a
+    # warning on every call: silenced, it says nothing a user can act on.
+    log = logging.getLogger("trimesh")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        pts, _ = trimesh.sample.sample_surface_even(mesh, count, seed=0)
+    finally:
+        log.setLevel(level)
     return np.concatenate([pts, mesh.vertices])
 
 

@@ -323,9 +323,14 @@ def scene_spec(scenario: Scenario, index: int, *, keep_world: bool = False):
     """The settled spec of scene ``index`` (and its World if ``keep_world``), deterministically."""
     available = max(scenario.scenes, scenario.collection.scenes or 0)
     if index < 0 or index >= available:
+        where = (
+            f"{scenario.scenes} evaluation scenes"
+            if available == scenario.scenes
+            else f"{scenario.scenes} evaluation scenes and {available} collection scenes (collection.scenes)"
+        )
         raise HarnessError(
-            f"scene index {index} out of range: scenario '{scenario.name}' has {available} scenes "
-            f"(0..{available - 1})"
+            f"scene index {index} out of range: scenario '{scenario.name}' has {where}; "
+            f"valid --index 0..{available - 1}"
         )
     failures: list[dict] = []
     for draft in range(MAX_DRAFTS):

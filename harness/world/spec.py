@@ -40,7 +40,7 @@ class OccluderPlacement:
     category: str
     """Occluder category (snake_case)."""
     shape_id: int
-    """Shape id within the category (or index within a mesh directory)."""
+    """Shape id within the category (for a mesh folder: the index within its category folder)."""
     scale: float
     """Bounding-box diagonal in metres (the normalised shape is scaled by this)."""
     position: list[float]

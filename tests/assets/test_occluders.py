@@ -213,22 +213,17 @@ def test_load_mesh_directory(mesh_folder: Path, tmp_path: Path) -> None:
             np.testing.assert_allclose(pa.vertices, pb.vertices)
 
 
-def test_load_mesh_directory_default_cache(mesh_folder: Path) -> None:
-    (mesh_folder / "angle.stl").unlink()
-    shapes = load_mesh_directory(mesh_folder)
-    assert len(shapes) == 1
-    assert list((mesh_folder / occluders.CACHE_DIRNAME).glob("*.npz"))
-
-
-def test_load_mesh_directory_falls_back_to_home_cache(
+def test_load_mesh_directory_default_cache_is_the_users(
     mesh_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """The decomposition cache goes to the user's cache directory, never into the mesh folder."""
     (mesh_folder / "angle.stl").unlink()
-    # A plain file where the cache folder would go makes the mesh folder's cache unusable.
-    (mesh_folder / occluders.CACHE_DIRNAME).write_text("not a folder")
-    monkeypatch.setattr(Path, "home", classmethod(lambda cls: tmp_path / "home"))
-    load_mesh_directory(mesh_folder)
-    assert list((tmp_path / "home" / ".cache" / "envaware" / "coacd").glob("*.npz"))
+    before = sorted(p.name for p in mesh_folder.rglob("*"))
+    monkeypatch.setenv("ENVAWARE_CACHE", str(tmp_path / "user_cache"))
+    shapes = load_mesh_directory(mesh_folder)
+    assert len(shapes) == 1
+    assert list((tmp_path / "user_cache" / "coacd").glob("*.npz"))
+    assert sorted(p.name for p in mesh_folder.rglob("*")) == before
 
 
 def test_load_urdf(tmp_path: Path) -> None:
@@ -240,11 +235,13 @@ def test_load_urdf(tmp_path: Path) -> None:
   <link name="base">
     <collision><origin xyz="0 0 0.45"/><geometry><mesh filename="meshes/top.obj"/></geometry></collision>
     <collision><origin xyz="0 0 0.2"/><geometry><cylinder radius="0.03" length="0.4"/></geometry></collision>
+    <visual><geometry><mesh filename="meshes/duck.obj"/></geometry></visual>
   </link>
 </robot>"""
     )
+    trimesh.creation.icosphere(radius=0.1).export(root / "stool" / "meshes" / "duck.obj")
     shapes = load_mesh_directory(root, cache_dir=tmp_path / "cache")
-    # The mesh named by the URDF is not loaded a second time on its own.
+    # The meshes named by the URDF (collision and visual-only) are not occluders of their own.
     assert len(shapes) == 1
     assert shapes[0].category == "stool" and shapes[0].source.endswith("stool.urdf")
     _assert_valid_shape(shapes[0])
@@ -266,7 +263,7 @@ def test_load_mesh_directory_errors(tmp_path: Path) -> None:
     (broken / "bad.ply").write_bytes(
         b"ply\nformat binary_little_endian 1.0\nelement vertex 99\nend_header\n\x00"
     )
-    with pytest.raises(ValueError, match="bad.ply"):
+    with pytest.raises(ValueError, match="no usable.*bad.ply"):
         load_mesh_directory(broken, cache_dir=tmp_path / "cache")
     bad_urdf = tmp_path / "bad_urdf"
     bad_urdf.mkdir()
@@ -276,3 +273,14 @@ def test_load_mesh_directory_errors(tmp_path: Path) -> None:
     )
     with pytest.raises(ValueError, match=r"thing\.urdf.*gone\.obj"):
         load_mesh_directory(bad_urdf, cache_dir=tmp_path / "cache")
+
+
+def test_a_corrupt_file_among_good_ones_is_listed_and_skipped(mesh_folder: Path, tmp_path: Path) -> None:
+    (mesh_folder / "crates" / "zz_broken.obj").write_text("not a mesh at all")
+    usable, problems = occluders.check_mesh_directory(mesh_folder)
+    assert [p.name for p in usable] == ["angle.stl", "crate.obj"]
+    assert len(problems) == 1 and "zz_broken.obj" in problems[0]
+    skipped: list[str] = []
+    shapes = load_mesh_directory(mesh_folder, cache_dir=tmp_path / "cache", skipped=skipped)
+    assert [Path(s.source).name for s in shapes] == ["angle.stl", "crate.obj"]
+    assert skipped == problems

@@ -132,6 +132,7 @@ def test_refuses_other_scenario_and_names_corrupt_shard(straight, tmp_path):
         [sys.executable, "-m", "harness", "stats", str(broken)], cwd=ROOT, capture_output=True, text=True
     )
     assert out.returncode == 2 and shard.name in out.stderr and "--repair" in out.stderr
+    assert "harness collect" in out.stderr
 
 
 def test_stats_json_shape(straight):

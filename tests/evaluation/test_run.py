@@ -19,32 +19,25 @@ pytestmark = pytest.mark.sim
 METHODS = "random,rrt_ca,ours"
 
 
+def _run(out, checkpoints, methods: str = METHODS, *extra: str) -> subprocess.CompletedProcess:
+    """``harness run scenarios/smoke.yaml`` into ``out`` (quiet)."""
+    args = ["--methods", methods, "--checkpoints", str(checkpoints), "--out", str(out), "--quiet", *extra]
+    return subprocess.run(
+        [sys.executable, "-m", "harness", "run", "scenarios/smoke.yaml", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     outs = []
     empty = tmp_path_factory.mktemp("no_checkpoints")  # shared: the missing reasons name it
     for k in range(2):
         out = tmp_path_factory.mktemp(f"run{k}")
-        proc = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "harness",
-                "run",
-                "scenarios/smoke.yaml",
-                "--methods",
-                METHODS,
-                "--checkpoints",
-                str(empty),
-                "--out",
-                str(out),
-                "--quiet",
-            ],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=900,
-        )
+        proc = _run(out, empty)
         assert proc.returncode == 0, proc.stderr[-3000:]
         outs.append(out)
     return outs
@@ -101,9 +94,28 @@ def test_missing_checkpoint_is_reported_and_others_run(runs):
 def test_recording_has_every_method(runs):
     paths = entity_paths(runs[0] / "recording.rrd")
     assert "/world/scene/cloud" in paths
+    for task in ("push", "pull"):
+        for method in ("random", "rrt_ca"):
+            assert any(p.startswith(f"/world/{task}/methods/{method}/") for p in paths), (task, method)
+        assert any(p.startswith(f"/metrics/{task}/sma/") for p in paths)
+
+
+def test_recording_replays_a_rollout_that_moved(runs):
+    """A method whose rollout moved the arm is replayed on sim_time, with per-step transforms."""
+    from harness.evaluation.recording import first_moved_rollout
+    from harness.recording import entity_columns
+
+    columns = entity_columns(runs[0] / "recording.rrd")
+    scenes = [json.loads(p.read_text()) for p in sorted((runs[0] / "cache" / "push").glob("scene_*.json"))]
+    replayed = 0
     for method in ("random", "rrt_ca"):
-        assert any(p.startswith(f"/world/methods/{method}/") for p in paths), method
-    assert any(p.startswith("/world/replay/random/push/robot/") for p in paths)
+        if first_moved_rollout(scenes, method) is None:
+            continue
+        robot = [c for p, c in columns.items() if p.startswith(f"/world/push/replay/{method}/robot/")]
+        assert robot, method
+        assert any("sim_time" in c and "Transform3D:translation" in c for c in robot), method
+        replayed += 1
+    assert replayed, "no method of the smoke run moved the arm in any push rollout"
 
 
 def test_report_regenerates_tables(runs):
@@ -128,3 +140,37 @@ def test_results_carry_occluder_influence(runs):
         assert inf["attempts"] == results["labels"][task]["labelled"]
         assert inf["harness_failures"] == 0
         assert 0.0 <= inf["influence"] <= 1.0
+
+
+def test_a_restored_checkpoint_is_recomputed(runs, tmp_path):
+    """A cached method result is valid only for the checkpoint that made it; the others are reused."""
+    import shutil
+
+    out = tmp_path / "run"
+    shutil.copytree(runs[0], out)
+    ck = tmp_path / "ck"
+    ck.mkdir()
+    for task in ("push", "pull"):
+        good = (ROOT / "checkpoints" / f"ours_{task}.pt").read_bytes()
+        (ck / f"ours_{task}.pt").write_bytes(good[: len(good) // 3])
+    random_before = json.loads((out / "cache" / "push" / "scene_0000.json").read_text())["methods"]["random"]
+    proc = _run(out, ck, "random,ours", "--no-rerun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    results = json.loads((out / "results.json").read_text())
+    assert (
+        results["metrics"]["ours"]["push"]["missing"]
+        and "ours_push.pt" in results["metrics"]["ours"]["push"]["missing"]
+    )
+    assert "Ours (push) missing" in (out / "affordance.md").read_text()
+    for task in ("push", "pull"):
+        shutil.copy(ROOT / "checkpoints" / f"ours_{task}.pt", ck / f"ours_{task}.pt")
+    proc = _run(out, ck, "random,ours", "--no-rerun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    results = json.loads((out / "results.json").read_text())
+    ours = results["metrics"]["ours"]["push"]
+    assert ours["missing"] is None and ours["ap"] is not None and ours["n_sma"] > 0
+    scene = json.loads((out / "cache" / "push" / "scene_0000.json").read_text())
+    assert scene["methods"]["random"] == random_before  # not recomputed
+    digest = scene["methods"]["ours"]["inputs"]["sha256"]
+    assert results["checkpoints"]["ours"]["push"]["sha256"] == digest
+    assert digest[:12] in (out / "sma.md").read_text()

@@ -212,7 +212,7 @@ def occluder_shapes(split: str, categories: tuple[str, ...] | None = None) -> li
 MESH_EXTENSIONS: tuple[str, ...] = (".obj", ".stl", ".ply", ".glb")
 """Mesh file types loaded by :func:`load_mesh_directory` (besides ``.urdf``)."""
 CACHE_DIRNAME = ".envaware_cache"
-"""Name of the convex-decomposition cache folder inside a mesh folder."""
+"""A cache folder name that older versions wrote inside mesh folders; its files are never sources."""
 COACD_PARAMS: dict[str, float | int | str] = {
     "threshold": 0.08,
     "max_convex_hull": 32,
@@ -225,23 +225,12 @@ COACD_PARAMS: dict[str, float | int | str] = {
 _CACHE_VERSION = "occluder-coacd-v1"
 
 
-def load_mesh_directory(
-    path: str | os.PathLike[str], *, cache_dir: str | os.PathLike[str] | None = None
-) -> list[OccluderShape]:
-    """User occluders: every mesh and URDF file under ``path``, normalised and convex-decomposed.
+def mesh_directory_files(path: str | os.PathLike[str]) -> list[Path]:
+    """The occluder sources of a mesh folder, cheaply (no mesh is read): URDFs and standalone meshes.
 
     Files with the extensions in :data:`MESH_EXTENSIONS` and ``.urdf`` files are found recursively
-    (sorted by path); meshes named by a URDF in the folder belong to that URDF and are not loaded on
-    their own. Each shape is normalised like the built-ins and split into convex parts with CoACD
-    (skipped when the mesh is already convex). Decompositions are cached as ``.npz`` files in
-    ``cache_dir`` (default ``<path>/.envaware_cache``, or ``~/.cache/envaware/coacd`` when that is
-    not writable), keyed by the file bytes and the CoACD settings.
-
-    A shape's category is the first folder below ``path`` that holds it (``custom`` for files at
-    the top), and its ``shape_id`` is its index within that category.
-
-    Raises ``FileNotFoundError`` if ``path`` is not a folder, ``ValueError`` if it holds no usable
-    file or if a file cannot be loaded.
+    (sorted by path). A mesh that any URDF of the folder names, as collision *or* visual geometry,
+    belongs to that URDF and is not a source of its own.
     """
     root = Path(path)
     if not root.is_dir():
@@ -252,33 +241,88 @@ def load_mesh_directory(
         for p in root.rglob("*")
         if p.is_file() and p.suffix.lower() in wanted and CACHE_DIRNAME not in p.relative_to(root).parts
     )
-    urdfs = [p for p in files if p.suffix.lower() == ".urdf"]
     claimed: set[Path] = set()
-    parsed: dict[Path, list[_UrdfGeometry]] = {}
-    for urdf in urdfs:
-        parsed[urdf] = _parse_urdf(urdf)
-        claimed.update(g.filename.resolve() for g in parsed[urdf] if g.filename is not None)
-    sources = [p for p in files if p.suffix.lower() == ".urdf" or p.resolve() not in claimed]
+    for urdf in (p for p in files if p.suffix.lower() == ".urdf"):
+        claimed.update(_urdf_mesh_files(urdf))
+    return [p for p in files if p.suffix.lower() == ".urdf" or p.resolve() not in claimed]
+
+
+def shape_category(root: Path, source: Path) -> str:
+    """A folder shape's category: the first folder below ``root`` that holds it (``custom`` at the top)."""
+    rel = source.relative_to(root).parts
+    return rel[0] if len(rel) > 1 else "custom"
+
+
+def check_mesh_directory(path: str | os.PathLike[str]) -> tuple[list[Path], list[str]]:
+    """(usable sources, problems) of a mesh folder: every file is read, none is decomposed.
+
+    ``problems`` has one line per unusable file, naming it and why (what ``harness validate``
+    lists); the loaders skip those files.
+    """
+    usable, problems = [], []
+    for src in mesh_directory_files(path):
+        try:
+            if src.suffix.lower() == ".urdf":
+                _urdf_mesh(src, _parse_urdf(src))
+            else:
+                _load_mesh_file(src)
+        except ValueError as err:
+            problems.append(str(err))
+            continue
+        usable.append(src)
+    return usable, problems
+
+
+def load_mesh_directory(
+    path: str | os.PathLike[str],
+    *,
+    cache_dir: str | os.PathLike[str] | None = None,
+    skipped: list[str] | None = None,
+) -> list[OccluderShape]:
+    """User occluders: every source of :func:`mesh_directory_files`, normalised and convex-decomposed.
+
+    Each shape is normalised like the built-ins and split into convex parts with CoACD (skipped
+    when the mesh is already convex). Decompositions are cached as ``.npz`` files in ``cache_dir``
+    (default ``$ENVAWARE_CACHE/coacd``, i.e. ``~/.cache/envaware/coacd``; never inside the user's
+    folder), keyed by the file bytes and the CoACD settings.
+
+    A shape's category is :func:`shape_category`, and its ``shape_id`` is its index within that
+    category (in path order). A file that cannot be loaded is skipped and its reason appended to
+    ``skipped``.
+
+    Raises ``FileNotFoundError`` if ``path`` is not a folder, ``ValueError`` if it holds no usable file.
+    """
+    root = Path(path)
+    sources = mesh_directory_files(root)
     if not sources:
         raise ValueError(
             f"no occluder meshes in {str(root)!r}: looked for {', '.join(MESH_EXTENSIONS + ('.urdf',))} files"
         )
-    cache = _cache_directory(root, cache_dir)
+    cache = _cache_directory(cache_dir)
     shapes = []
+    problems: list[str] = []
     per_category: dict[str, int] = {}
     for src in sources:
-        rel = src.relative_to(root).parts
-        category = rel[0] if len(rel) > 1 else "custom"
-        if src.suffix.lower() == ".urdf":
-            mesh = _urdf_mesh(src, parsed[src])
-            key_files = [src] + sorted({g.filename for g in parsed[src] if g.filename is not None})
-        else:
-            mesh = _load_mesh_file(src)
-            key_files = [src]
+        category = shape_category(root, src)
+        try:
+            if src.suffix.lower() == ".urdf":
+                geometries = _parse_urdf(src)
+                mesh = _urdf_mesh(src, geometries)
+                key_files = [src] + sorted({g.filename for g in geometries if g.filename is not None})
+            else:
+                mesh = _load_mesh_file(src)
+                key_files = [src]
+        except ValueError as err:
+            problems.append(str(err))
+            continue
         parts = _decompose_cached(mesh, key_files, cache)
         shape_id = per_category.get(category, 0)
         per_category[category] = shape_id + 1
         shapes.append(OccluderShape(category=category, shape_id=shape_id, parts=parts, source=str(src)))
+    if skipped is not None:
+        skipped.extend(problems)
+    if not shapes:
+        raise ValueError(f"no usable occluder mesh in {str(root)!r}: " + "; ".join(problems))
     return shapes
 
 
@@ -378,6 +422,21 @@ def _parse_urdf(urdf: Path) -> list[_UrdfGeometry]:
     return geometries
 
 
+def _urdf_mesh_files(urdf: Path) -> set[Path]:
+    """Every mesh file a URDF names (collision and visual), resolved; unreadable URDFs name none."""
+    try:
+        robot = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError):
+        return set()
+    out = set()
+    for mesh in robot.iter("mesh"):
+        try:
+            out.add(_resolve_urdf_filename(urdf, mesh.get("filename", "")).resolve())
+        except ValueError:
+            continue
+    return out
+
+
 def _resolve_urdf_filename(urdf: Path, filename: str) -> Path:
     """A URDF mesh filename as a path: relative to the URDF; ``package://pkg/`` and ``file://`` stripped."""
     if not filename:
@@ -414,21 +473,24 @@ def _urdf_mesh(urdf: Path, geometries: list[_UrdfGeometry]) -> trimesh.Trimesh:
     return trimesh.util.concatenate(meshes)
 
 
-def _cache_directory(root: Path, cache_dir: str | os.PathLike[str] | None) -> Path:
-    """The folder for decomposition caches: ``cache_dir``, else in the mesh folder, else in ``~/.cache``."""
-    if cache_dir is not None:
-        out = Path(cache_dir)
+def _cache_directory(cache_dir: str | os.PathLike[str] | None) -> Path:
+    """The folder for decomposition caches: ``cache_dir``, else ``<asset cache root>/coacd``.
+
+    The default lives in the user's cache directory, never in the mesh folder: a user's folder
+    may be read-only, shared or under version control.
+    """
+    from harness.assets.library import cache_root
+
+    out = Path(cache_dir) if cache_dir is not None else cache_root() / "coacd"
+    try:
         out.mkdir(parents=True, exist_ok=True)
-        return out
-    for candidate in (root / CACHE_DIRNAME, Path.home() / ".cache" / "envaware" / "coacd"):
-        try:
-            candidate.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryFile(dir=candidate):
-                pass
-            return candidate
-        except OSError:
-            continue
-    raise OSError(f"no writable cache folder for convex decompositions (tried {root / CACHE_DIRNAME})")
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as err:
+        raise OSError(
+            f"no writable cache folder for convex decompositions at {out} ({err}); set ENVAWARE_CACHE"
+        ) from err
+    return out
 
 
 def _cache_key(files: list[Path]) -> str:

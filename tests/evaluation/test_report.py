@@ -1,0 +1,106 @@
+"""Results, tables and their footers from per-scene results (no simulation: plain dicts in, files out)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from harness.evaluation import report
+from harness.scenario import load_scenario
+from tests.conftest import ROOT, SCENARIOS
+
+
+def _scene(index: int, rng: np.random.Generator, *, failed: str | None = None) -> dict:
+    if failed:
+        return {"scene": index, "task": "push", "failed": failed, "methods": {}}
+    labels = [
+        {"point": k, "label": int(k % 2), "reason": "success" if k % 2 else "no_motion", "robot": 0}
+        for k in range(8)
+    ]
+    return {
+        "scene": index,
+        "task": "push",
+        "failed": None,
+        "occluders": 1,
+        "occluder_categories": ["jar"],
+        "labels": labels,
+        "methods": {
+            "random": {
+                "missing": None,
+                "scores": rng.random(8).tolist(),
+                "sma": [{"point": p, "label": p % 2, "reason": "success"} for p in (1, 3, 4, 5)],
+            },
+            "ours": {"missing": "checkpoints/ours_push.pt: truncated file", "meta": {}},
+        },
+    }
+
+
+@pytest.fixture
+def results():
+    scenario = load_scenario(SCENARIOS / "smoke.yaml").model_copy(update={"scenes": 3})
+    rng = np.random.default_rng(0)
+    per_task = {"push": [_scene(0, rng), _scene(1, rng, failed="no valid scene in 20 draws"), _scene(2, rng)]}
+    return report.aggregate(
+        scenario, ("random", "ours"), per_task, checkpoints=ROOT / "checkpoints", seconds=1.0
+    )
+
+
+def test_failed_scenes_and_missing_methods_are_in_the_footer(results, tmp_path):
+    assert results["scene_failures"]["push"] == [{"scene": 1, "reason": "no valid scene in 20 draws"}]
+    report.write_tables(results, tmp_path)
+    text = (tmp_path / "sma.md").read_text()
+    assert "push: 2 of 3 scenes; 1 failed: scene 1: no valid scene in 20 draws" in text
+    assert "Ours (push) missing: checkpoints/ours_push.pt: truncated file" in text
+    assert "push: 2 of 3 scenes" in (tmp_path / "affordance.md").read_text()
+
+
+def test_sma_table_says_trials_and_distinct_points(results):
+    m = results["metrics"]["random"]["push"]
+    assert m["n_sma"] == 8 and m["n_sma_points"] == 8
+    sma = report.tables(results)["sma"]
+    assert list(sma.columns) == ["method", "push", "push trials"]
+    assert sma.loc[sma["method"] == "Random", "push trials"].item() == "8 (8 points)"
+
+
+def test_headers_carry_no_absolute_path(results, tmp_path):
+    report.write_tables(results, tmp_path)
+    header = (tmp_path / "affordance.md").read_text().split("\n\n")[0]
+    assert str(ROOT) not in header and "Checkpoints: checkpoints" in header
+    assert results["scenario"]["file"] == "scenarios/smoke.yaml"
+    assert "procedural" in results["scenario"]["occluders"]
+
+
+def _harness(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "harness", *args], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+
+
+def test_empty_mesh_folder_exits_2_everywhere(tmp_path):
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "readme.txt").write_text("no meshes")
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\noccluders:\n  source: {{directory: meshes}}\n")
+    for args in (("validate",), ("scene", "--index", "0"), ("run", "--quiet", "--out", str(tmp_path / "o"))):
+        proc = _harness(args[0], str(scenario), *args[1:])
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert "holds no occluder file" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_unreadable_mesh_folder_exits_2_from_validate_and_scene(tmp_path):
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "broken.obj").write_text("this is not a mesh")
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\noccluders:\n  source: {{directory: meshes}}\n")
+    for args in (("validate",), ("scene", "--index", "0")):
+        proc = _harness(args[0], str(scenario), *args[1:])
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert "broken.obj" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_results_json_round_trips(results):
+    assert json.loads(json.dumps(results))["metrics"]["ours"]["push"]["missing"]
