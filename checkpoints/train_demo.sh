@@ -17,7 +17,7 @@ done
 printf '%s\n' "${jobs[@]}" | OMP_NUM_THREADS=1 xargs -P 2 -L 1 bash -c \
   "$PY -m harness train \$0 --task \$1 --data \$2 --out checkpoints/\$0_\$1.pt --profile demo --quiet \
    > checkpoints/\$0_\$1.log 2>&1 && echo done \$0 \$1"
-# Ship weights only, in float16 (methods.training.export_weights): ~5x smaller files.
+# Ship weights only, in float16 (methods.checkpoints.export_weights): ~5x smaller files.
 for f in checkpoints/*.pt; do
-  $PY -c "import sys; from methods.training import export_weights; export_weights(sys.argv[1])" "$f"
+  $PY -c "import sys; from methods.checkpoints import export_weights; export_weights(sys.argv[1])" "$f"
 done

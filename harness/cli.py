@@ -55,28 +55,25 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_methods(args: argparse.Namespace) -> int:
-    """List the registered methods."""
-    from methods.registry import METHODS
+    """List the built-in methods and the installed plugins (entry points), with their source."""
+    from methods.registry import METHODS, plugin_rows
 
+    plugins, errors = plugin_rows()
+    rows = [*METHODS.values(), *plugins]
     if args.json:
-        rows = [
-            {
-                "name": m.name,
-                "title": m.title,
-                "family": m.family,
-                "needs_training": m.needs_training,
-                "data": m.data,
-                "paper": m.paper,
-            }
-            for m in METHODS.values()
-        ]
-        print(json.dumps(rows))
-        return 0
-    print(f"{'table title':<12} {'name':<11} {'training':<15} {'data':<20} what it is")
-    for m in METHODS.values():
-        training = "needs training" if m.needs_training else "no training"
-        print(f"{m.title:<12} {m.name:<11} {training:<15} data={m.data:<15} {m.paper}")
-    return 0
+        keys = ("name", "title", "family", "needs_training", "data", "paper", "source", "target")
+        print(json.dumps([{k: getattr(m, k) for k in keys} for m in rows]))
+    else:
+        print(f"{'table title':<12} {'name':<11} {'training':<15} {'data':<20} {'source':<10} what it is")
+        for m in rows:
+            training = "needs training" if m.needs_training else "no training"
+            source = "built-in" if m.source == "built-in" else m.target
+            print(f"{m.title:<12} {m.name:<11} {training:<15} data={m.data:<15} {source:<10} {m.paper}")
+            if m.source != "built-in":
+                print(f"{'':<12} {'':<11} ({m.source})")
+    for line in errors:
+        print(f"error: {line}", file=sys.stderr)
+    return 2 if errors else 0
 
 
 def cmd_assets(args: argparse.Namespace) -> int:
@@ -326,24 +323,32 @@ def cmd_stats(args: argparse.Namespace) -> int:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    """Train a learned method on datasets; checkpoint every epoch, resume when interrupted."""
-    from methods.registry import canonical_name, entry
+    """Train a method on datasets; checkpoint every epoch, resume when interrupted.
+
+    A :class:`~methods.learned.LearnedMethod` (every built-in) runs the harness's training loop;
+    any other trainable method (a plugin) gets ``fit(datasets, task=..., out=..., ...)`` and
+    must leave its checkpoint at ``--out`` (``save`` is called if it did not).
+    """
+    from pathlib import Path
+
+    from methods.learned import LearnedMethod
+    from methods.registry import canonical_name, entry, method_class
     from methods.training import train
 
     name = canonical_name(args.method)
     if not entry(name).needs_training:
         raise HarnessError(f"method '{name}' does not train (it needs no checkpoint)")
-    summary = train(
-        name,
-        task=args.task,
-        data_dirs=args.data,
-        out=args.out,
-        profile=args.profile,
-        epochs=args.epochs,
-        device=args.device,
-        progress=not args.quiet,
-        seed=args.seed,
-    )
+    cls = method_class(name)
+    options = dict(profile=args.profile, epochs=args.epochs, device=args.device, progress=not args.quiet)
+    if issubclass(cls, LearnedMethod):
+        summary = train(name, task=args.task, data_dirs=args.data, out=args.out, seed=args.seed, **options)
+    else:
+        method = cls()
+        summary = method.fit(
+            [Path(d) for d in args.data], task=args.task, out=args.out, seed=args.seed, **options
+        )
+        if not Path(args.out).is_file():
+            method.save(Path(args.out))
     print(json.dumps(summary, default=str))
     return 0
 
@@ -387,6 +392,15 @@ def cmd_report(args: argparse.Namespace) -> int:
     results = regenerate(args.dir)
     for name, frame in tables(results).items():
         print(f"\n{name}:\n{frame.to_string(index=False)}")
+    return 0
+
+
+def cmd_leaderboard(args: argparse.Namespace) -> int:
+    """Merge run directories of one benchmark into the leaderboard tables."""
+    from harness.evaluation.leaderboard import leaderboard
+
+    summary = leaderboard(args.dirs, args.out)
+    print(open(summary["out"]).read())
     return 0
 
 
@@ -492,7 +506,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_stats)
 
     p = sub.add_parser("train", help="train a learned method on datasets")
-    p.add_argument("method", help="registry name (see `methods`)")
+    p.add_argument(
+        "method", help="registry name, installed plugin or import path package.module:Class (see `methods`)"
+    )
     p.add_argument("--task", choices=["push", "pull"], required=True)
     p.add_argument("--data", action="append", required=True, help="dataset directory (repeatable)")
     p.add_argument("--out", required=True, help="checkpoint file")
@@ -510,7 +526,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")
     p.add_argument("scenario", help="scenario YAML file")
-    p.add_argument("--methods", help="comma-separated method names (default: the scenario's)")
+    p.add_argument(
+        "--methods",
+        help="comma-separated method names, installed plugins or import paths (default: the scenario's)",
+    )
     p.add_argument("--checkpoints", help="checkpoint directory (default: the shipped checkpoints/)")
     p.add_argument("--out", help="output directory (default: results/<scenario name>/)")
     p.add_argument("--rerun", metavar="FILE.rrd", help="recording path (default: OUT/recording.rrd)")
@@ -519,6 +538,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", help="Ray cluster address")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("leaderboard", help="merge run directories of one benchmark into one table per task")
+    p.add_argument("dirs", nargs="+", help="run directories (harness run --out)")
+    p.add_argument("--out", default="results/LEADERBOARD.md", help="Markdown file (CSV and LaTeX beside it)")
+    p.set_defaults(func=cmd_leaderboard)
 
     p = sub.add_parser("report", help="regenerate tables and plots of a run directory")
     p.add_argument("dir", help="run output directory")

@@ -369,7 +369,8 @@ class Scenario(StrictModel):
     collection: CollectionConfig = Field(default_factory=CollectionConfig)
     """Data collection quotas and pairs."""
     methods: Literal["all"] | list[str] = "all"
-    """Methods to run: ``all`` or a list of registry names."""
+    """Methods to run: ``all`` (the built-in ones) or a list of registry names, entry-point names of
+    installed plugins, or import paths ``package.module:Class``."""
     source_file: Path | None = Field(default=None, exclude=True)
     """The file the scenario was read from (set by the loader, not written in YAML)."""
 
@@ -377,12 +378,14 @@ class Scenario(StrictModel):
     @classmethod
     def _methods(cls, value: Any) -> Any:
         from harness.errors import HarnessError
-        from methods.registry import canonical_name
+        from methods.registry import canonical_name, is_import_path
 
         if value == "all":
             return value
         try:
-            return [canonical_name(name) for name in value]
+            # Import paths (plugins) are resolved when the run starts, not when the file is read:
+            # validating a scenario never imports user code.
+            return [name.strip() if is_import_path(name) else canonical_name(name) for name in value]
         except HarnessError as exc:
             raise ValueError(str(exc)) from None
 
@@ -402,7 +405,7 @@ class Scenario(StrictModel):
         return TASKS if self.task == "both" else (self.task,)
 
     def method_names(self) -> list[str]:
-        """The methods resolved to registry names."""
+        """The methods as listed (``all``: every built-in); import paths are resolved by the run."""
         from methods.registry import METHODS
 
         return list(METHODS) if self.methods == "all" else list(self.methods)

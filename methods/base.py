@@ -19,7 +19,11 @@ class Method(ABC):
     """
 
     name: ClassVar[str]
-    """Registry name."""
+    """Registry name: a short identifier; checkpoints are found as ``<name>_<task>.pt``."""
+    title: ClassVar[str | None] = None
+    """The method's name in the tables (default: ``name``; built-ins take theirs from the registry)."""
+    data: ClassVar[str] = "one_occluder"
+    """Training data it expects: ``one_occluder``, ``multi_occluder``, ``gripper`` or ``none``."""
     needs_training: ClassVar[bool] = True
     """Whether :meth:`fit` (or a checkpoint) must come before :meth:`score`."""
     uses_robot: ClassVar[bool] = True

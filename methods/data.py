@@ -400,10 +400,6 @@ def collate(
 # From dataset directories
 
 
-NEEDS_TRIPLETS = frozenset({"ours", "ours_no_of", "ours_no_cl"})
-"""Methods whose loss uses the contrastive triplets (SPEC.md section 5)."""
-
-
 def _check_dataset(ds: Any, method_name: str, task: str) -> None:
     """HarnessError when a dataset cannot train ``method_name`` for ``task`` (names found and expected)."""
     from methods.registry import entry
@@ -481,7 +477,9 @@ def load_training_data(
     if not data_dirs:
         raise HarnessError("no --data given: name at least one dataset directory")
     uses_robot = entry(method_name).data != "gripper"
-    needs_triplets = method_name in NEEDS_TRIPLETS
+    from methods.registry import method_class
+
+    needs_triplets = bool(getattr(method_class(method_name), "needs_triplets", False))
     clouds: list[Cloud] = []
     cloud_index: dict[tuple[int, str], int] = {}
     tables: list[SampleTable] = []

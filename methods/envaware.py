@@ -40,7 +40,8 @@ from torch import Tensor, nn
 
 from methods.backbone import BackboneConfig, PointNet2Seg, SharedMLP
 from methods.data import SampleBatch, SceneBatch
-from methods.training import MLP, AffordanceNet, FeatureTable, LearnedMethod, NetOutput
+from methods.learned import LearnedMethod
+from methods.network import MLP, AffordanceNet, FeatureTable, NetOutput
 from methods.where2act import RobotEncoder
 
 FIELD_K = 50
@@ -302,6 +303,7 @@ class EnvironmentAware(LearnedMethod):
 
     name = "ours"
     uses_robot = True
+    needs_triplets = True
     net_class = EnvAwareNet
 
 
@@ -310,6 +312,7 @@ class OursNoContrastive(LearnedMethod):
 
     name = "ours_no_cl"
     uses_robot = True
+    needs_triplets = True
     net_class = EnvAwareNet
 
 
@@ -318,4 +321,5 @@ class OursNoField(LearnedMethod):
 
     name = "ours_no_of"
     uses_robot = True
+    needs_triplets = True
     net_class = EnvAwareNet

@@ -41,7 +41,8 @@ from methods.backbone import (
     stack_groupings,
 )
 from methods.data import SampleBatch, SceneBatch
-from methods.training import MLP, AffordanceNet, FeatureTable, LearnedMethod, NetOutput
+from methods.learned import LearnedMethod
+from methods.network import MLP, AffordanceNet, FeatureTable, NetOutput
 
 ROBOT_POINTS = 1000
 ROBOT_BACKBONE = BackboneConfig(

@@ -1,15 +1,13 @@
-"""Training, checkpoints and scoring shared by every learned method (SPEC.md section 5).
+"""The training loop of the learned methods (SPEC.md section 5) and its profiles.
 
-- :class:`AffordanceNet`: the torch module contract of a learned method (backbone features at
-  the points a batch needs, then a method-specific head), and :class:`FeatureTable`, the
-  per-point features it reads from (dense, or computed at query points only).
-- :class:`LearnedMethod`: the :class:`~methods.base.Method` side: dense scoring of a scene in
-  chunks, ``fit``, ``save`` and ``load`` with checks (method, task, architecture).
 - :func:`train`: ``python -m harness train`` (dataset directories in, checkpoint file out),
   with the paper's optimiser (Adam lr 1e-3, weight decay 1e-5, lr x0.9 every 5000 iterations),
   per-epoch validation AP, a tqdm progress bar with ETA, an atomic checkpoint each epoch and
   resumption of an unfinished run of the same method / task / config.
-- :data:`PROFILES`: the paper's scale and the CPU scale (see its docstring for the measurement).
+- :data:`PROFILES`: the paper's scale, the CPU scale and the demo scale (see its docstring).
+
+The network contract lives in :mod:`methods.network`, the learned-method base class in
+:mod:`methods.learned`, checkpoint I/O in :mod:`methods.checkpoints`.
 
 Determinism: torch is seeded from the ``init`` seed stream, batches come from the
 ``epoch_order`` stream per epoch, so the same data and seed give the same weights on the CPU
@@ -19,39 +17,31 @@ Determinism: torch is seeded from the ``init`` seed stream, batches come from th
 from __future__ import annotations
 
 import dataclasses
-import os
 import sys
 import time
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 import torch
-from torch import Tensor, nn
 
 from harness.errors import HarnessError
 from harness.provenance import code_version
 from harness.seeding import int_seed
-from harness.world.observation import Observation
-from methods.backbone import PAPER_BACKBONE
-from methods.base import Method
-from methods.data import (
-    SampleBatch,
-    SceneBatch,
-    TrainingData,
-    collate,
-    epoch_batches,
-    make_cloud,
-    sample_batch,
-    scene_batch,
+from methods.checkpoints import (
+    CHECKPOINT_FORMAT,
+    CHECKPOINT_VERSION,
+    atomic_save,
+    config_key,
+    differences,
+    read_checkpoint,
 )
-
-CHECKPOINT_FORMAT = "envaware-checkpoint"
-CHECKPOINT_VERSION = 1
-ROOT = Path(__file__).resolve().parents[1]
+from methods.data import TrainingData, collate, epoch_batches
+from methods.learned import LearnedMethod
+from methods.network import AffordanceNet, resolve_device
 
 
 @dataclass(frozen=True)
@@ -106,419 +96,6 @@ w2a 9.1, w2a_r 9.3, o2o 7.1, o2o_m 8.3, ours_no_of 12.6, ours_no_cl 12.2, ours 1
 o2o 8.7, w2a 11.3. So 14 400 samples take ~18-27 minutes for W2A and Ours and ~30-34 for O2O
 on one thread, plus ~20 s of validation per epoch at the full data's 10 % split.
 """
-
-
-def resolve_device(device: str | torch.device) -> torch.device:
-    """``auto`` -> CUDA when available, else CPU; ``cuda`` without a GPU is an error."""
-    name = str(device)
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name.startswith("cuda") and not torch.cuda.is_available():
-        raise HarnessError("--device cuda asked for, but torch sees no CUDA device; use --device cpu or auto")
-    if name not in ("cpu",) and not name.startswith("cuda"):
-        raise HarnessError(f"unknown device '{name}'; allowed: auto, cpu, cuda")
-    return torch.device(name)
-
-
-# ---------------------------------------------------------------------------------------------
-# The network contract
-
-
-class FeatureTable:
-    """Per-point backbone features addressed by (cloud slot, point index)."""
-
-    def __init__(self, feats: Tensor, position: Tensor, *, identity: bool = False):
-        self.feats = feats
-        """(Q, F) rows."""
-        self.position = position
-        """(B, n) long: row of each (cloud, point) in ``feats``, -1 when not computed."""
-        self.memo: dict[str, FeatureTable] = {}
-        """Derived tables by name (see :meth:`mapped`)."""
-        self.identity = identity
-        """Dense table: the row of (cloud, point) is cloud * n + point (no lookup needed)."""
-
-    @classmethod
-    def dense(cls, feats: Tensor) -> FeatureTable:
-        """From dense features (B, n, F)."""
-        b, n, f = feats.shape
-        pos = torch.arange(b * n, device=feats.device).view(b, n)
-        return cls(feats.reshape(b * n, f), pos, identity=True)
-
-    def __call__(self, cloud: Tensor, point: Tensor) -> Tensor:
-        """Features of the given (cloud, point) pairs (any matching shapes) -> (..., F)."""
-        if self.identity:
-            return self.feats[cloud * self.position.shape[1] + point]
-        return self.feats[self.position[cloud, point]]
-
-    def mapped(self, fn: Callable[[Tensor], Tensor], key: str | None = None) -> FeatureTable:
-        """A table of ``fn`` applied to every computed row (e.g. a linear layer).
-
-        With ``key`` and outside autograd, the result is kept and reused (dense scoring calls the
-        head once per chunk on the same table).
-        """
-        if key is not None and not torch.is_grad_enabled() and key in self.memo:
-            return self.memo[key]
-        table = FeatureTable(fn(self.feats), self.position, identity=self.identity)
-        if key is not None and not torch.is_grad_enabled():
-            self.memo[key] = table
-        return table
-
-
-@dataclass
-class NetOutput:
-    """What a network returns for a batch of samples."""
-
-    logits: Tensor
-    """(S,) affordance logits (sigmoid gives the score)."""
-    embedding: Tensor | None = None
-    """(S, D) the representation the triplet loss acts on (Ours: the field feature)."""
-
-
-class MLP(nn.Sequential):
-    """Linear layers with ReLU between them (none after the last)."""
-
-    def __init__(self, widths: Sequence[int]):
-        layers: list[nn.Module] = []
-        for i, (a, b) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
-            layers.append(nn.Linear(a, b))
-            if i < len(widths) - 2:
-                layers.append(nn.ReLU(inplace=True))
-        super().__init__(*layers)
-
-
-class AffordanceNet(nn.Module):
-    """Backbone features at the points a batch needs, then a method-specific head.
-
-    Subclasses set ``backbone`` (a :class:`~methods.backbone.PointNet2Seg`) and implement
-    :meth:`head`; they may override :meth:`prepare` (per-sample inputs computed from the clouds)
-    and :meth:`needed_points` (which backbone features the head reads).
-    """
-
-    ARCH_VERSION: ClassVar[int] = 1
-    """Bumped when a change makes older checkpoints of this network unusable."""
-    uses_triplets: ClassVar[bool] = False
-    """Whether batches are triplets and the loss has a triplet term."""
-    score_chunk: ClassVar[int] = 4096
-    """Target points per chunk in dense scoring (bounds memory)."""
-
-    backbone: nn.Module
-
-    def __init__(self, config: dict[str, Any]):
-        super().__init__()
-        self.config = dict(config)
-
-    @classmethod
-    def default_config(cls, method_name: str) -> dict[str, Any]:
-        """The model config of a registered method using this network."""
-        return {"backbone": PAPER_BACKBONE.to_dict()}
-
-    @classmethod
-    def build(cls, config: dict[str, Any], *, fresh: bool) -> AffordanceNet:
-        """A network from its config; ``fresh=False`` when weights (and buffers) come from a checkpoint."""
-        return cls(config)
-
-    def prepare(self, scene: SceneBatch, samples: SampleBatch) -> dict[str, Any]:
-        """Per-sample inputs derived from the clouds (nothing by default)."""
-        return {}
-
-    def needed_points(
-        self, scene: SceneBatch, samples: SampleBatch, prep: dict[str, Any]
-    ) -> tuple[Tensor, Tensor]:
-        """(cloud, point) pairs whose backbone features the head reads (the target points by default)."""
-        return samples.slot, samples.point
-
-    def head(
-        self, scene: SceneBatch, samples: SampleBatch, prep: dict[str, Any], table: FeatureTable
-    ) -> NetOutput:
-        """Logits (and embedding) from the features."""
-        raise NotImplementedError
-
-    def features(self, scene: SceneBatch, query: tuple[Tensor, Tensor] | None = None) -> FeatureTable:
-        """Backbone features, dense (``query=None``) or at the (deduplicated) query pairs."""
-        if query is None:
-            return FeatureTable.dense(self.backbone(scene.xyz, scene.grouping))
-        cloud, point = (q.reshape(-1) for q in query)
-        b, n = scene.xyz.shape[:2]
-        keys = torch.unique(cloud * n + point)
-        cloud, point = keys // n, keys % n
-        feats = self.backbone(scene.xyz, scene.grouping, (cloud, point))
-        position = torch.full((b, n), -1, dtype=torch.long, device=feats.device)
-        position[cloud, point] = torch.arange(len(keys), device=feats.device)
-        return FeatureTable(feats, position)
-
-    def forward(
-        self, scene: SceneBatch, samples: SampleBatch, table: FeatureTable | None = None
-    ) -> NetOutput:
-        """Logits for the samples; backbone features computed here unless ``table`` is given."""
-        prep = self.prepare(scene, samples)
-        if table is None:
-            table = self.features(scene, self.needed_points(scene, samples, prep))
-        return self.head(scene, samples, prep, table)
-
-    def loss(self, out: NetOutput, samples: SampleBatch) -> tuple[Tensor, dict[str, float]]:
-        """Training loss and its parts (BCE on logits by default)."""
-        bce = nn.functional.binary_cross_entropy_with_logits(out.logits, samples.label)
-        return bce, {"bce": float(bce.detach())}
-
-
-# ---------------------------------------------------------------------------------------------
-# Checkpoints
-
-
-def _atomic_save(obj: dict[str, Any], path: Path) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def read_checkpoint(path: str | Path) -> dict[str, Any]:
-    """The checkpoint dict at ``path``; HarnessError when missing or not a checkpoint of this harness."""
-    path = Path(path)
-    if not path.is_file():
-        raise HarnessError(
-            f"{path}: no such checkpoint; train one with `python -m harness train METHOD --task push|pull "
-            f"--data DATASET_DIR --out {path}`"
-        )
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for foreign or damaged files
-        raise HarnessError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
-    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise HarnessError(f"{path}: not an envaware-bench checkpoint (no '{CHECKPOINT_FORMAT}' header)")
-    if ckpt.get("format_version") != CHECKPOINT_VERSION:
-        raise HarnessError(
-            f"{path}: checkpoint format_version {ckpt.get('format_version')}, this code reads "
-            f"{CHECKPOINT_VERSION}; "
-            "retrain with this version"
-        )
-    return ckpt
-
-
-def _config_key(ckpt: dict[str, Any]) -> dict[str, Any]:
-    """What must match for a run to be resumed (everything but the epoch count)."""
-    train = dict(ckpt["config"]["train"])
-    train.pop("epochs", None)
-    data = [{"dir": d["dir"], "manifest": d["manifest"]} for d in ckpt.get("data", [])]
-    return {
-        "method": ckpt["method"],
-        "task": ckpt["task"],
-        "train": train,
-        "model": ckpt["config"]["model"],
-        "arch_version": ckpt.get("arch_version"),
-        "data": data,
-    }
-
-
-def _differences(found: dict[str, Any], expected: dict[str, Any]) -> list[str]:
-    out = []
-    for key in sorted(set(found) | set(expected)):
-        a, b = found.get(key), expected.get(key)
-        if a != b:
-            if isinstance(a, dict) and isinstance(b, dict):
-                out += [f"{key}.{d}" for d in _differences(a, b)]
-            else:
-                text_a, text_b = repr(a), repr(b)
-                if len(text_a) > 80 or len(text_b) > 80:
-                    out.append(f"{key} differs")
-                else:
-                    out.append(f"{key}: found {text_a}, expected {text_b}")
-    return out
-
-
-# ---------------------------------------------------------------------------------------------
-# The Method side
-
-
-def _digest(obs: Observation) -> bytes:
-    """A content key of an observation's points and target mask (for the scoring caches)."""
-    digest = zlib.crc32(np.ascontiguousarray(obs.xyz, dtype=np.float32).tobytes()).to_bytes(4, "little")
-    digest += zlib.crc32(np.ascontiguousarray(obs.on_target).tobytes()).to_bytes(4, "little")
-    return digest + len(obs).to_bytes(8, "little")
-
-
-class LearnedMethod(Method):
-    """A :class:`Method` backed by an :class:`AffordanceNet` and a checkpoint."""
-
-    net_class: ClassVar[type[AffordanceNet]]
-    needs_training = True
-
-    def __init__(
-        self,
-        net: AffordanceNet | None = None,
-        *,
-        task: str | None = None,
-        checkpoint: dict[str, Any] | None = None,
-        device: str | torch.device = "auto",
-    ):
-        self.device = resolve_device(device)
-        self.net = net.to(self.device).eval() if net is not None else None
-        self.task = task
-        self.checkpoint = checkpoint or {}
-        """The checkpoint's header (everything but the weights)."""
-        self.score_chunk = self.net_class.score_chunk
-        self._feature_cache: tuple[bytes, SceneBatch, FeatureTable, np.ndarray] | None = None
-        self._score_cache: tuple[tuple, np.ndarray] | None = None
-
-    @classmethod
-    def default_model_config(cls) -> dict[str, Any]:
-        """Model config of this method."""
-        return cls.net_class.default_config(cls.name)
-
-    @property
-    def checkpoint_meta(self) -> dict[str, Any]:
-        """What the checkpoint says about itself (JSON-able; for result files and reports)."""
-        c = self.checkpoint
-        return {
-            "method": c.get("method", self.name),
-            "task": c.get("task", self.task),
-            "profile": c.get("profile"),
-            "code_version": c.get("code_version"),
-            "epochs_done": c.get("epochs_done"),
-            "epochs": c.get("epochs"),
-            "finished": c.get("finished"),
-            "val_ap": c.get("val_ap"),
-            "data": [d.get("dir") for d in c.get("data", [])],
-            "data_info": c.get("data_info"),
-            "iterations": c.get("iteration"),
-            "config": c.get("config"),
-        }
-
-    @property
-    def num_points(self) -> int:
-        """Points per cloud the network was trained with."""
-        return int(self.checkpoint.get("config", {}).get("train", {}).get("num_points", 10_000))
-
-    # -- training
-    def fit(self, datasets: list[Path], *, task: str, **config: Any) -> dict[str, Any]:
-        """Train with :func:`train` (keywords: out, profile, epochs, device, progress, seed), keep it."""
-        out = config.pop("out", None)
-        if out is None:
-            raise HarnessError(f"{self.name}.fit needs out=PATH for its checkpoint")
-        summary = train(self.name, task=task, data_dirs=datasets, out=out, **config)
-        loaded = type(self).load(out, task=task, device=self.device)
-        self.net, self.task, self.checkpoint = loaded.net, loaded.task, loaded.checkpoint
-        self._feature_cache = self._score_cache = None
-        return summary
-
-    # -- scoring
-    def _check_task(self, task: str) -> None:
-        if self.net is None:
-            raise HarnessError(f"method '{self.name}' has no weights: train it or load a checkpoint first")
-        if self.task is not None and task != self.task:
-            raise HarnessError(
-                f"method '{self.name}' was trained for task '{self.task}' but is asked to score '{task}'; "
-                f"load a {task} checkpoint"
-            )
-
-    def _robot(self, robot_position: np.ndarray | None) -> np.ndarray:
-        if robot_position is None:
-            if self.uses_robot:
-                raise HarnessError(
-                    f"method '{self.name}' needs the robot position R; got none (flying gripper?)"
-                )
-            return np.full(3, np.nan)
-        return np.asarray(robot_position, dtype=np.float64).reshape(3)
-
-    def _scene(self, obs: Observation) -> tuple[SceneBatch, FeatureTable, np.ndarray]:
-        """The observation's cloud, its dense features and the map obs index -> cloud index (cached).
-
-        Backbone features do not depend on R, so scoring one scene for several robot positions
-        runs the backbone once.
-        """
-        digest = _digest(obs)
-        if self._feature_cache is not None and self._feature_cache[0] == digest:
-            return self._feature_cache[1:]
-        config = self.net.backbone.config
-        cloud, source = make_cloud("score", obs.xyz, obs.on_target, num_points=self.num_points, config=config)
-        if len(source) == len(obs) and np.array_equal(source, np.arange(len(obs))):
-            index = np.arange(len(obs), dtype=np.int64)
-        else:  # resampled: each observed point reads the features of its nearest cloud point
-            from scipy.spatial import cKDTree
-
-            index = cKDTree(cloud.xyz).query(np.asarray(obs.xyz, dtype=np.float32), k=1)[1].astype(np.int64)
-        scene = scene_batch([cloud], self.device)
-        with torch.no_grad():
-            table = self.net.features(scene)
-        self._feature_cache = (digest, scene, table, index)
-        return scene, table, index
-
-    def score(
-        self, obs: Observation, robot_position: np.ndarray | None, task: str, points: np.ndarray
-    ) -> np.ndarray:
-        """Scores of the points ``points`` of ``obs`` with the robot at R, all in one call, chunked."""
-        self._check_task(task)
-        points = np.asarray(points, dtype=np.int64).reshape(-1)
-        if len(points) == 0:
-            return np.zeros(0)
-        robot = self._robot(robot_position)
-        key = (_digest(obs), robot.tobytes(), zlib.crc32(points.tobytes()), len(points), self.score_chunk)
-        if self._score_cache is not None and self._score_cache[0] == key:
-            return self._score_cache[1].copy()  # propose() scores the same points again
-        self.net.eval()
-        scene, table, index = self._scene(obs)
-        cloud_points = index[points]
-        samples = sample_batch(
-            scene, np.zeros(len(points), dtype=np.int64), cloud_points, np.tile(robot, (len(points), 1))
-        )
-        logits = []
-        with torch.no_grad():
-            for start in range(0, len(points), max(1, int(self.score_chunk))):
-                chunk = samples.subset(slice(start, start + int(self.score_chunk)))
-                logits.append(self.net(scene, chunk, table).logits)
-        scores = torch.sigmoid(torch.cat(logits)).double().cpu().numpy()
-        self._score_cache = (key, scores.copy())
-        return scores
-
-    # -- checkpoints
-    def save(self, path: Path) -> None:
-        """Write the weights with the header they were loaded or trained with."""
-        if self.net is None:
-            raise HarnessError(f"method '{self.name}' has no weights to save")
-        header = {k: v for k, v in self.checkpoint.items() if k != "state"}
-        header.setdefault("format", CHECKPOINT_FORMAT)
-        header.setdefault("format_version", CHECKPOINT_VERSION)
-        header.setdefault("method", self.name)
-        header.setdefault("task", self.task)
-        header.setdefault("arch_version", self.net_class.ARCH_VERSION)
-        header.setdefault("config", {"train": TrainConfig().to_dict(), "model": self.net.config})
-        _atomic_save({**header, "state": {"model": self.net.state_dict()}}, Path(path))
-
-    @classmethod
-    def load(
-        cls, path: Path, *, task: str | None = None, device: str | torch.device = "auto"
-    ) -> LearnedMethod:
-        """Read a checkpoint of this method (and of ``task`` when given); clear errors otherwise."""
-        ckpt = read_checkpoint(path)
-        found = ckpt.get("method")
-        if found != cls.name:
-            raise HarnessError(
-                f"{path}: checkpoint of method '{found}', expected '{cls.name}'; load it as '{found}' "
-                f"or pass a '{cls.name}' checkpoint"
-            )
-        if task is not None and ckpt.get("task") != task:
-            raise HarnessError(f"{path}: checkpoint trained for task '{ckpt.get('task')}', expected '{task}'")
-        if ckpt.get("arch_version") != cls.net_class.ARCH_VERSION:
-            raise HarnessError(
-                f"{path}: checkpoint architecture version {ckpt.get('arch_version')}, this code builds "
-                f"version {cls.net_class.ARCH_VERSION} of '{cls.name}'; retrain it"
-            )
-        config = ckpt.get("config", {}).get("model")
-        try:
-            net = cls.net_class.build(config, fresh=False)
-            net.load_state_dict(ckpt["state"]["model"], strict=True)
-        except Exception as exc:
-            raise HarnessError(
-                f"{path}: checkpoint config does not fit '{cls.name}' as this code builds it "
-                f"({type(exc).__name__}: {str(exc)[:300]}); retrain it"
-            ) from None
-        header = {k: v for k, v in ckpt.items() if k != "state"}
-        return cls(net, task=ckpt.get("task"), checkpoint=header, device=device)
-
-
-# ---------------------------------------------------------------------------------------------
-# Training loop
 
 
 def predict_rows(
@@ -595,7 +172,7 @@ def fit_data(
         previous = read_checkpoint(out) if out.is_file() else None
         if previous is None:
             raise HarnessError(f"{out} exists and is not a file; pass another --out")
-        diffs = _differences(_config_key(previous), _config_key(header))
+        diffs = differences(config_key(previous), config_key(header))
         if diffs:
             status = "finished" if previous.get("finished") else "unfinished"
             raise HarnessError(
@@ -714,7 +291,7 @@ def fit_data(
                     "scheduler": scheduler.state_dict(),
                 },
             }
-            _atomic_save(ckpt, out)
+            atomic_save(ckpt, out)
     finally:
         if bar is not None:
             bar.close()
@@ -753,26 +330,6 @@ def _summary(
         "data": [d["dir"] for d in header["data"]],
         "data_info": header.get("data_info", {}),
     }
-
-
-def export_weights(path: str | Path, *, half: bool = True) -> Path:
-    """Shrink a finished checkpoint in place for shipping: weights only, optionally float16.
-
-    The optimiser and scheduler state (two thirds of the file with Adam) are dropped, and float
-    weights are stored in half precision (``load_state_dict`` casts them back to float32). The
-    checkpoint keeps its metadata and records ``exported``; it can score but not resume training.
-    """
-    path = Path(path)
-    ckpt = read_checkpoint(path)
-    if not ckpt.get("finished"):
-        raise HarnessError(f"{path}: training has not finished; export only finished checkpoints")
-    model = ckpt["state"]["model"]
-    if half:
-        model = {k: v.half() if torch.is_floating_point(v) else v for k, v in model.items()}
-    ckpt["state"] = {"model": model}
-    ckpt["exported"] = {"dtype": "float16" if half else "float32", "optimizer": "dropped"}
-    _atomic_save(ckpt, path)
-    return path
 
 
 def train(
@@ -837,20 +394,3 @@ def train(
         device=device,
         progress=progress,
     )
-
-
-__all__ = [
-    "PROFILES",
-    "AffordanceNet",
-    "FeatureTable",
-    "LearnedMethod",
-    "MLP",
-    "NetOutput",
-    "TrainConfig",
-    "average_precision",
-    "fit_data",
-    "predict_rows",
-    "read_checkpoint",
-    "resolve_device",
-    "train",
-]

@@ -17,7 +17,8 @@ import torch
 
 from methods.backbone import BackboneConfig, PointNet2Seg
 from methods.data import SampleBatch, SceneBatch
-from methods.training import MLP, AffordanceNet, FeatureTable, LearnedMethod, NetOutput
+from methods.learned import LearnedMethod
+from methods.network import MLP, AffordanceNet, FeatureTable, NetOutput
 
 
 class RobotEncoder(MLP):

@@ -20,3 +20,19 @@ def write_yaml(tmp_path: Path):
         return path
 
     return _write
+
+
+def labelled_scene(index: int, labels: list[int], methods: dict) -> dict:
+    """A per-scene evaluation result as ``harness run`` caches it (one occluder, no simulation)."""
+    return {
+        "scene": index,
+        "task": "push",
+        "failed": None,
+        "occluders": 1,
+        "occluder_categories": ["jar"],
+        "labels": [
+            {"point": k, "label": y, "reason": "success" if y else "no_motion", "robot": 0}
+            for k, y in enumerate(labels)
+        ],
+        "methods": methods,
+    }

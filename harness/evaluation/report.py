@@ -78,6 +78,7 @@ def aggregate(
 ) -> dict[str, Any]:
     """Every metric with its interval and counts, per method and task, plus the provenance."""
     from harness.provenance import code_version, display_path, package_versions
+    from harness.world.spec import SPEC_VERSION
     from methods.registry import entry
 
     ev = scenario.evaluation
@@ -86,6 +87,8 @@ def aggregate(
             "name": scenario.name,
             "version": scenario.version,
             "file": display_path(scenario.source_file),
+            "digest": scenario.digest(),
+            "world_version": SPEC_VERSION,
             "occluders": scenario.occluders.describe(),
             "seed": scenario.seed,
             "scenes": scenario.scenes,
@@ -233,6 +236,27 @@ def predictions(
     return pd.concat(frames, ignore_index=True)[cols] if frames else pd.DataFrame(columns=cols)
 
 
+def rollouts(names: tuple[str, ...], per_task: dict[str, list[dict[str, Any]]]) -> pd.DataFrame:
+    """Every SMA rollout: method, task, scene, proposal index, point, label, reason."""
+    rows = [
+        {
+            "method": name,
+            "task": task,
+            "scene": scene["scene"],
+            "k": k,
+            "point": r["point"],
+            "label": int(r["label"]),
+            "reason": r["reason"],
+        }
+        for task, scenes in per_task.items()
+        for scene in scenes
+        for name in names
+        for k, r in enumerate(scene.get("methods", {}).get(name, {}).get("sma") or [])
+    ]
+    cols = ["method", "task", "scene", "k", "point", "label", "reason"]
+    return pd.DataFrame(rows, columns=cols)
+
+
 def _pct(value: float | None, ci: list[float] | None = None) -> str:
     if value is None:
         return "–"
@@ -319,6 +343,8 @@ def footer(results: dict[str, Any]) -> list[str]:
         for task, r in results["metrics"][name].items():
             if r.get("missing"):
                 lines.append(f"{r['title'] or name} ({task}) missing: {r['missing']}")
+    for spec, why in results.get("method_errors", {}).items():
+        lines.append(f"{spec} left out: {why}")
     return lines
 
 
@@ -402,12 +428,13 @@ def write_all(
     rerun: str | Path | None,
     scenario: Scenario,
 ) -> None:
-    """results.json, predictions.parquet, tables, plots and (unless disabled) the recording."""
+    """results.json, predictions and rollouts (parquet), tables, plots and (unless disabled) the recording."""
     from harness.data.dataset import write_atomic
 
     names = tuple(results["methods"])
     preds = predictions(names, per_task, scenario)
     preds.to_parquet(out / "predictions.parquet", index=False)
+    rollouts(names, per_task).to_parquet(out / "rollouts.parquet", index=False)
     write_atomic(out / "results.json", json.dumps(results, indent=1).encode())
     write_tables(results, out)
     write_plots(results, preds, out)
@@ -436,6 +463,10 @@ def regenerate(directory: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise HarnessError(f"{out}: no results.json; run `python -m harness run SCENARIO --out {out}` first")
     old = json.loads(path.read_text())
+    from methods.registry import register
+
+    for name, (target, source) in old.get("plugins", {}).items():
+        register(name, target, source)
     scenario = load_scenario(resolve_display_path(old["scenario"]["file"]))
     names = tuple(old["methods"])
     per_task = {}
@@ -451,5 +482,7 @@ def regenerate(directory: str | Path) -> dict[str, Any]:
     )
     results["command"] = old["command"]
     results["git"] = old["git"]
+    results["method_errors"] = old.get("method_errors", {})
+    results["plugins"] = old.get("plugins", {})
     write_all(results, per_task, out, rerun=False, scenario=scenario)
     return results

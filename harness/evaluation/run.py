@@ -146,13 +146,27 @@ def _scene_cache(out: Path, task: str, index: int) -> Path:
 
 
 def evaluate_scene(
-    scenario_path: str, task: str, methods: tuple[str, ...], checkpoints: str, out: str, index: int
+    scenario_path: str,
+    task: str,
+    methods: tuple[str, ...],
+    checkpoints: str,
+    out: str,
+    plugins: dict[str, tuple[str, str]],
+    index: int,
 ) -> dict[str, Any]:
-    """Labels, scores and SMA rollouts of one scene for one task (cached; resumes per method)."""
+    """Labels, scores and SMA rollouts of one scene for one task (cached; resumes per method).
+
+    ``plugins`` (name -> (import path, source)) registers the run's plugin methods in this
+    process first: a Ray worker starts with the built-in table only.
+    """
     from harness.interaction.labels import FreeSpace, label_points
     from harness.interaction.points import attempt_at
     from harness.interaction.primitives import Interactor
     from harness.world.scene import build_world, scene_spec
+    from methods.registry import register
+
+    for name, (target, source) in plugins.items():
+        register(name, target, source)
 
     scenario = load_scenario(scenario_path)
     seed, ev = scenario.seed, scenario.evaluation
@@ -280,12 +294,20 @@ def run(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Evaluate the scenario's methods on its scenes; write results, tables, plots and the recording."""
+    import sys
+
     from harness.evaluation import report
     from harness.parallel import OrderedRunner
-    from methods.registry import canonical_name
+    from methods.registry import plugin_targets, resolve_methods
 
     scenario = load_scenario(scenario_path)
-    names = tuple(canonical_name(m) for m in methods) if methods else tuple(scenario.method_names())
+    resolved, broken = resolve_methods(methods or scenario.method_names())
+    for spec, why in broken.items():
+        print(f"error: method {spec} is left out of the run: {why}", file=sys.stderr)
+    if not resolved:
+        raise HarnessError(f"{scenario_path}: no method to run: " + "; ".join(broken.values()))
+    names = tuple(resolved)
+    plugins = plugin_targets(names)
     checkpoints = Path(checkpoints) if checkpoints else CHECKPOINTS
     out = Path(out) if out else Path("results") / scenario.name
     out.mkdir(parents=True, exist_ok=True)
@@ -301,7 +323,7 @@ def run(
         for task in scenario.tasks():
             runner = OrderedRunner(
                 evaluate_scene,
-                (str(Path(scenario_path).resolve()), task, names, str(checkpoints), str(out)),
+                (str(Path(scenario_path).resolve()), task, names, str(checkpoints), str(out), plugins),
                 workers=workers,
                 address=address,
             )
@@ -328,6 +350,8 @@ def run(
     results = report.aggregate(
         scenario, names, per_task, checkpoints=checkpoints, seconds=time.perf_counter() - t0
     )
+    results["method_errors"] = broken
+    results["plugins"] = {name: list(value) for name, value in plugins.items()}
     report.write_all(results, per_task, out, rerun=rerun, scenario=scenario)
     built = [s for scenes in per_task.values() for s in scenes if not s.get("failed")]
     if not built:
@@ -335,5 +359,11 @@ def run(
         raise HarnessError(
             f"{scenario_path}: no scene could be built ({'; '.join(reasons)}); fix the scenario "
             f"(the empty results are in {out})"
+        )
+    if broken:
+        raise HarnessError(
+            f"{len(broken)} method(s) could not be loaded and were left out: "
+            + "; ".join(broken.values())
+            + f". The other methods ran; their results are in {out}"
         )
     return results

@@ -11,32 +11,21 @@ import pytest
 
 from harness.evaluation import report
 from harness.scenario import load_scenario
-from tests.conftest import ROOT, SCENARIOS
+from tests.conftest import ROOT, SCENARIOS, labelled_scene
 
 
 def _scene(index: int, rng: np.random.Generator, *, failed: str | None = None) -> dict:
     if failed:
         return {"scene": index, "task": "push", "failed": failed, "methods": {}}
-    labels = [
-        {"point": k, "label": int(k % 2), "reason": "success" if k % 2 else "no_motion", "robot": 0}
-        for k in range(8)
-    ]
-    return {
-        "scene": index,
-        "task": "push",
-        "failed": None,
-        "occluders": 1,
-        "occluder_categories": ["jar"],
-        "labels": labels,
-        "methods": {
-            "random": {
-                "missing": None,
-                "scores": rng.random(8).tolist(),
-                "sma": [{"point": p, "label": p % 2, "reason": "success"} for p in (1, 3, 4, 5)],
-            },
-            "ours": {"missing": "checkpoints/ours_push.pt: truncated file", "meta": {}},
+    methods = {
+        "random": {
+            "missing": None,
+            "scores": rng.random(8).tolist(),
+            "sma": [{"point": p, "label": p % 2, "reason": "success"} for p in (1, 3, 4, 5)],
         },
+        "ours": {"missing": "checkpoints/ours_push.pt: truncated file", "meta": {}},
     }
+    return labelled_scene(index, [k % 2 for k in range(8)], methods)
 
 
 @pytest.fixture

@@ -1,0 +1,1 @@
+"""A template method plugin for envaware-bench (see docs/ADDING_A_METHOD.md of the harness)."""

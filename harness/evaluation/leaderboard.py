@@ -1,0 +1,259 @@
+"""``harness leaderboard``: merge run directories of one benchmark into one table per task.
+
+A benchmark is a scenario (its name, its contents' digest, its seed) on one world version
+(:data:`~harness.world.spec.SPEC_VERSION`); runs of the same benchmark share scenes, labelled
+points and seeds, so their methods can be compared *paired*: the difference of a method to the
+best one is bootstrapped over scenes on the points (AP) and scenes (SMA) both were scored on.
+Runs of different benchmarks go to different tables; a run that names the same scenario but
+differs in digest, seed or world version is refused with the reason (its numbers are not
+comparable).
+
+Inputs per run directory: ``results.json``, ``predictions.parquet`` and ``rollouts.parquet``
+(all written by ``harness run``). Outputs: a Markdown file (default results/LEADERBOARD.md) and
+CSV and LaTeX beside it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from harness import seeding
+from harness.errors import HarnessError
+from harness.evaluation import metrics
+
+BOOTSTRAP = 1000
+"""Resamples of the paired bootstrap."""
+
+
+@dataclass
+class Run:
+    """One run directory, read."""
+
+    directory: Path
+    results: dict[str, Any]
+    predictions: pd.DataFrame
+    rollouts: pd.DataFrame
+
+    @property
+    def benchmark(self) -> tuple[str, str | None, int, int | None]:
+        """(scenario name, scenario digest, seed, world version): what must match to compare."""
+        sc = self.results["scenario"]
+        return sc["name"], sc.get("digest"), sc["seed"], sc.get("world_version")
+
+
+def read_run(directory: str | Path) -> Run:
+    """A run directory's results, predictions and rollouts; HarnessError naming what is missing."""
+    from harness.provenance import display_path
+
+    d = Path(directory)
+    path = d / "results.json"
+    if not path.is_file():
+        raise HarnessError(f"{d}: no results.json; it is not a run directory (make one with `harness run`)")
+    results = json.loads(path.read_text())
+    missing = [n for n in ("predictions.parquet", "rollouts.parquet") if not (d / n).is_file()]
+    if missing:
+        raise HarnessError(
+            f"{d}: lacks {', '.join(missing)}; regenerate it with `python -m harness report {d}` "
+            "(from its cache) or rerun it"
+        )
+    return Run(
+        directory=Path(display_path(d)),
+        results=results,
+        predictions=pd.read_parquet(d / "predictions.parquet"),
+        rollouts=pd.read_parquet(d / "rollouts.parquet"),
+    )
+
+
+def group_runs(runs: list[Run]) -> dict[tuple, list[Run]]:
+    """Runs by benchmark; HarnessError for a run that shares a scenario name but not its contents."""
+    groups: dict[tuple, list[Run]] = {}
+    for run in runs:
+        name = run.benchmark[0]
+        for key, members in groups.items():
+            if key[0] == name and key != run.benchmark:
+                what = [
+                    f"{label} {a} vs {b}"
+                    for label, a, b in zip(
+                        ("name", "digest", "seed", "world version"), key, run.benchmark, strict=True
+                    )
+                    if a != b
+                ]
+                raise HarnessError(
+                    f"{run.directory}: scenario '{name}' differs from {members[0].directory} "
+                    f"({'; '.join(what)}): not the same benchmark, so not comparable; rerun both on one "
+                    "scenario file, seed and world version"
+                )
+        groups.setdefault(run.benchmark, []).append(run)
+    return groups
+
+
+def _rows(runs: list[Run], task: str) -> list[dict[str, Any]]:
+    """One row per (run, method) with metrics, checkpoint budget and provenance."""
+    rows = []
+    several = len(runs) > 1
+    for run in runs:
+        res = run.results
+        for name in res["methods"]:
+            m = res["metrics"][name].get(task)
+            if m is None or m.get("missing"):
+                continue
+            ck = (res.get("checkpoints", {}).get(name) or {}).get(task) or {}
+            info = ck.get("data_info") or {}
+            rows.append(
+                {
+                    "key": (str(run.directory), name),
+                    "method": (m["title"] or name) + (f" ({run.directory})" if several else ""),
+                    "name": name,
+                    "run": run,
+                    "metrics": m,
+                    "iterations": ck.get("iterations"),
+                    "samples": info.get("n_train"),
+                    "data": ", ".join(Path(d).name for d in ck.get("data", []) or []) or "–",
+                    "git": res.get("git", "?")[:12],
+                }
+            )
+    return rows
+
+
+def _paired(a: dict[str, Any], b: dict[str, Any], task: str, rng: np.random.Generator) -> dict[str, Any]:
+    """Paired bootstrap over scenes of a - b in AP (shared balanced points) and SMA (shared scenes)."""
+    out: dict[str, Any] = {"ap": None, "sma": None}
+    pa, pb = (r["run"].predictions for r in (a, b))
+    sel_a = pa[(pa["method"] == a["name"]) & (pa["task"] == task) & pa["balanced"]]
+    sel_b = pb[(pb["method"] == b["name"]) & (pb["task"] == task) & pb["balanced"]]
+    joined = sel_a.merge(sel_b, on=["scene", "k"], suffixes=("_a", "_b"))
+    if len(joined) and (joined["label_a"] == joined["label_b"]).all() and joined["label_a"].nunique() == 2:
+        y = joined["label_a"].to_numpy()
+        sa, sb = joined["score_a"].to_numpy(), joined["score_b"].to_numpy()
+
+        def delta(i: np.ndarray) -> float | None:
+            x, z = metrics.average_precision(y[i], sa[i]), metrics.average_precision(y[i], sb[i])
+            return None if x is None or z is None else x - z
+
+        ci = metrics.bootstrap_ci(joined["scene"].to_numpy(), delta, n=BOOTSTRAP, rng=rng)
+        out["ap"] = {"delta": delta(np.arange(len(y))), "ci": ci, "points": int(len(y))}
+    ra, rb = (r["run"].rollouts for r in (a, b))
+    wa = ra[(ra["method"] == a["name"]) & (ra["task"] == task)].groupby("scene")["label"].mean()
+    wb = rb[(rb["method"] == b["name"]) & (rb["task"] == task)].groupby("scene")["label"].mean()
+    scenes = wa.index.intersection(wb.index)
+    if len(scenes):
+        diff = (wa[scenes] - wb[scenes]).to_numpy(dtype=float)
+        ci = metrics.bootstrap_ci(np.arange(len(diff)), lambda i: float(diff[i].mean()), n=BOOTSTRAP, rng=rng)
+        out["sma"] = {"delta": float(diff.mean()), "ci": ci, "scenes": int(len(scenes))}
+    return out
+
+
+def _pct(value: float | None, ci: list[float] | None = None, *, sign: bool = False) -> str:
+    if value is None:
+        return "–"
+    text = f"{100 * value:+.2f}" if sign else f"{100 * value:.2f}"
+    if ci:
+        text += (
+            f" [{100 * ci[0]:+.1f}, {100 * ci[1]:+.1f}]"
+            if sign
+            else f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
+        )
+    return text
+
+
+def _diff_text(d: dict[str, Any] | None, vs: str) -> str:
+    if d is None:
+        return "–"
+    mark = " *" if d["ci"] and (d["ci"][0] > 0 or d["ci"][1] < 0) else ""
+    return f"{_pct(d['delta'], d['ci'], sign=True)}{mark} vs {vs}"
+
+
+def table(runs: list[Run], task: str, seed: int) -> pd.DataFrame:
+    """The leaderboard of one benchmark and task, best AP first (then SMA)."""
+    rows = _rows(runs, task)
+    if not rows:
+        return pd.DataFrame()
+
+    def rank(r: dict[str, Any]) -> tuple[float, float]:
+        m = r["metrics"]
+        return (m["ap"] if m["ap"] is not None else -1.0, m["sma"] if m["sma"] is not None else -1.0)
+
+    rows.sort(key=rank, reverse=True)
+    scored = [r for r in rows if r["metrics"]["ap"] is not None]
+    by_sma = sorted(rows, key=lambda r: r["metrics"]["sma"] if r["metrics"]["sma"] is not None else -1.0)[
+        ::-1
+    ]
+    rng = seeding.rng(seed, f"leaderboard/{task}")
+    out = []
+    for r in rows:
+        m = r["metrics"]
+        best_ap = next((b for b in scored if b is not r), None) if scored else None
+        best_sma = next((b for b in by_sma if b is not r), None)
+        ap_diff = _paired(r, best_ap, task, rng)["ap"] if best_ap and m["ap"] is not None else None
+        sma_diff = _paired(r, best_sma, task, rng)["sma"] if best_sma and m["sma"] is not None else None
+        out.append(
+            {
+                "method": r["method"],
+                "F-score": _pct(m["f_score"], m["f_score_ci"]),
+                "AP": _pct(m["ap"], m["ap_ci"]),
+                "AP vs best other": _diff_text(ap_diff, best_ap["method"]) if ap_diff else "–",
+                "SMA": _pct(m["sma"], m["sma_ci"]),
+                "SMA vs best other": _diff_text(sma_diff, best_sma["method"]) if sma_diff else "–",
+                "SMA trials": f"{m.get('n_sma', 0)} ({m.get('n_sma_points', 0)} points)",
+                "training": (
+                    f"{r['iterations']} it, {r['samples']} samples" if r["iterations"] is not None else "none"
+                ),
+                "data": r["data"],
+                "git": r["git"],
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def leaderboard(directories: list[str | Path], out: str | Path) -> dict[str, Any]:
+    """Read the runs, write the Markdown leaderboard to ``out`` (CSV and LaTeX beside it)."""
+    from harness.evaluation.report import _command
+
+    if not directories:
+        raise HarnessError("no run directory given: pass one or more `harness run --out` directories")
+    runs = [read_run(d) for d in directories]
+    groups = group_runs(runs)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    sections = [
+        "# Leaderboard",
+        "",
+        f"Generated by `{_command()}` from {', '.join(f'`{r.directory}`' for r in runs)}; "
+        "never edited by hand.",
+        "Values in %, 95% bootstrap intervals over scenes in brackets. *vs best other*: the paired "
+        "difference to the best other row (AP: on the balanced labelled points both scored; SMA: "
+        "per-scene success rates on the scenes both ran), bootstrapped over scenes; `*` marks an "
+        "interval that excludes 0. Rows: best AP first. A method whose checkpoint was missing has no row.",
+    ]
+    frames = []
+    summary: dict[str, Any] = {"benchmarks": []}
+    for (name, digest, seed, world), members in groups.items():
+        tasks = sorted(
+            {t for r in members for per in r.results["metrics"].values() for t in per},
+            key=["push", "pull"].index,
+        )
+        sc = members[0].results["scenario"]
+        sections += [
+            "",
+            f"## {name} (scenario {sc['file']} v{sc['version']}, digest {digest}, seed {seed}, "
+            f"world version {world}, {sc['scenes']} scenes)",
+        ]
+        for task in tasks:
+            frame = table(members, task, seed)
+            if frame.empty:
+                continue
+            sections += ["", f"### {task}", "", frame.to_markdown(index=False)]
+            frames.append(frame.assign(benchmark=name, task=task))
+        summary["benchmarks"].append({"name": name, "digest": digest, "seed": seed, "runs": len(members)})
+    out.write_text("\n".join(sections) + "\n")
+    merged = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    merged.to_csv(out.with_suffix(".csv"), index=False)
+    out.with_suffix(".tex").write_text(merged.to_latex(index=False, escape=True) if len(merged) else "")
+    summary["out"] = str(out)
+    return summary

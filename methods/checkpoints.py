@@ -1,0 +1,106 @@
+"""Checkpoint files of the learned methods: format, atomic writes, reading with checks, export.
+
+A checkpoint is a ``torch.save`` dict: ``format`` / ``format_version`` (:data:`CHECKPOINT_FORMAT`,
+:data:`CHECKPOINT_VERSION`), ``method``, ``task``, ``profile``, ``arch_version``, ``config``
+(``train`` and ``model``), ``data`` (dataset directories and manifests), ``data_info``,
+``code_version``, progress (``epochs_done``, ``iteration``, ``finished``, ``val_ap``) and
+``state`` (the weights, plus optimiser state until :func:`export_weights`). The harness finds
+it as ``<checkpoints dir>/<method>_<task>.pt``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from harness.errors import HarnessError
+
+CHECKPOINT_FORMAT = "envaware-checkpoint"
+CHECKPOINT_VERSION = 1
+
+
+def atomic_save(obj: dict[str, Any], path: Path) -> None:
+    """``torch.save`` to a temporary file, then rename: a reader never sees half a checkpoint."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def read_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The checkpoint dict at ``path``; HarnessError when missing or not a checkpoint of this harness."""
+    path = Path(path)
+    if not path.is_file():
+        raise HarnessError(
+            f"{path}: no such checkpoint; train one with `python -m harness train METHOD --task push|pull "
+            f"--data DATASET_DIR --out {path}`"
+        )
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for foreign or damaged files
+        raise HarnessError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise HarnessError(f"{path}: not an envaware-bench checkpoint (no '{CHECKPOINT_FORMAT}' header)")
+    if ckpt.get("format_version") != CHECKPOINT_VERSION:
+        raise HarnessError(
+            f"{path}: checkpoint format_version {ckpt.get('format_version')}, this code reads "
+            f"{CHECKPOINT_VERSION}; "
+            "retrain with this version"
+        )
+    return ckpt
+
+
+def config_key(ckpt: dict[str, Any]) -> dict[str, Any]:
+    """What must match for a run to be resumed (everything but the epoch count)."""
+    train = dict(ckpt["config"]["train"])
+    train.pop("epochs", None)
+    data = [{"dir": d["dir"], "manifest": d["manifest"]} for d in ckpt.get("data", [])]
+    return {
+        "method": ckpt["method"],
+        "task": ckpt["task"],
+        "train": train,
+        "model": ckpt["config"]["model"],
+        "arch_version": ckpt.get("arch_version"),
+        "data": data,
+    }
+
+
+def differences(found: dict[str, Any], expected: dict[str, Any]) -> list[str]:
+    """The keys (dotted) in which two nested dicts differ, with both values when short."""
+    out = []
+    for key in sorted(set(found) | set(expected)):
+        a, b = found.get(key), expected.get(key)
+        if a != b:
+            if isinstance(a, dict) and isinstance(b, dict):
+                out += [f"{key}.{d}" for d in differences(a, b)]
+            else:
+                text_a, text_b = repr(a), repr(b)
+                if len(text_a) > 80 or len(text_b) > 80:
+                    out.append(f"{key} differs")
+                else:
+                    out.append(f"{key}: found {text_a}, expected {text_b}")
+    return out
+
+
+def export_weights(path: str | Path, *, half: bool = True) -> Path:
+    """Shrink a finished checkpoint in place for shipping: weights only, optionally float16.
+
+    The optimiser and scheduler state (two thirds of the file with Adam) are dropped, and float
+    weights are stored in half precision (``load_state_dict`` casts them back to float32). The
+    checkpoint keeps its metadata and records ``exported``; it can score but not resume training.
+    """
+    path = Path(path)
+    ckpt = read_checkpoint(path)
+    if not ckpt.get("finished"):
+        raise HarnessError(f"{path}: training has not finished; export only finished checkpoints")
+    model = ckpt["state"]["model"]
+    if half:
+        model = {k: v.half() if torch.is_floating_point(v) else v for k, v in model.items()}
+    ckpt["state"] = {"model": model}
+    ckpt["exported"] = {"dtype": "float16" if half else "float32", "optimizer": "dropped"}
+    atomic_save(ckpt, path)
+    return path

@@ -1,0 +1,135 @@
+"""Methods from outside the repository: the example package installed, trained, run and tabled.
+
+The example (examples/my_method) is pip-installed into a temporary folder put on PYTHONPATH (a
+real install: its entry point is found through its dist-info, as in any venv), trained on the
+committed datasets for a few seconds, and run on the smoke scenario next to a built-in.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def plugin_env(tmp_path_factory) -> dict[str, str]:
+    """An environment whose PYTHONPATH holds the installed example package."""
+    work = tmp_path_factory.mktemp("plugin")
+    source = work / "src"
+    shutil.copytree(ROOT / "examples" / "my_method", source)  # the build leaves files: not in the repo
+    site = work / "site"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation"]
+        + ["--target", str(site), str(source)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+def _harness(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "harness", *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+
+
+def test_methods_lists_the_installed_plugin(plugin_env):
+    proc = _harness(plugin_env, "methods", "--json")
+    assert proc.returncode == 0, proc.stderr
+    rows = {r["name"]: r for r in json.loads(proc.stdout)}
+    assert rows["my_method"]["source"] == "entry point of envaware-my-method"
+    assert rows["my_method"]["target"] == "my_method.method:ReachOccluderLR"
+    assert rows["ours"]["source"] == "built-in"
+
+
+def test_train_and_run_a_plugin_beside_a_builtin(plugin_env, tmp_path):
+    ck = tmp_path / "checkpoints"
+    for task in ("push", "pull"):
+        proc = _harness(
+            plugin_env, "train", "my_method", "--task", task, "--data", f"data/train_{task}",
+            "--out", str(ck / f"my_method_{task}.pt"), "--quiet",
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        assert json.loads(proc.stdout.splitlines()[-1])["samples"] > 0
+    out = tmp_path / "run"
+    proc = _harness(
+        plugin_env, "run", "scenarios/smoke.yaml", "--methods", "my_method,random",
+        "--checkpoints", str(ck), "--out", str(out), "--quiet", "--no-rerun",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    results = json.loads((out / "results.json").read_text())
+    assert results["methods"] == ["my_method", "random"]
+    for task in ("push", "pull"):
+        row = results["metrics"]["my_method"][task]
+        assert row["missing"] is None and row["ap"] is not None and row["n_sma"] > 0, row
+        assert results["checkpoints"]["my_method"][task]["checkpoint"].endswith(f"my_method_{task}.pt")
+    assert "Reach+Occluder LR" in (out / "affordance.md").read_text()
+    assert "Reach+Occluder LR" in (out / "sma.csv").read_text()
+
+
+def test_a_broken_plugin_is_named_and_the_others_still_run(plugin_env, tmp_path):
+    """An import path to a class that is not a Method: exit 2 naming it, the built-in still runs."""
+    out = tmp_path / "run"
+    proc = _harness(
+        plugin_env, "run", "scenarios/smoke.yaml", "--methods", "random,json:JSONDecoder",
+        "--out", str(out), "--quiet", "--no-rerun",
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "json:JSONDecoder" in proc.stderr and "not a subclass of methods.base.Method" in proc.stderr
+    results = json.loads((out / "results.json").read_text())
+    assert results["methods"] == ["random"] and results["metrics"]["random"]["push"]["sma"] is not None
+    assert "json:JSONDecoder" in results["method_errors"]
+    assert "json:JSONDecoder left out" in (out / "sma.md").read_text()
+
+
+def test_plugin_errors_name_the_plugin(tmp_path):
+    """Import failures and a clash with a built-in name are HarnessErrors that name the plugin."""
+    from harness.errors import HarnessError
+    from methods import registry
+
+    with pytest.raises(HarnessError, match="nowhere_pkg.mod:Thing.*cannot import"):
+        registry.canonical_name("nowhere_pkg.mod:Thing")
+    module = tmp_path / "clashing_plugin.py"
+    module.write_text(
+        "from methods.random import RandomScores\n\nclass Clash(RandomScores):\n    name = 'ours'\n"
+    )
+    sys.path.insert(0, str(tmp_path))
+    try:
+        with pytest.raises(
+            HarnessError, match="clashing_plugin:Clash.*clashes with the built-in method 'ours'"
+        ):
+            registry.canonical_name("clashing_plugin:Clash")
+        # The built-in's own import path is the built-in, not a clash.
+        assert registry.canonical_name("methods.random:RandomScores") == "random"
+    finally:
+        sys.path.remove(str(tmp_path))
+    names, errors = registry.resolve_methods(["random", "nowhere_pkg.mod:Thing"])
+    assert names == ["random"] and list(errors) == ["nowhere_pkg.mod:Thing"]
+
+
+def test_the_example_is_small_and_uses_only_the_public_interface():
+    text = (ROOT / "examples" / "my_method" / "my_method" / "method.py").read_text()
+    imports = {
+        line.split()[1] for line in text.splitlines() if line.startswith(("from methods", "import methods"))
+    }
+    assert imports <= {"methods.base", "methods.samples", "methods.learned", "methods.network"}
+    assert len(text.splitlines()) < 120
+    assert Path(ROOT / "docs" / "ADDING_A_METHOD.md").is_file()
