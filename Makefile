@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml
 
 # The demo writes under runs/ (ignored by git), so it never rewrites the committed results/novel/.
 demo: $(STAMP)
-	$(PY) -m harness run scenarios/novel.yaml --workers 2 --out runs/demo/novel
+	$(PY) -m harness run scenarios/demo.yaml --workers 2 --out runs/demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q

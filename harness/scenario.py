@@ -2,7 +2,7 @@
 
 A scenario names the target objects, the occluders (how many, which categories and shape split,
 where they stand), where the robot stands, the camera, the evaluation sizes and the methods. Every
-field has a default from ../shared/SPEC.md, so a scenario only says what differs. ``include:``
+field has a default (the protocol's, docs/PROTOCOL.md), so a scenario only says what differs. ``include:``
 inherits from another scenario file (paths relative to the including file); mappings merge
 key by key, everything else is replaced.
 
@@ -259,7 +259,7 @@ class RobotConfig(StrictModel):
 
 
 class CameraConfig(StrictModel):
-    """The depth camera (ray cast; SPEC.md section 2)."""
+    """The depth camera (ray cast; docs/PROTOCOL.md section 2)."""
 
     width: PositiveInt = 448
     """Image width in pixels."""
@@ -288,18 +288,18 @@ class CameraConfig(StrictModel):
 
 
 class EvaluationConfig(StrictModel):
-    """How much each scene contributes to the metrics (SPEC.md section 6)."""
+    """How much each scene contributes to the metrics (docs/PROTOCOL.md section 9)."""
 
     points_per_scene: PositiveInt = 40
     """Labelled target points per scene and task for F-score / AP (before class balancing)."""
     handle_fraction: UnitFraction = 0.5
-    """Fraction of labelled pull points drawn on handles (SPEC.md section 3)."""
+    """Fraction of labelled pull points drawn on handles (docs/PROTOCOL.md section 3)."""
     sma_proposals_per_scene: NonNegativeInt = 4
     """SMA interactions per scene, method and task."""
     proposal_points: PositiveInt = 512
-    """Target points scored per scene for SMA proposals and the recorded heatmap: a furthest-point
-    subset of the observed target, the same for every method (dense O2O scoring of all ~9 000
-    target points costs over a minute per scene on a CPU)."""
+    """Points scored per scene for SMA proposals and the recorded heatmap: a furthest-point subset
+    of the observed movable-part points, the same for every method (dense O2O scoring of all
+    ~9 000 target points costs over a minute per scene on a CPU)."""
     confidence_threshold: UnitFraction = 0.5
     """SMA draws among points scored above this (falls back to the best point)."""
     bootstrap: PositiveInt = 1000
@@ -316,7 +316,7 @@ class Quota(StrictModel):
 
 
 class CollectionConfig(StrictModel):
-    """Data collection (SPEC.md section 4): quotas, pull handle share, contrastive pairs."""
+    """Data collection (docs/PROTOCOL.md section 7): quotas, pull handle share, contrastive pairs."""
 
     push: Quota = Field(default_factory=lambda: Quota(successes=900, failures=900))
     """Push quotas (paper: 900 + 900)."""

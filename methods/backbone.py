@@ -7,7 +7,7 @@ CPU (fpsample for FPS with start index 0, scipy cKDTree for the neighbour querie
 (:class:`PointNet2Seg`) then only gathers and runs shared MLPs, which is what makes training on
 the CPU affordable (STACK.md, "Point-cloud ops on the CPU").
 
-Layer configuration (SPEC.md section 5, :data:`PAPER_BACKBONE`): SA (1024, r 0.1, 32,
+Layer configuration (docs/PROTOCOL.md section 8, :data:`PAPER_BACKBONE`): SA (1024, r 0.1, 32,
 [32,32,64]), (256, 0.2, 32, [64,64,128]), (64, 0.4, 32, [128,128,256]), (16, 0.8, 32,
 [256,256,512]); FP back to every point [256,256], [256,256], [256,128], [128,128,128]; head
 1x1 conv 128 + BN + ReLU. Input: xyz, and xyz again as the point features, in a frame centred
@@ -104,7 +104,7 @@ PAPER_BACKBONE = BackboneConfig(
     fp=((256, 256), (256, 256), (256, 128), (128, 128, 128)),
     feat_dim=128,
 )
-"""The PointNet++ SSG segmentation network of SPEC.md section 5 (Where2Act's backbone)."""
+"""The PointNet++ SSG segmentation network of docs/PROTOCOL.md section 8 (Where2Act's backbone)."""
 
 
 def bbox_centre(xyz: np.ndarray) -> np.ndarray:

@@ -54,15 +54,15 @@ class Method(ABC):
         threshold: float,
         candidates: np.ndarray | None = None,
     ) -> np.ndarray:
-        """``n`` distinct target point indices to try (SPEC.md section 6).
+        """``n`` distinct target point indices to try (docs/PROTOCOL.md section 9).
 
         Proposals are drawn without replacement: uniformly among the ``candidates`` (default:
-        every observed target point) scored above ``threshold``, then, when fewer than ``n`` are,
+        every observed movable-part point) scored above ``threshold``, then, when fewer than ``n`` are,
         the best-scored remaining candidates in order of score. ``n`` proposals are therefore
         ``min(n, len(candidates))`` different points: a method never spends two trials on one point.
         """
         if candidates is None:
-            candidates = np.flatnonzero(obs.on_target)
+            candidates = np.flatnonzero(obs.movable)
         candidates = np.asarray(candidates, dtype=np.int64)
         if candidates.size == 0:
             return np.zeros(0, dtype=np.int64)

@@ -9,7 +9,7 @@ From dataset directories (``harness collect``) to what the networks eat:
   carves a validation split from the training data by scene, with the ``validation_split`` seed
   stream (test scenarios are never touched here).
 - :func:`epoch_batches` gives the sample indices of each batch of an epoch: class-balanced by
-  oversampling the minority class (SPEC.md section 5, "minority class oversampled"), shuffled
+  oversampling the minority class (docs/PROTOCOL.md section 8, "minority class oversampled"), shuffled
   by the ``epoch_order`` seed stream. When the data has complete triplets, every method draws
   whole triplets (anchor, positive, negative; balanced on the anchor's label), so all methods
   see the same batches; the baselines then use the three as plain labelled samples (BCE only),
@@ -433,8 +433,9 @@ def _check_dataset(ds: Any, method_name: str, task: str) -> None:
         )
     if row.data == "one_occluder" and most > 1:
         raise HarnessError(
-            f"{where}: '{method_name}' trains on one-occluder scenes (SPEC.md section 4) but this dataset "
-            f"has anchor scenes with {most} occluders; use a one-occluder dataset (scenarios/train.yaml)"
+            f"{where}: '{method_name}' trains on one-occluder scenes (docs/PROTOCOL.md section 7) but "
+            f"this dataset has anchor scenes with {most} occluders; use a one-occluder dataset "
+            "(scenarios/train.yaml)"
         )
 
 
@@ -466,7 +467,7 @@ def load_training_data(
     """Training samples of ``method_name`` for ``task`` from dataset directories (module docstring).
 
     Triplet methods (ours, ours_no_of, ours_no_cl) use every complete triplet; the baselines use
-    every record of the complete triplets as a plain labelled sample (SPEC.md section 4: the
+    every record of the complete triplets as a plain labelled sample (docs/PROTOCOL.md section 7: the
     baselines train on the anchors and their pairs too), or every record when a dataset has no
     complete triplet at all (noted in ``info["notes"]``).
     """

@@ -1,4 +1,4 @@
-"""Ours: environment-aware affordance with the occlusion field and contrastive learning (SPEC.md section 5).
+"""Ours: environment-aware affordance, the occlusion field and contrastive learning (docs/PROTOCOL.md 8).
 
 For a target point p and the robot base R, the robot-target conditioned occlusion field is
 ``F(x) = (x - R) x (x - p)`` (:func:`occlusion_field`) for every scene point x not on the target
@@ -14,7 +14,7 @@ Ablations: ``ours_no_cl`` sets lambda_CL = 0; ``ours_no_of`` feeds the same scen
 the xyz relative to p of the k non-target points nearest to p (neither R nor the cross product
 shapes it), triplet kept.
 
-Where we differ from the released code (SPEC.md names the quirks):
+Where we differ from the released code (docs/PROTOCOL.md section 10):
 
 - R and the cloud share one frame (the cloud's bounding-box centre as origin); the released
   code left a constant offset between the cloud's frame and R. The field itself only uses
@@ -26,7 +26,7 @@ Where we differ from the released code (SPEC.md names the quirks):
 - The triplet loss is FaceNet's hinge on squared distances (the paper's equation without the
   hinge brackets, which FaceNet has).
 - PointNet: the feature-transform orthogonality regulariser and the classifier's dropout are
-  not used (the SPEC's loss is BCE + lambda_CL * triplet only); the transform nets' last layer
+  not used (the protocol's loss, section 8, is BCE + lambda_CL * triplet only); the transform nets' last layer
   starts at zero, so both transforms start as the identity.
 """
 
@@ -45,7 +45,7 @@ from methods.network import MLP, AffordanceNet, FeatureTable, NetOutput
 from methods.where2act import RobotEncoder
 
 FIELD_K = 50
-"""Points kept in the occlusion field (SPEC.md section 5)."""
+"""Points kept in the occlusion field (docs/PROTOCOL.md section 8)."""
 TRIPLET_MARGIN = 2.0
 """The triplet loss's margin alpha (paper, appendix)."""
 SELECTION_BUDGET = 1 << 19

@@ -1,6 +1,6 @@
 """O2O-Afford with the robot as the second object (O2O) and its multi-occluder variant (O2O-M).
 
-SPEC.md section 5: 1000 points on the Panda's surface in its rest pose at R
+docs/PROTOCOL.md section 8: 1000 points on the Panda's surface in its rest pose at R
 (``panda_surface_points`` + ``base_to_world``) go through a small PointNet++ that gives per-point
 and global robot features. A copy of the robot points is translated to the target point p
 (by p - R: the base lands on p), the scene's per-point features are interpolated at them (3-NN,
@@ -8,7 +8,7 @@ inverse distance), concatenated with the robot's per-point features and max-pool
 PointNet (shared MLP 256 -> 128 -> 128). The head is MLP(3F -> F -> 1) on [scene feature at p,
 robot global feature, pooled feature], F = 128.
 
-Our choices (the SPEC leaves them open):
+Our choices (the paper leaves them open; docs/PROTOCOL.md section 10):
 
 - Robot PointNet++ (:data:`ROBOT_BACKBONE`): SA (256, r 0.1, 32, [32,32,64]), (64, r 0.25,
   32, [64,64,128]); FP [128,128], [128,128,128]; head 128; input xyz (and xyz as features) of

@@ -11,9 +11,9 @@ from methods.base import Method
 
 
 class RRTCollisionAware(Method):
-    """The planning baseline of the paper (SPEC.md section 5).
+    """The planning baseline of the paper (docs/PROTOCOL.md section 8).
 
-    It proposes target points uniformly on the observed target object and reaches them with
+    It proposes points uniformly on the observed movable parts and reaches them with
     RRT-Connect avoiding the observed cloud (what a real robot knows), not the simulator's meshes.
     It scores nothing, so it has SMA only (no F-score / AP).
     """
@@ -40,9 +40,9 @@ class RRTCollisionAware(Method):
         threshold: float,
         candidates: np.ndarray | None = None,
     ) -> np.ndarray:
-        """``n`` distinct target points drawn uniformly on the observed target (or the candidates)."""
+        """``n`` distinct points drawn uniformly on the observed movable parts (or the candidates)."""
         if candidates is None:
-            candidates = np.flatnonzero(obs.on_target)
+            candidates = np.flatnonzero(obs.movable)
         if candidates.size == 0:
             return np.zeros(0, dtype=np.int64)
         return rng.choice(candidates, size=min(n, candidates.size), replace=False).astype(np.int64)

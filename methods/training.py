@@ -1,4 +1,4 @@
-"""The training loop of the learned methods (SPEC.md section 5) and its profiles.
+"""The training loop of the learned methods (docs/PROTOCOL.md section 8) and its profiles.
 
 - :func:`train`: ``python -m harness train`` (dataset directories in, checkpoint file out),
   with the paper's optimiser (Adam lr 1e-3, weight decay 1e-5, lr x0.9 every 5000 iterations),

@@ -1,4 +1,4 @@
-"""Where2Act (W2A) and Where2Act with a robot encoder (W2A-R), SPEC.md section 5.
+"""Where2Act (W2A) and Where2Act with a robot encoder (W2A-R), docs/PROTOCOL.md section 8.
 
 W2A: the backbone's per-point feature at the target point p -> MLP(128 -> 128 -> 1). It knows
 nothing of the robot: it is trained on flying-gripper interactions (manifest ``"gripper": true``)

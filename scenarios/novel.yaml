@@ -2,7 +2,8 @@ include: base.yaml
 name: novel
 description: >-
   Generalisation to unseen occluder categories: 1-5 occluders of the 4 novel categories
-  (dispenser, jar, kettle, folding chair) in front of test-split cabinets and tables. The demo.
+  (dispenser, jar, kettle, folding chair) in front of test-split cabinets and tables. The
+  reference run (results/novel); scenarios/demo.yaml is its first 10 scenes.
 seed: 4000
 scenes: 24
 evaluation:

@@ -62,7 +62,7 @@ WOOD_DENSITY = 600.0
 HANDLE_DENSITY = 2700.0
 """kg / m^3 of handles (aluminium)."""
 JOINT_DAMPING = 10.0
-"""Damping of every door and drawer joint (SPEC.md section 2; stiffness 0)."""
+"""Damping of every door and drawer joint (docs/PROTOCOL.md section 2; stiffness 0)."""
 FLIP_DOOR_FRICTION = 0.5
 """Joint friction that holds a flip-down door where it is put (gravity opens it otherwise).
 

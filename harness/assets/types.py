@@ -13,7 +13,8 @@ class OccluderShape:
     """One occluder shape in its normalised frame.
 
     The frame: z up, the shape stands on z = 0, its xy bounding-box centre at the origin, and its
-    bounding-box diagonal equals 1 (ShapeNet's normalisation); a scene scales it (SPEC.md: ~0.35).
+    bounding-box diagonal equals 1 (ShapeNet's normalisation); a scene scales it (`occluders.scale`,
+    docs/PROTOCOL.md section 2).
     """
 
     category: str

@@ -1,4 +1,4 @@
-"""The metrics of SPEC.md section 6: F-score and AP on a class-balanced set, SMA, bootstrap CIs."""
+"""The metrics of docs/PROTOCOL.md section 9: F-score and AP on a class-balanced set, SMA, bootstrap CIs."""
 
 from __future__ import annotations
 
@@ -83,3 +83,41 @@ def bootstrap_ci(
         return None
     alpha = (1.0 - level) / 2.0
     return [float(np.quantile(values, alpha)), float(np.quantile(values, 1.0 - alpha))]
+
+
+def rows_of(groups: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """A function from drawn group ids (with repeats) to the row indices of those groups."""
+    groups = np.asarray(groups)
+    members = {g: np.flatnonzero(groups == g) for g in np.unique(groups)}
+    empty = np.zeros(0, dtype=np.int64)
+    return lambda drawn: np.concatenate([members.get(g, empty) for g in drawn] or [empty])
+
+
+def paired_bootstrap(
+    groups: np.ndarray,
+    metric_a: Callable[[np.ndarray], float | None],
+    metric_b: Callable[[np.ndarray], float | None],
+    *,
+    n: int,
+    rng: np.random.Generator,
+    level: float = 0.95,
+) -> dict[str, float | list[float] | bool | None]:
+    """``metric_a - metric_b`` with a percentile interval, resampling the shared groups (scenes) jointly.
+
+    Both metrics take the drawn group ids (with repeats), so each method can map them to its
+    own rows (:func:`rows_of`): the same scenes are drawn for both in every resample, which is
+    what makes the comparison paired. ``significant`` says whether the interval excludes 0.
+    """
+    unique = np.unique(np.asarray(groups))
+
+    def value(drawn: np.ndarray) -> float | None:
+        a, b = metric_a(drawn), metric_b(drawn)
+        return None if a is None or b is None else float(a - b)
+
+    delta = value(unique) if unique.size else None
+    values = [v for v in (value(rng.choice(unique, size=unique.size)) for _ in range(n)) if v is not None]
+    if delta is None or not values:
+        return {"delta": delta, "ci": None, "significant": False}
+    alpha = (1.0 - level) / 2.0
+    ci = [float(np.quantile(values, alpha)), float(np.quantile(values, 1.0 - alpha))]
+    return {"delta": delta, "ci": ci, "significant": bool(ci[0] > 0 or ci[1] < 0)}

@@ -102,6 +102,10 @@ def aggregate(
         "checkpoints": {"directory": display_path(checkpoints)},
         "metrics": {},
         "breakdown": {},
+        "breakdown_category": {},
+        "differences": {},
+        "reference_differences": {},
+        "reference": "ours",
         "labels": {},
         "influence": {},
         "scene_failures": {},
@@ -115,6 +119,12 @@ def aggregate(
             "balanced": int(labelled["balanced"].sum()),
             "reasons": labelled["reason"].value_counts().to_dict(),
         }
+        best, ref = differences(
+            names, scenes, labelled, n=ev.bootstrap, rng=seeding.rng(scenario.seed, f"eval/paired/{task}")
+        )
+        for name in names:
+            out["differences"].setdefault(name, {})[task] = best.get(name, {})
+            out["reference_differences"].setdefault(name, {})[task] = ref.get(name, {})
         out["scene_failures"][task] = [
             {"scene": s["scene"], "reason": s["failed"]} for s in scenes if s.get("failed")
         ]
@@ -146,7 +156,81 @@ def aggregate(
                 )
                 for c in sorted({s.get("occluders") for s in scenes if not s.get("failed")})
             }
+            categories = sorted(
+                {c for s in scenes if not s.get("failed") for c in s.get("occluder_categories", [])}
+            )
+            by_category = {}
+            for cat in categories:
+                having = [s for s in scenes if cat in s.get("occluder_categories", [])]
+                ids = {s["scene"] for s in having}
+                by_category[cat] = _method_metrics(
+                    name, "", having, labelled[labelled["scene"].isin(ids)], 0, None
+                )
+            out["breakdown_category"].setdefault(name, {})[task] = by_category
     return out
+
+
+DIFFERENCE_METRICS = ("f_score", "ap", "sma")
+
+
+def _metric_fns(names, scenes, labelled: pd.DataFrame):
+    """Per method and metric, (scene ids it is defined on, f(drawn scene ids) -> value) or None."""
+    bal = labelled[labelled["balanced"]] if "balanced" in labelled else labelled.iloc[0:0]
+    y, groups = bal["label"].to_numpy(), bal["scene"].to_numpy()
+    rows = metrics.rows_of(groups)
+    out: dict[str, dict[str, Any]] = {}
+    for name in names:
+        fns: dict[str, Any] = {}
+        s = _scores(name, scenes, bal)
+        if s is not None and len(bal):
+            fns["f_score"] = (groups, lambda d, s=s: metrics.f_score(y[rows(d)], s[rows(d)]))
+            fns["ap"] = (groups, lambda d, s=s: metrics.average_precision(y[rows(d)], s[rows(d)]))
+        done = [
+            (sc["scene"], r["label"]) for sc in scenes for r in sc["methods"].get(name, {}).get("sma") or []
+        ]
+        if done:
+            g = np.array([a for a, _ in done])
+            w = np.array([b for _, b in done], dtype=float)
+            r = metrics.rows_of(g)
+            fns["sma"] = (g, lambda d, w=w, r=r: metrics.sma(w[r(d)]))
+        out[name] = fns
+    return out
+
+
+def differences(
+    names: tuple[str, ...],
+    scenes: list[dict[str, Any]],
+    labelled: pd.DataFrame,
+    *,
+    n: int,
+    rng: np.random.Generator,
+    reference: str = "ours",
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Paired differences per method and metric: to the best other method, and to ``reference``.
+
+    Every method of a run shares scenes, points and seeds, so each difference is bootstrapped
+    over the scenes both are defined on, the same scenes drawn for both
+    (:func:`harness.evaluation.metrics.paired_bootstrap`). Returns (to best, to reference), each
+    ``{method: {metric: {delta, ci, significant, vs}}}``.
+    """
+    fns = _metric_fns(names, scenes, labelled)
+    to_best: dict[str, Any] = {}
+    to_ref: dict[str, Any] = {}
+    for key in DIFFERENCE_METRICS:
+        defined = [m for m in names if key in fns[m]]
+        point = {m: fns[m][key][1](np.unique(fns[m][key][0])) for m in defined}
+        for m in defined:
+            others = [o for o in defined if o != m and point[o] is not None]
+            targets = []
+            if others:
+                targets.append((to_best, max(others, key=lambda o: point[o])))
+            if reference in defined and reference != m:
+                targets.append((to_ref, reference))
+            for table, vs in targets:
+                shared = np.intersect1d(fns[m][key][0], fns[vs][key][0])
+                d = metrics.paired_bootstrap(shared, fns[m][key][1], fns[vs][key][1], n=n, rng=rng)
+                table.setdefault(m, {})[key] = {**d, "vs": vs}
+    return to_best, to_ref
 
 
 def _scores(name: str, scenes: list[dict[str, Any]], labelled: pd.DataFrame) -> np.ndarray | None:
@@ -273,6 +357,13 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
     and how many distinct (scene, point) pairs they tried.
     """
     tasks = sorted({t for m in results["metrics"].values() for t in m}, key=["push", "pull"].index)
+    diffs = results.get("differences", {})
+
+    def lead(name: str, task: str, key: str) -> str:
+        """``†`` when the method leads every other on ``key`` and the paired interval excludes 0."""
+        d = diffs.get(name, {}).get(task, {}).get(key)
+        return " †" if d and d["significant"] and d["delta"] > 0 else ""
+
     aff_rows, sma_rows = [], []
     for name in results["methods"]:
         per = results["metrics"][name]
@@ -286,11 +377,12 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
                 s[f"{task} trials"] = "0"
                 continue
             a[task] = (
-                f"{_pct(r['f_score'], r['f_score_ci'])} / {_pct(r['ap'], r['ap_ci'])}"
+                f"{_pct(r['f_score'], r['f_score_ci'])}{lead(name, task, 'f_score')} / "
+                f"{_pct(r['ap'], r['ap_ci'])}{lead(name, task, 'ap')}"
                 if r["f_score"] is not None
                 else "– (no scores)"
             )
-            s[task] = _pct(r["sma"], r["sma_ci"])
+            s[task] = _pct(r["sma"], r["sma_ci"]) + lead(name, task, "sma")
             s[f"{task} trials"] = f"{r.get('n_sma', 0)} ({r.get('n_sma_points', 0)} points)"
         aff_rows.append(a)
         sma_rows.append(s)
@@ -320,7 +412,8 @@ def _header(results: dict[str, Any], what: str) -> str:
         f"{sc['scenes']} scenes, git {results['git'][:12]}",
         f"Command: `{results['command']}`; generated {results['created']} by harness.evaluation.report.",
         "Values in %, 95% bootstrap intervals over scenes in brackets; F-score / AP on the "
-        "class-balanced labelled set (docs/PROTOCOL.md).",
+        "class-balanced labelled set (docs/PROTOCOL.md). † marks a method ahead of every other with a "
+        "paired 95% interval (bootstrap over scenes) that excludes 0 (results.json `differences`).",
         f"Checkpoints: {ck['directory']}" + (f" ({'; '.join(trained)})" if trained else ""),
     ]
     if occ:
@@ -348,6 +441,30 @@ def footer(results: dict[str, Any]) -> list[str]:
     return lines
 
 
+def breakdown_tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
+    """AP / SMA per method by occluder count and by occluder category (a scene counts for each of its
+    categories), one table per task and grouping: where the premise predicts methods separate most."""
+    out = {}
+    for key, label in (("breakdown", "occluders"), ("breakdown_category", "category")):
+        per_method = results.get(key, {})
+        tasks = sorted({t for per in per_method.values() for t in per}, key=["push", "pull"].index)
+        for task in tasks:
+            rows = []
+            for name in results["methods"]:
+                groups = per_method.get(name, {}).get(task, {})
+                if not groups or results["metrics"][name][task]["missing"]:
+                    continue
+                row = {"method": results["metrics"][name][task]["title"] or name}
+                for group, m in groups.items():
+                    column = (
+                        f"{group} occluder{'s' if group != '1' else ''}" if label == "occluders" else group
+                    )
+                    row[column] = f"{_pct(m['ap'])} / {_pct(m['sma'])} (n={m['n_balanced']}, {m['n_sma']})"
+                rows.append(row)
+            out[f"{task} by {label}"] = pd.DataFrame(rows)
+    return out
+
+
 def write_tables(results: dict[str, Any], out: Path) -> None:
     """affordance.{md,csv,tex} and sma.{md,csv,tex}; the Markdown ends with :func:`footer`."""
     notes = "".join(f"\n- {line}" for line in footer(results))
@@ -357,6 +474,21 @@ def write_tables(results: dict[str, Any], out: Path) -> None:
         (out / f"{name}.md").write_text(md)
         frame.to_csv(out / f"{name}.csv", index=False)
         (out / f"{name}.tex").write_text(frame.to_latex(index=False, escape=True))
+    parts = [
+        _header(results, "Breakdown: AP / SMA by occluder count and category"),
+        "",
+        "> Cells: AP / SMA in %, then (balanced labelled points, SMA trials) of that group; no intervals.",
+    ]
+    frames = []
+    for title, frame in breakdown_tables(results).items():
+        if frame.empty:
+            continue
+        parts += ["", f"## {title}", "", frame.to_markdown(index=False)]
+        frames.append(frame.assign(table=title))
+    (out / "breakdown.md").write_text("\n".join(parts) + "\n")
+    merged = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    merged.to_csv(out / "breakdown.csv", index=False)
+    (out / "breakdown.tex").write_text(merged.to_latex(index=False, escape=True) if len(merged) else "")
 
 
 def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None:

@@ -8,7 +8,7 @@ Per task and scene (one work item, cached on disk so an interrupted run resumes)
 3. each method's scores of those points (and of every target point, for the recording);
 4. each method's SMA proposals (same seed stream for every method), executed in simulation with
    the robot at R, planned around the method's planner geometry (RRT-CA: the observed cloud).
-Then the metrics (SPEC.md section 6) over the class-balanced labelled set, with bootstrap CIs
+Then the metrics (docs/PROTOCOL.md section 9) over the class-balanced labelled set, with bootstrap CIs
 over scenes, and the outputs (see :mod:`harness.evaluation.report`).
 """
 
@@ -126,10 +126,16 @@ def scene_inputs(scenario) -> dict[str, str]:
 
 
 def proposal_candidates(obs, count: int) -> np.ndarray:
-    """The target points every method scores for SMA: a furthest-point subset (deterministic)."""
+    """The points every method scores for SMA: a furthest-point subset of the movable parts.
+
+    Movable-part points only (doors, drawers and their handles), as the released evaluation
+    scores them: it zeroes predictions off movable links, learned methods never see body points
+    in training, and a uniform proposer would otherwise spend about half its trials on the
+    static body. Deterministic (furthest-point sampling from the first movable point).
+    """
     import fpsample
 
-    target = np.flatnonzero(obs.on_target)
+    target = np.flatnonzero(obs.movable)
     if len(target) <= count:
         return target
     pick = fpsample.bucket_fps_kdline_sampling(obs.xyz[target].astype(np.float64), count, h=5, start_idx=0)

@@ -1,4 +1,4 @@
-"""The contact rule of SPEC.md section 3, checked after every physics step.
+"""The contact rule of docs/PROTOCOL.md section 3, checked after every physics step.
 
 Fingers and hand may touch only the target link; other arm links may touch only the robot;
 any robot part touching an occluder or the ground is a failure. Contacts count when a contact

@@ -2,8 +2,8 @@
 
 - :class:`MeshChecker`: the robot's PhysX collision shapes against every collision shape of the
   scene the simulator knows (target links, occluders, the ground), with python-fcl. This is what
-  data collection plans with (SPEC.md: the released code meant this but avoided only the last
-  occluder through an API misuse; we avoid all).
+  data collection plans with (docs/PROTOCOL.md section 10: the released code meant this but
+  avoided only the last occluder through an API misuse; we avoid all).
 - :class:`CloudChecker`: points sampled on the robot's collision shapes against a KD-tree of the
   observed point cloud: what a real robot would know (the RRT-CA baseline).
 

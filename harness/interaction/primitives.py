@@ -1,6 +1,6 @@
 """Push and pull: one interaction of the robot at R with the target point p, and its honest label.
 
-Protocol (SPEC.md section 3): the start pose puts the hand frame (``panda_hand``, as the released
+Protocol (docs/PROTOCOL.md section 3): the start pose puts the hand frame (``panda_hand``, as the released
 code) 0.15 m out along n, approaching along -n, so the fingertips are about 0.05 m out. Its
 inverse kinematics is solved for several rolls about the approach axis and several seeds; the
 solutions that collide (scene or self) are dropped and the one closest to the ready pose is
@@ -46,7 +46,7 @@ CARTESIAN_STEP = 0.005
 GRIP_OPEN, GRIP_CLOSED = 1.0, -1.0
 """Normalised gripper commands of ManiSkill's Panda gripper controller."""
 GRASP_MIN_OPENING = 0.01
-"""Finger opening (m) above which a grasp holds (SPEC.md)."""
+"""Finger opening (m) above which a grasp holds (docs/PROTOCOL.md section 3)."""
 CLOSE_STEPS = 25
 """Control steps given to closing the gripper."""
 FINGER_SETTLE_STEPS = 50

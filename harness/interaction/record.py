@@ -20,7 +20,7 @@ REASONS = (
     "start_invalid",
     "start_missed",
 )
-"""Every label reason (SPEC.md section 3).
+"""Every label reason (docs/PROTOCOL.md section 3).
 
 ``approach_blocked``: the start pose has IK solutions but every one collides (scene or self).
 ``start_invalid``: the ready pose collides; ``start_missed``: the arm did not arrive at the start

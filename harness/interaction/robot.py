@@ -15,7 +15,7 @@ import sapien
 
 TCP_LINK = "panda_hand_tcp"
 HAND_LINK = "panda_hand"
-"""The hand frame: the start pose puts it 0.15 m out along n (released code, SPEC section 3)."""
+"""The hand frame: the start pose puts it 0.15 m out along n (released code, docs/PROTOCOL.md section 3)."""
 HAND_LINKS = frozenset(
     {
         "panda_hand",
@@ -26,7 +26,7 @@ HAND_LINKS = frozenset(
         "panda_rightfinger_pad",
     }
 )
-"""Links that may touch the target link (SPEC.md section 3); every other robot link is 'arm'."""
+"""Links that may touch the target link (docs/PROTOCOL.md section 3); every other robot link is 'arm'."""
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
 READY_ARM_QPOS = (0.0, -1.5, 0.0, -2.9, 0.0, 1.5, 0.785)
 """The Panda's start configuration: folded up over its own base (TCP 0.16 m forward, 0.38 m up).
@@ -223,7 +223,7 @@ def base_to_world(points: np.ndarray, position: np.ndarray | list[float]) -> np.
 def panda_surface_points(n: int = 1000) -> np.ndarray:
     """``n`` points on the Panda's collision surfaces in its ready pose, in the robot base frame.
 
-    O2O-Afford's second object is the robot: its surface at R in the rest pose (SPEC.md section 5).
+    O2O-Afford's second object is the robot: its surface at R in the rest pose (docs/PROTOCOL.md section 8).
     Computed once with a bare physics scene (no World needed) and cached on disk.
     """
     from harness.assets.library import cache_root

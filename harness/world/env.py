@@ -7,7 +7,7 @@
 - Randomised: nothing inside the env. Everything random is drawn beforehand into a
   :class:`~harness.world.spec.SceneSpec` (``harness.world.sampling``), so the env is a pure
   function of its spec and rebuilds a scene exactly.
-- Physics (SPEC.md section 2): 500 Hz, 20 solver iterations, PCM off, no sleeping, gravity 9.81,
+- Physics (docs/PROTOCOL.md section 2): 500 Hz, 20 solver iterations, PCM off, no sleeping, gravity 9.81,
   friction 4.0 static and dynamic, restitution 0.01; target joints stiffness 0, damping 10.
 - Success is not judged here: an interaction's label comes from
   :mod:`harness.interaction.primitives`, which reads contacts through the per-step hook below.
@@ -42,7 +42,7 @@ the +-20 m reach of the flying gripper's free joints)."""
 
 @register_agent()
 class EnvAwarePanda(Panda):
-    """ManiSkill's Panda with the drive gains of the paper's released code (SPEC.md section 2)."""
+    """ManiSkill's Panda with the drive gains of the paper's released code (docs/PROTOCOL.md section 2)."""
 
     uid = "envaware_panda"
     arm_stiffness = 1000.0

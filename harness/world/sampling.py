@@ -2,8 +2,8 @@
 
 What is randomised, each from its own seed stream ``(scenario seed, purpose, scene index, draft)``:
 - ``target``: the target category and shape;
-- ``joints``: each movable joint's start (SPEC.md: 50% uniform in range, else 90% nearly closed
-  within 10% of the range, else fully closed);
+- ``joints``: each movable joint's start (docs/PROTOCOL.md section 2: 50% uniform in range, else
+  90% nearly closed within 10% of the range, else fully closed);
 - ``occluders``: their count, shapes, scales, yaws and positions in the band in front of the
   target (no two xy boxes overlap; up to ``placement_retries`` tries each);
 - ``robot``: the base positions in front of the target, redrawn while inside an occluder's box.
@@ -138,7 +138,7 @@ def _height(cfg, rng: np.random.Generator) -> float:
 
 
 def draw_joint_positions(model, scenario: Scenario, rng: np.random.Generator) -> dict[str, float]:
-    """Initial joint positions of the target's movable joints (SPEC.md section 2)."""
+    """Initial joint positions of the target's movable joints (docs/PROTOCOL.md section 2)."""
     init = scenario.target.joint_init
     out: dict[str, float] = {}
     for name in sorted(model.joints):

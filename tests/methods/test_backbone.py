@@ -1,4 +1,4 @@
-"""PointNet++ backbone: the SPEC's layers, per-point equivariant output, cached = naive grouping."""
+"""PointNet++ backbone: the layers of docs/PROTOCOL.md section 8, equivariance, cached = naive grouping."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The occluder library: 12 procedural categories (SPEC.md section 2) and a loader of mesh folders.
+"""The occluder library: 12 procedural categories (docs/PROTOCOL.md section 2) and a loader of mesh folders.
 
 Built-in shapes are generated on demand from ``(category, shape_id)``: the id seeds the category's
 generator, so a shape never changes between runs or machines. Every shape comes back in the
@@ -73,7 +73,7 @@ CATEGORIES: dict[str, CategoryInfo] = {
         _info("folding_chair", novel=26),
     )
 }
-"""The library table: shape counts per category and split, as in SPEC.md section 2."""
+"""The library table: shape counts per category and split, as in docs/PROTOCOL.md section 2."""
 
 TRAIN_CATEGORIES: tuple[str, ...] = tuple(n for n, c in CATEGORIES.items() if not c.novel)
 """The 8 categories with train / test shapes."""
