@@ -368,6 +368,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         workers=args.workers,
         address=args.address,
         progress=not args.quiet,
+        replays=args.replays,
     )
     out = args.out or f"results/{results['scenario']['name']}"
     from harness.evaluation.report import footer, tables
@@ -389,7 +390,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     """Regenerate tables and plots of a run directory from its saved raw data."""
     from harness.evaluation.report import regenerate, tables
 
-    results = regenerate(args.dir)
+    results = regenerate(args.dir, replays=args.replays)
     for name, frame in tables(results).items():
         print(f"\n{name}:\n{frame.to_string(index=False)}")
     return 0
@@ -534,6 +535,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output directory (default: results/<scenario name>/)")
     p.add_argument("--rerun", metavar="FILE.rrd", help="recording path (default: OUT/recording.rrd)")
     p.add_argument("--no-rerun", action="store_true", help="write no recording")
+    p.add_argument(
+        "--replays",
+        type=int,
+        default=1,
+        help="rollouts per method and scene whose trajectory is kept, and per method in the recording",
+    )
     p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
     p.add_argument("--address", help="Ray cluster address")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -544,8 +551,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/LEADERBOARD.md", help="Markdown file (CSV and LaTeX beside it)")
     p.set_defaults(func=cmd_leaderboard)
 
-    p = sub.add_parser("report", help="regenerate tables and plots of a run directory")
+    p = sub.add_parser("report", help="regenerate tables, plots and the recording of a run directory")
     p.add_argument("dir", help="run output directory")
+    p.add_argument("--replays", type=int, default=1, help="captured rollouts per method in the recording")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="measure every stage; writes results/BENCHMARKS.md")

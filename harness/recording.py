@@ -148,6 +148,103 @@ class BodyLogger:
             )
 
 
+REPLAY_PERIOD = 0.05
+"""Seconds of simulated time between two saved frames of a captured rollout (20 frames/s)."""
+
+
+def body_meshes(bodies: list[tuple[str, object]]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each body's collision shapes as one mesh in its own frame: name -> (vertices, faces)."""
+    import trimesh
+
+    from harness.world.shapes import shape_mesh
+
+    out = {}
+    for name, component in bodies:
+        meshes = [m for m in (shape_mesh(s) for s in component.get_collision_shapes()) if m is not None]
+        if meshes:
+            mesh = trimesh.util.concatenate(meshes)
+            out[name] = (mesh.vertices.astype(np.float32), mesh.faces.astype(np.int32))
+    return out
+
+
+class TrajectoryRecorder:
+    """An Interactor observer that keeps the bodies' poses every :data:`REPLAY_PERIOD` of sim time.
+
+    ``frames`` is a list of ``[t, [[x, y, z, qw, qx, qy, qz] per body]]`` (rounded to 0.1 mm /
+    1e-4), enough to replay a rollout in a recording without a simulator.
+    """
+
+    def __init__(self, bodies: list[tuple[str, object]], period: float = REPLAY_PERIOD):
+        self.bodies = bodies
+        self.period = period
+        self.frames: list[list] = []
+        self._next = 0.0
+
+    def __call__(self, sim_time: float) -> None:
+        """Keep a frame when ``period`` has passed since the last one."""
+        if sim_time + 1e-9 < self._next:
+            return
+        self._next = sim_time + self.period
+        poses = []
+        for _, component in self.bodies:
+            pose = component.entity_pose
+            poses.append([round(float(v), 4) for v in (*pose.p, *pose.q)])
+        self.frames.append([round(sim_time, 4), poses])
+
+    def to_dict(self) -> dict:
+        """The captured rollout as JSON-able data: body names and frames."""
+        return {"bodies": [name for name, _ in self.bodies], "frames": self.frames}
+
+
+def log_replay(rec, base: str, replay: dict, meshes: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
+    """A captured rollout (:class:`TrajectoryRecorder`) as static meshes plus transforms on ``sim_time``.
+
+    Body names are ``robot/<link>`` (drawn light grey) or ``target/<link>`` (blue).
+    """
+    import rerun as rr
+
+    names = [n for n in replay["bodies"] if n in meshes]
+    for name in names:
+        vertices, faces = meshes[name]
+        color = [230, 230, 230] if name.startswith("robot/") else [60, 120, 230]
+        rec.log(
+            f"{base}/{name}",
+            rr.Mesh3D(
+                vertex_positions=vertices, triangle_indices=faces.astype(np.uint32), albedo_factor=color
+            ),
+            static=True,
+        )
+    index = {n: k for k, n in enumerate(replay["bodies"])}
+    for t, poses in replay["frames"]:
+        rec.set_time("sim_time", duration=float(t))
+        for name in names:
+            x, y, z, qw, qx, qy, qz = poses[index[name]]
+            rec.log(
+                f"{base}/{name}",
+                rr.Transform3D(translation=[x, y, z], quaternion=rr.Quaternion(xyzw=[qx, qy, qz, qw])),
+            )
+
+
+def save_meshes(path: Path, meshes: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
+    """Body meshes to one ``.npz`` (keys ``<name>|v`` and ``<name>|f``), written atomically."""
+    import os
+
+    arrays = {}
+    for name, (v, f) in meshes.items():
+        arrays[f"{name}|v"], arrays[f"{name}|f"] = v, f
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
+    np.savez_compressed(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def load_meshes(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The meshes :func:`save_meshes` wrote."""
+    with np.load(path) as data:
+        names = sorted({k.rsplit("|", 1)[0] for k in data.files})
+        return {n: (data[f"{n}|v"], data[f"{n}|f"]) for n in names}
+
+
 def log_attempt(rec, base: str, record) -> None:
     """The target point, its normal (approach arrow), the outcome and the first forbidden contact."""
     import rerun as rr

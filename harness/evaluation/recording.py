@@ -5,9 +5,10 @@ Entity paths (timeline ``scene`` steps through the scenes; push and pull in sepa
 - ``world/<task>/methods/<method>/affordance``: the method's heatmap over the target points;
 - ``world/<task>/methods/<method>/proposals``: its SMA proposals as arrows along the approach,
   green on success, red on failure;
-- ``world/<task>/replay/<method>/...``: the method's first SMA rollout that moved the arm (the
-  first scene and proposal whose plan was executed), re-simulated on the ``sim_time`` timeline:
-  the scene's cloud, then the robot and target links as meshes with one transform per step;
+- ``world/<task>/replay/<method>/<j>/...``: the method's first SMA rollouts that moved the arm
+  (``j`` = 0, 1, ...; the first scenes and proposals whose plan was executed), played from the
+  trajectories the run captured (no simulator): the scene's cloud, then the robot and target
+  links as meshes with a transform per frame on the ``sim_time`` timeline;
 - ``metrics/<task>/<metric>/<method>``: each metric as a series over the ``scene`` timeline,
   computed on scenes 0..i, so the line ends at the run's value.
 The blueprint has one tab per task, each with one 3D view per method, and the metric series.
@@ -15,7 +16,6 @@ The blueprint has one tab per task, each with one 3D view per method, and the me
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -31,10 +31,6 @@ def _heat(scores: np.ndarray) -> np.ndarray:
     s = np.clip(np.asarray(scores, dtype=float), 0.0, 1.0)[:, None]
     low, high = np.array([40, 60, 220]), np.array([240, 40, 30])
     return (low * (1 - s) + high * s).astype(np.uint8)
-
-
-NOT_MOVED = frozenset({"ik_fail", "approach_blocked", "plan_fail", "start_invalid"})
-"""Reasons with which a rollout ends before the arm leaves its ready pose (nothing to replay)."""
 
 
 def blueprint(methods: list[str], tasks: list[str]):
@@ -71,12 +67,13 @@ def write_recording(
     per_task: dict[str, list[dict[str, Any]]],
     scenario: Scenario,
     out: Path,
-    checkpoints: Path,
+    replays: int = 1,
 ) -> Path:
-    """Write the recording of the run whose raw data is in ``out`` to ``path``."""
+    """Write the recording of the run whose raw data is in ``out`` to ``path`` (reads saved data only)."""
     import rerun as rr
 
-    from harness.evaluation.run import cloud_path, proposal_candidates
+    from harness.evaluation.layout import cloud_path
+    from harness.interaction.points import proposal_candidates
 
     names = list(results["methods"])
     rec = recording.open_recording(path, blueprint=blueprint(names, list(per_task)))
@@ -121,7 +118,7 @@ def write_recording(
                         ),
                     )
     _log_metric_series(rec, results, per_task, scenario)
-    _replay_first_rollouts(rec, per_task, names, scenario, out, checkpoints)
+    _log_replays(rec, per_task, names, out, replays)
     rec.flush()
     return path
 
@@ -161,64 +158,62 @@ def _log_metric_series(rec, results: dict[str, Any], per_task, scenario: Scenari
                     )
 
 
-def first_moved_rollout(scenes: list[dict[str, Any]], name: str) -> tuple[dict[str, Any], int] | None:
-    """(scene, proposal index) of the method's first SMA rollout whose arm moved, or None."""
+def captured_rollouts(scenes: list[dict[str, Any]], name: str, count: int) -> list[tuple[dict, int]]:
+    """(scene, proposal index) of the method's first ``count`` rollouts whose trajectory was captured."""
+    found = []
     for scene in scenes:
         if scene.get("failed"):
             continue
         for k, rollout in enumerate(scene.get("methods", {}).get(name, {}).get("sma") or []):
-            if rollout["reason"] not in NOT_MOVED:
-                return scene, k
-    return None
+            if rollout.get("replay") and len(found) < count:
+                found.append((scene, k))
+    return found
 
 
-def _replay_first_rollouts(rec, per_task, names, scenario: Scenario, out: Path, checkpoints: Path) -> None:
-    """Re-simulate each method's first rollout that moved (deterministic: same seeds) for playback."""
+def _log_replays(rec, per_task, names, out: Path, count: int) -> None:
+    """Each method's first captured rollouts, from the saved trajectories and meshes."""
     import rerun as rr
 
-    from harness import seeding
-    from harness.evaluation.run import cloud_path, load_method
-    from harness.interaction.points import attempt_at
-    from harness.interaction.primitives import Interactor
-    from harness.world.scene import build_world
-    from harness.world.spec import SceneSpec
+    from harness.evaluation.layout import cloud_path, mesh_path
 
     for task, scenes in per_task.items():
         for name in names:
-            found = first_moved_rollout(scenes, name)
-            if found is None:
-                continue
-            scene, k = found
-            index = scene["scene"]
-            spec = SceneSpec.from_json(json.dumps(scene["spec"]))
-            obs = Observation.load(cloud_path(out, index))
-            method, _, _ = load_method(name, task, str(checkpoints))
-            planner = getattr(method, "planner", "oracle")
-            world = build_world(spec)
-            base = f"world/{task}/replay/{name}"
-            rec.set_time("scene", sequence=index)
-            rec.set_time("sim_time", duration=0.0)
-            rec.log(
-                f"{base}/cloud",
-                rr.Points3D(obs.xyz, colors=recording.SEGMENT_COLORS[obs.segment], radii=0.003),
-            )
-            robot = [(link.name, link._objs[0]) for link in world.env.agent.robot.get_links()]
-            links = [(link.name, link._objs[0]) for link in world.env.target.get_links()]
-            interactor = Interactor(world)
-            interactor.observers[:] = [
-                recording.BodyLogger(rec, f"{base}/robot", robot, [230, 230, 230]),
-                recording.BodyLogger(rec, f"{base}/target", links, [60, 120, 230]),
-            ]
-            attempt = attempt_at(
-                obs,
-                scene["methods"][name]["sma"][k]["point"],
-                task=task,
-                robot=spec.robots[0],
-                planner=planner,
-                seed=seeding.int_seed(scenario.seed, f"eval/sma/{task}/exec", index, k),
-            )
-            record = interactor.run(attempt, cloud_xyz=obs.xyz)
-            recording.log_attempt(rec, f"{base}/attempt", record)
-            interactor.observers.clear()
-            world.close()
+            for j, (scene, k) in enumerate(captured_rollouts(scenes, name, count)):
+                index = scene["scene"]
+                if not (mesh_path(out, index).is_file() and cloud_path(out, index).is_file()):
+                    continue
+                rollout = scene["methods"][name]["sma"][k]
+                replay = rollout["replay"]
+                base = f"world/{task}/replay/{name}/{j}"
+                obs = Observation.load(cloud_path(out, index))
+                rec.set_time("scene", sequence=index)
+                rec.set_time("sim_time", duration=0.0)
+                rec.log(
+                    f"{base}/cloud",
+                    rr.Points3D(obs.xyz, colors=recording.SEGMENT_COLORS[obs.segment], radii=0.003),
+                )
+                p = rollout["point"]
+                color = [40, 200, 90] if rollout["label"] else [230, 60, 60]
+                rec.log(
+                    f"{base}/attempt/point",
+                    rr.Points3D(
+                        [obs.xyz[p]], colors=[color], radii=0.01, labels=[f"{task}: {rollout['reason']}"]
+                    ),
+                )
+                rec.log(
+                    f"{base}/attempt/normal",
+                    rr.Arrows3D(origins=[obs.xyz[p]], vectors=[obs.normal[p] * 0.15], colors=[color]),
+                )
+                contact = replay.get("contact")
+                if contact and "point" in contact:
+                    rec.log(
+                        f"{base}/attempt/contact",
+                        rr.Points3D(
+                            [contact["point"]],
+                            colors=[[255, 0, 255]],
+                            radii=0.015,
+                            labels=[f"{contact.get('robot_link')} x {contact.get('other')}"],
+                        ),
+                    )
+                recording.log_replay(rec, base, replay, recording.load_meshes(mesh_path(out, index)))
         rec.reset_time()

@@ -559,6 +559,7 @@ def write_all(
     *,
     rerun: str | Path | None,
     scenario: Scenario,
+    replays: int = 1,
 ) -> None:
     """results.json, predictions and rollouts (parquet), tables, plots and (unless disabled) the recording."""
     from harness.data.dataset import write_atomic
@@ -572,20 +573,16 @@ def write_all(
     write_plots(results, preds, out)
     if rerun is not False:
         from harness.evaluation.recording import write_recording
-        from harness.provenance import resolve_display_path
 
-        write_recording(
-            Path(rerun) if rerun else out / "recording.rrd",
-            results,
-            per_task,
-            scenario,
-            out,
-            resolve_display_path(results["checkpoints"]["directory"]),
-        )
+        path = Path(rerun) if rerun else out / "recording.rrd"
+        write_recording(path, results, per_task, scenario, out, replays=replays)
 
 
-def regenerate(directory: str | Path) -> dict[str, Any]:
-    """``harness report DIR``: recompute metrics, tables and plots from the saved raw data."""
+def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
+    """``harness report DIR``: metrics, tables, plots and the recording again, from the saved raw data.
+
+    Nothing is simulated: the recording's replays are the trajectories the run captured.
+    """
     from harness.errors import HarnessError
     from harness.provenance import resolve_display_path
     from harness.scenario import load_scenario
@@ -616,5 +613,5 @@ def regenerate(directory: str | Path) -> dict[str, Any]:
     results["git"] = old["git"]
     results["method_errors"] = old.get("method_errors", {})
     results["plugins"] = old.get("plugins", {})
-    write_all(results, per_task, out, rerun=False, scenario=scenario)
+    write_all(results, per_task, out, rerun=out / "recording.rrd", scenario=scenario, replays=replays)
     return results

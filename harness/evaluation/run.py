@@ -26,6 +26,7 @@ import numpy as np
 from harness import seeding
 from harness.data.dataset import write_atomic
 from harness.errors import HarnessError
+from harness.evaluation.layout import cloud_path, mesh_path, scene_cache
 from harness.provenance import ROOT as REPO
 from harness.provenance import display_path
 from harness.scenario import load_scenario
@@ -125,32 +126,6 @@ def scene_inputs(scenario) -> dict[str, str]:
     return {"scenario": scenario.digest(), "code_version": code_version()}
 
 
-def proposal_candidates(obs, count: int) -> np.ndarray:
-    """The points every method scores for SMA: a furthest-point subset of the movable parts.
-
-    Movable-part points only (doors, drawers and their handles), as the released evaluation
-    scores them: it zeroes predictions off movable links, learned methods never see body points
-    in training, and a uniform proposer would otherwise spend about half its trials on the
-    static body. Deterministic (furthest-point sampling from the first movable point).
-    """
-    import fpsample
-
-    target = np.flatnonzero(obs.movable)
-    if len(target) <= count:
-        return target
-    pick = fpsample.bucket_fps_kdline_sampling(obs.xyz[target].astype(np.float64), count, h=5, start_idx=0)
-    return np.sort(target[pick])
-
-
-def cloud_path(out: Path, index: int) -> Path:
-    """Where the observation of scene ``index`` is kept (for the recording and re-reports)."""
-    return out / "cache" / "clouds" / f"scene_{index:04d}.npz"
-
-
-def _scene_cache(out: Path, task: str, index: int) -> Path:
-    return out / "cache" / task / f"scene_{index:04d}.json"
-
-
 def evaluate_scene(
     scenario_path: str,
     task: str,
@@ -158,16 +133,21 @@ def evaluate_scene(
     checkpoints: str,
     out: str,
     plugins: dict[str, tuple[str, str]],
+    replays: int,
     index: int,
 ) -> dict[str, Any]:
     """Labels, scores and SMA rollouts of one scene for one task (cached; resumes per method).
 
     ``plugins`` (name -> (import path, source)) registers the run's plugin methods in this
-    process first: a Ray worker starts with the built-in table only.
+    process first: a Ray worker starts with the built-in table only. The first ``replays``
+    rollouts of each method that move the arm keep their trajectory (link poses at 20 frames per
+    simulated second, :class:`harness.recording.TrajectoryRecorder`) for the recording.
     """
+    from harness import recording
     from harness.interaction.labels import FreeSpace, label_points
-    from harness.interaction.points import attempt_at
+    from harness.interaction.points import attempt_at, proposal_candidates
     from harness.interaction.primitives import Interactor
+    from harness.interaction.record import NOT_MOVED_REASONS
     from harness.world.scene import build_world, scene_spec
     from methods.registry import register
 
@@ -176,7 +156,7 @@ def evaluate_scene(
 
     scenario = load_scenario(scenario_path)
     seed, ev = scenario.seed, scenario.evaluation
-    cache = _scene_cache(Path(out), task, index)
+    cache = scene_cache(Path(out), task, index)
     key = scene_inputs(scenario)
     result: dict[str, Any] = json.loads(cache.read_text()) if cache.is_file() else {}
     if result and result.get("inputs") != key:
@@ -221,6 +201,11 @@ def evaluate_scene(
         obs.save(cloud)
     interactor = Interactor(world)
     robot = spec.robots[0]
+    bodies = [(f"robot/{link.name}", link._objs[0]) for link in world.env.agent.robot.get_links()]
+    bodies += [(f"target/{link.name}", link._objs[0]) for link in world.env.target.get_links()]
+    meshes = mesh_path(Path(out), index)
+    if replays and not meshes.is_file():
+        recording.save_meshes(meshes, recording.body_meshes(bodies))
     if "labels" not in result:
         free = FreeSpace(spec)
         try:
@@ -257,6 +242,7 @@ def evaluate_scene(
             candidates=candidates,
         )
         rollouts = []
+        captured = 0
         for k, point in enumerate(proposals):
             attempt = attempt_at(
                 obs,
@@ -266,15 +252,21 @@ def evaluate_scene(
                 planner=method.planner,
                 seed=seeding.int_seed(seed, f"eval/sma/{task}/exec", index, k),
             )
+            # Observing reads poses only: a captured rollout is the same rollout.
+            recorder = recording.TrajectoryRecorder(bodies) if captured < replays else None
+            interactor.observers[:] = [recorder] if recorder is not None else []
             record = interactor.run(attempt, cloud_xyz=obs.xyz)
-            rollouts.append(
-                {
-                    "point": int(point),
-                    "label": record.label,
-                    "reason": record.reason,
-                    "steps": record.sim_steps,
-                }
-            )
+            interactor.observers.clear()
+            rollout = {
+                "point": int(point),
+                "label": record.label,
+                "reason": record.reason,
+                "steps": record.sim_steps,
+            }
+            if recorder is not None and record.reason not in NOT_MOVED_REASONS:
+                rollout["replay"] = {**recorder.to_dict(), "contact": record.contact}
+                captured += 1
+            rollouts.append(rollout)
         entry["sma"] = rollouts
         entry["seconds"] = time.perf_counter() - t1
         result["methods"][name] = entry
@@ -298,8 +290,13 @@ def run(
     workers: int = 1,
     address: str | None = None,
     progress: bool = True,
+    replays: int = 1,
 ) -> dict[str, Any]:
-    """Evaluate the scenario's methods on its scenes; write results, tables, plots and the recording."""
+    """Evaluate the scenario's methods on its scenes; write results, tables, plots and the recording.
+
+    ``replays``: rollouts per method and scene whose trajectory is kept for the recording (the
+    recording shows each method's first; ``harness report`` never simulates).
+    """
     import sys
 
     from harness.evaluation import report
@@ -329,7 +326,15 @@ def run(
         for task in scenario.tasks():
             runner = OrderedRunner(
                 evaluate_scene,
-                (str(Path(scenario_path).resolve()), task, names, str(checkpoints), str(out), plugins),
+                (
+                    str(Path(scenario_path).resolve()),
+                    task,
+                    names,
+                    str(checkpoints),
+                    str(out),
+                    plugins,
+                    replays,
+                ),
                 workers=workers,
                 address=address,
             )
@@ -358,7 +363,7 @@ def run(
     )
     results["method_errors"] = broken
     results["plugins"] = {name: list(value) for name, value in plugins.items()}
-    report.write_all(results, per_task, out, rerun=rerun, scenario=scenario)
+    report.write_all(results, per_task, out, rerun=rerun, scenario=scenario, replays=replays)
     built = [s for scenes in per_task.values() for s in scenes if not s.get("failed")]
     if not built:
         reasons = sorted({s["failed"] for scenes in per_task.values() for s in scenes})

@@ -1,4 +1,4 @@
-"""Drawing target points for interactions from an observation (collection, `interact`, labels)."""
+"""Drawing target points for interactions from an observation (collection, `interact`, labels, SMA)."""
 
 from __future__ import annotations
 
@@ -37,3 +37,20 @@ def attempt_at(
         seed=int(seed),
         handle=bool(obs.handle[index]),
     )
+
+
+def proposal_candidates(obs, count: int) -> np.ndarray:
+    """The points every method scores for SMA: a furthest-point subset of the movable parts.
+
+    Movable-part points only (doors, drawers and their handles), as the released evaluation
+    scores them: it zeroes predictions off movable links, learned methods never see body points
+    in training, and a uniform proposer would otherwise spend about half its trials on the
+    static body. Deterministic (furthest-point sampling from the first movable point).
+    """
+    import fpsample
+
+    target = np.flatnonzero(obs.movable)
+    if len(target) <= count:
+        return target
+    pick = fpsample.bucket_fps_kdline_sampling(obs.xyz[target].astype(np.float64), count, h=5, start_idx=0)
+    return np.sort(target[pick])

@@ -29,6 +29,8 @@ pose along its plan. Both are the harness's failures (with the oracle planner), 
 """
 HARNESS_REASONS = frozenset({"start_invalid", "start_missed", "unstable_sim"})
 """Reasons that blame the harness, not the environment: they must never occur with the oracle planner."""
+NOT_MOVED_REASONS = frozenset({"ik_fail", "approach_blocked", "plan_fail", "start_invalid"})
+"""Reasons with which an attempt ends before the arm leaves its ready pose (nothing to replay)."""
 
 
 @dataclass

@@ -101,36 +101,44 @@ def test_recording_has_every_method(runs):
 
 
 def test_recording_replays_a_rollout_that_moved(runs):
-    """A method whose rollout moved the arm is replayed on sim_time, with per-step transforms."""
-    from harness.evaluation.recording import first_moved_rollout
+    """A method whose rollout moved the arm is replayed on sim_time, with per-frame transforms."""
+    from harness.evaluation.recording import captured_rollouts
+    from harness.interaction.record import NOT_MOVED_REASONS
     from harness.recording import entity_columns
 
     columns = entity_columns(runs[0] / "recording.rrd")
     scenes = [json.loads(p.read_text()) for p in sorted((runs[0] / "cache" / "push").glob("scene_*.json"))]
     replayed = 0
     for method in ("random", "rrt_ca"):
-        if first_moved_rollout(scenes, method) is None:
+        moved = [
+            r for s in scenes for r in s["methods"][method]["sma"] if r["reason"] not in NOT_MOVED_REASONS
+        ]
+        assert bool(moved) == bool(captured_rollouts(scenes, method, 1)), method
+        if not moved:
             continue
-        robot = [c for p, c in columns.items() if p.startswith(f"/world/push/replay/{method}/robot/")]
+        robot = [c for p, c in columns.items() if p.startswith(f"/world/push/replay/{method}/0/robot/")]
         assert robot, method
         assert any("sim_time" in c and "Transform3D:translation" in c for c in robot), method
         replayed += 1
     assert replayed, "no method of the smoke run moved the arm in any push rollout"
 
 
-def test_report_regenerates_tables(runs):
+def test_report_regenerates_tables_and_recording_without_a_simulator(runs):
     out = runs[0]
     before = (out / "sma.csv").read_text()
     (out / "sma.csv").unlink()
+    (out / "recording.rrd").unlink()
+    code = (
+        "import sys; from harness.evaluation.report import regenerate; regenerate(sys.argv[1]); "
+        "loaded = [m for m in sys.modules if m.split('.')[0] in ('sapien', 'mani_skill', 'torch')]; "
+        "assert not loaded, loaded"
+    )
     proc = subprocess.run(
-        [sys.executable, "-m", "harness", "report", str(out)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
+        [sys.executable, "-c", code, str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300
     )
     assert proc.returncode == 0, proc.stderr
     assert (out / "sma.csv").read_text() == before
+    assert any("/replay/" in p for p in entity_paths(out / "recording.rrd"))
 
 
 def test_results_carry_occluder_influence(runs):
