@@ -113,6 +113,7 @@ def _rows(runs: list[Run], task: str) -> list[dict[str, Any]]:
                     "run": run,
                     "metrics": m,
                     "iterations": ck.get("iterations"),
+                    "checkpoint": ck.get("checkpoint"),
                     "samples": info.get("n_train"),
                     "data": ", ".join(Path(d).name for d in ck.get("data", []) or []) or "–",
                     "git": res.get("git", "?")[:12],
@@ -202,7 +203,9 @@ def table(runs: list[Run], task: str, seed: int) -> pd.DataFrame:
                 "SMA vs best other": _diff_text(sma_diff, best_sma["method"]) if sma_diff else "–",
                 "SMA trials": f"{m.get('n_sma', 0)} ({m.get('n_sma_points', 0)} points)",
                 "training": (
-                    f"{r['iterations']} it, {r['samples']} samples" if r["iterations"] is not None else "none"
+                    f"{r['iterations']} it, {r['samples']} samples"
+                    if r["iterations"] is not None
+                    else ("not reported" if r["checkpoint"] else "none (no checkpoint)")
                 ),
                 "data": r["data"],
                 "git": r["git"],
