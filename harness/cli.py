@@ -396,6 +396,24 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_freeze(args: argparse.Namespace) -> int:
+    """Label a scenario once into a frozen benchmark set (resumable)."""
+    from harness.evaluation.frozen import freeze
+
+    manifest = freeze(
+        args.scenario, args.out, workers=args.workers, address=args.address, progress=not args.quiet
+    )
+    for task, counts in manifest["counts"].items():
+        print(
+            f"{task}: {counts['scenes']} scenes ({counts['failed_scenes']} failed), {counts['labelled']} "
+            f"labelled points, {counts['positives']} positive"
+        )
+    print(
+        f"wrote {args.out}/manifest.json and {len(manifest['shards'])} shards in {manifest['seconds']:.0f}s"
+    )
+    return 0
+
+
 def cmd_leaderboard(args: argparse.Namespace) -> int:
     """Merge run directories of one benchmark into the leaderboard tables."""
     from harness.evaluation.leaderboard import leaderboard
@@ -526,7 +544,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")
-    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory (harness freeze)")
     p.add_argument(
         "--methods",
         help="comma-separated method names, installed plugins or import paths (default: the scenario's)",
@@ -545,6 +563,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", help="Ray cluster address")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("freeze", help="label a scenario once into a frozen benchmark set (resumable)")
+    p.add_argument("scenario", help="scenario YAML")
+    p.add_argument(
+        "--out", required=True, help="the set's directory (e.g. benchmarks/novel); resumed if present"
+    )
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers")
+    p.add_argument("--address", help="Ray cluster address")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_freeze)
 
     p = sub.add_parser("leaderboard", help="merge run directories of one benchmark into one table per task")
     p.add_argument("dirs", nargs="+", help="run directories (harness run --out)")

@@ -585,7 +585,6 @@ def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
     """
     from harness.errors import HarnessError
     from harness.provenance import resolve_display_path
-    from harness.scenario import load_scenario
 
     out = Path(directory)
     path = out / "results.json"
@@ -596,7 +595,9 @@ def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
 
     for name, (target, source) in old.get("plugins", {}).items():
         register(name, target, source)
-    scenario = load_scenario(resolve_display_path(old["scenario"]["file"]))
+    from harness.evaluation.run import load_benchmark
+
+    scenario = load_benchmark(resolve_display_path(old["scenario"]["file"]))
     names = tuple(old["methods"])
     per_task = {}
     for task in scenario.tasks():

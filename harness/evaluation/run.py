@@ -144,17 +144,17 @@ def evaluate_scene(
     simulated second, :class:`harness.recording.TrajectoryRecorder`) for the recording.
     """
     from harness import recording
-    from harness.interaction.labels import FreeSpace, label_points
+    from harness.evaluation.frozen import frozen_scene, is_frozen_set
     from harness.interaction.points import attempt_at, proposal_candidates
     from harness.interaction.primitives import Interactor
     from harness.interaction.record import NOT_MOVED_REASONS
-    from harness.world.scene import build_world, scene_spec
+    from harness.world.spec import SceneSpec
     from methods.registry import register
 
     for name, (target, source) in plugins.items():
         register(name, target, source)
 
-    scenario = load_scenario(scenario_path)
+    scenario = load_benchmark(scenario_path)
     seed, ev = scenario.seed, scenario.evaluation
     cache = scene_cache(Path(out), task, index)
     key = scene_inputs(scenario)
@@ -171,34 +171,24 @@ def evaluate_scene(
         return result
     t0 = time.perf_counter()
     if not result:
-        try:
-            spec = scene_spec(scenario, index)
-        except HarnessError as exc:
-            result = {"scene": index, "task": task, "inputs": key, "failed": str(exc), "methods": {}}
+        result = (
+            frozen_scene(scenario_path, task, index)
+            if is_frozen_set(scenario_path)
+            else base_result(scenario, task, index)
+        )
+        result["inputs"] = key
+        if result.get("failed"):
             _save(cache, result)
             return result
-        result = {
-            "scene": index,
-            "task": task,
-            "inputs": key,
-            "failed": None,
-            "spec": json.loads(spec.to_json()),
-            "occluders": len(spec.occluders),
-            "occluder_categories": [o.category for o in spec.occluders],
-            "methods": {},
-            "timings": {},
-        }
     if result.get("failed"):
         return result
-    from harness.world.spec import SceneSpec
-
-    spec = SceneSpec.from_json(json.dumps(result["spec"]))
-    world = build_world(spec)
-    obs = world.observe()
+    world, obs = label_scene(scenario, result, task, index)
     cloud = cloud_path(Path(out), index)
     if not cloud.is_file():
         cloud.parent.mkdir(parents=True, exist_ok=True)
         obs.save(cloud)
+    result.setdefault("timings", {})["labels"] = time.perf_counter() - t0
+    spec = SceneSpec.from_json(json.dumps(result["spec"]))
     interactor = Interactor(world)
     robot = spec.robots[0]
     bodies = [(f"robot/{link.name}", link._objs[0]) for link in world.env.agent.robot.get_links()]
@@ -206,13 +196,6 @@ def evaluate_scene(
     meshes = mesh_path(Path(out), index)
     if replays and not meshes.is_file():
         recording.save_meshes(meshes, recording.body_meshes(bodies))
-    if "labels" not in result:
-        free = FreeSpace(spec)
-        try:
-            result["labels"] = label_points(scenario, spec, obs, interactor, task, index, free=free)
-        finally:
-            free.close()
-        result["timings"]["labels"] = time.perf_counter() - t0
     points = np.array([row["point"] for row in result["labels"]], dtype=np.int64)
     candidates = proposal_candidates(obs, ev.proposal_points)
     for name in todo:
@@ -275,6 +258,58 @@ def evaluate_scene(
     return result
 
 
+def base_result(scenario, task: str, index: int) -> dict[str, Any]:
+    """Scene ``index``'s settled spec and occluders for ``task`` (no labels yet), or its failure."""
+    from harness.world.scene import scene_spec
+
+    try:
+        spec = scene_spec(scenario, index)
+    except HarnessError as exc:
+        return {"scene": index, "task": task, "failed": str(exc), "methods": {}}
+    return {
+        "scene": index,
+        "task": task,
+        "failed": None,
+        "spec": json.loads(spec.to_json()),
+        "occluders": len(spec.occluders),
+        "occluder_categories": [o.category for o in spec.occluders],
+        "methods": {},
+        "timings": {},
+    }
+
+
+def label_scene(scenario, result: dict[str, Any], task: str, index: int):
+    """(World, Observation) of a base result, labelling its points first if it has none.
+
+    The labels: ``points_per_scene`` points simulated with the Panda at R and the oracle
+    planner, and again without the occluders (:func:`harness.interaction.labels.label_points`).
+    """
+    from harness.interaction.labels import FreeSpace, label_points
+    from harness.interaction.primitives import Interactor
+    from harness.world.scene import build_world
+    from harness.world.spec import SceneSpec
+
+    spec = SceneSpec.from_json(json.dumps(result["spec"]))
+    world = build_world(spec)
+    obs = world.observe()
+    if "labels" not in result:
+        free = FreeSpace(spec)
+        try:
+            result["labels"] = label_points(scenario, spec, obs, Interactor(world), task, index, free=free)
+        finally:
+            free.close()
+    return world, obs
+
+
+def load_benchmark(path: str | Path):
+    """The Scenario of a scenario file or of a frozen set's directory (:mod:`harness.evaluation.frozen`)."""
+    from harness.evaluation.frozen import is_frozen_set, load_frozen
+
+    if is_frozen_set(path):
+        return load_frozen(path)[0]
+    return load_scenario(path)
+
+
 def _save(path: Path, result: dict[str, Any]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, json.dumps(result).encode())
@@ -303,7 +338,11 @@ def run(
     from harness.parallel import OrderedRunner
     from methods.registry import plugin_targets, resolve_methods
 
-    scenario = load_scenario(scenario_path)
+    scenario = load_benchmark(scenario_path)
+    from harness.evaluation.frozen import is_frozen_set, verify
+
+    if is_frozen_set(scenario_path):
+        verify(scenario_path)  # a changed shard or another world version: refused before any work
     resolved, broken = resolve_methods(methods or scenario.method_names())
     for spec, why in broken.items():
         print(f"error: method {spec} is left out of the run: {why}", file=sys.stderr)

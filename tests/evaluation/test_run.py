@@ -182,3 +182,67 @@ def test_a_restored_checkpoint_is_recomputed(runs, tmp_path):
     digest = scene["methods"]["ours"]["inputs"]["sha256"]
     assert results["checkpoints"]["ours"]["push"]["sha256"] == digest
     assert digest[:12] in (out / "sma.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def frozen(tmp_path_factory):
+    out = tmp_path_factory.mktemp("frozen") / "smoke"
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness", "freeze", "scenarios/smoke.yaml", "--out", str(out), "--quiet"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out
+
+
+def test_a_frozen_set_reproduces_the_run_that_labelled_the_same_scenes(runs, frozen, tmp_path):
+    """Labels come from the set (no relabelling), and the metrics equal a plain run's."""
+    manifest = json.loads((frozen / "manifest.json").read_text())
+    assert manifest["scenario_digest"] and manifest["world_version"] and len(manifest["shards"]) == 4
+    out = tmp_path / "from_frozen"
+    (tmp_path / "empty").mkdir()  # no checkpoints, as in the runs fixture: ours is missing in both
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness", "run", str(frozen), "--methods", METHODS, "--checkpoints",
+         str(tmp_path / "empty"), "--out", str(out), "--quiet", "--no-rerun"],
+        cwd=ROOT, capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    a = json.loads((runs[0] / "results.json").read_text())
+    b = json.loads((out / "results.json").read_text())
+    assert b["labels"] == a["labels"]
+    for name in ("random", "rrt_ca"):
+        assert b["metrics"][name] == a["metrics"][name], name
+    scene = json.loads((out / "cache" / "push" / "scene_0000.json").read_text())
+    assert "labels" in scene and scene["timings"]["labels"] < 30  # reused, not simulated again
+
+
+def _harness_run(benchmark: str, out) -> subprocess.CompletedProcess:
+    args = ["run", benchmark, "--methods", "random", "--out", str(out), "--quiet"]
+    return subprocess.run(
+        [sys.executable, "-m", "harness", *args], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+
+
+def test_a_tampered_or_foreign_frozen_set_is_refused(frozen, tmp_path):
+    import shutil
+
+    bad = tmp_path / "bad"
+    shutil.copytree(frozen, bad)
+    shard = bad / "push" / "scene_0001.parquet"
+    shard.write_bytes(shard.read_bytes() + b"\0")
+    proc = _harness_run(str(bad), tmp_path / "o")
+    assert proc.returncode == 2 and "scene_0001.parquet" in proc.stderr and "checksum" in proc.stderr, (
+        proc.stderr
+    )
+    other = tmp_path / "other"
+    shutil.copytree(frozen, other)
+    manifest = json.loads((other / "manifest.json").read_text())
+    manifest["world_version"] = -1
+    (other / "manifest.json").write_text(json.dumps(manifest))
+    proc = _harness_run(str(other), tmp_path / "p")
+    assert proc.returncode == 2 and "manifest.json" in proc.stderr and "world version -1" in proc.stderr, (
+        proc.stderr
+    )

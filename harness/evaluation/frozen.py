@@ -1,0 +1,260 @@
+"""Frozen benchmark sets: a scenario's scenes and labelled points simulated once, then reused.
+
+``harness freeze SCENARIO --out benchmarks/<name>/`` labels every scene of the scenario for each
+of its tasks (the settled spec, the labelled points with label, reason, free-space label, robot
+index, link and handle flag) and writes::
+
+    benchmarks/<name>/manifest.json        format, the scenario itself (every field), its digest,
+                                           seed, world and code version, counts, each shard's
+                                           SHA-256
+    benchmarks/<name>/<task>/scene_0007.parquet   one scene's labelled points (spec in the metadata)
+
+Shards are written atomically as they finish, so an interrupted freeze resumes (a shard that
+exists and reads is kept). ``harness run benchmarks/<name>`` takes the scenario from the manifest,
+checks the world version and every shard's checksum, and reuses the labels: it only scores and
+runs the SMA rollouts. A set frozen by another world version, or a shard whose bytes changed, is
+refused naming the file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from harness.errors import HarnessError
+
+FORMAT = "envaware-frozen-set"
+FORMAT_VERSION = 1
+MANIFEST = "manifest.json"
+SPEC_META = b"envaware.scene"
+"""Parquet schema-metadata key of a shard's scene (spec, failure, occluders)."""
+
+
+def is_frozen_set(path: str | Path) -> bool:
+    """Whether ``path`` is a frozen set's directory (it holds a frozen-set manifest)."""
+    manifest = Path(path) / MANIFEST
+    if not manifest.is_file():
+        return False
+    try:
+        return json.loads(manifest.read_text()).get("format") == FORMAT
+    except (OSError, ValueError):
+        return False
+
+
+def shard_path(directory: Path, task: str, index: int) -> Path:
+    """Where the frozen labels of scene ``index`` for ``task`` live."""
+    return Path(directory) / task / f"scene_{index:04d}.parquet"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def write_shard(path: Path, scene: dict[str, Any]) -> None:
+    """One scene's base result (spec, labels or failure) as a parquet shard, atomically."""
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from harness.data.dataset import write_atomic
+
+    rows = [
+        {**row, "xyz": list(row["xyz"]), "blocked_by": json.dumps(row.get("blocked_by"))}
+        for row in scene.get("labels", [])
+    ]
+    frame = pd.DataFrame(rows)
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    head = {k: scene.get(k) for k in ("scene", "task", "failed", "spec", "occluders", "occluder_categories")}
+    table = table.replace_schema_metadata({SPEC_META: json.dumps(head, sort_keys=True).encode()})
+    buffer = io.BytesIO()
+    pq.write_table(table, buffer)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, buffer.getvalue())
+
+
+def read_shard(path: Path) -> dict[str, Any]:
+    """The base result a shard holds; HarnessError naming the file when it is unreadable."""
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(path)
+        head = json.loads(table.schema.metadata[SPEC_META])
+    except Exception as exc:  # pyarrow raises several types for damaged files
+        raise HarnessError(
+            f"{path}: unreadable frozen shard ({type(exc).__name__}: {exc}); freeze it again"
+        ) from None
+    labels = []
+    for row in table.to_pylist():
+        blocked = json.loads(row.pop("blocked_by", "null") or "null")
+        if blocked is not None:
+            row["blocked_by"] = blocked
+        labels.append(row)
+    if head.get("failed"):
+        return {**head, "methods": {}}
+    return {**head, "labels": labels, "methods": {}, "timings": {}}
+
+
+def freeze_scene(scenario_path: str, task: str, out: str, index: int) -> dict[str, Any]:
+    """Label scene ``index`` for ``task`` and write its shard (kept if it already exists and reads)."""
+    from harness.evaluation.run import base_result, label_scene
+    from harness.scenario import load_scenario
+
+    path = shard_path(Path(out), task, index)
+    if path.is_file():
+        try:
+            read_shard(path)
+            return {"scene": index, "kept": True}
+        except HarnessError:
+            pass  # a half-written or damaged shard is labelled again
+    scenario = load_scenario(scenario_path)
+    t0 = time.perf_counter()
+    scene = base_result(scenario, task, index)
+    if not scene.get("failed"):
+        world, obs = label_scene(scenario, scene, task, index)
+        world.close()
+    write_shard(path, scene)
+    return {"scene": index, "kept": False, "seconds": time.perf_counter() - t0, "failed": scene.get("failed")}
+
+
+def freeze(
+    scenario_path: str | Path,
+    out: str | Path,
+    *,
+    workers: int = 1,
+    address: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Freeze every scene of the scenario for each of its tasks into ``out``; returns the manifest."""
+    from harness.parallel import OrderedRunner
+    from harness.provenance import code_version, display_path
+    from harness.scenario import load_scenario
+    from harness.world.spec import SPEC_VERSION
+
+    scenario = load_scenario(scenario_path)
+    out = Path(out)
+    manifest_path = out / MANIFEST
+    if manifest_path.is_file():
+        old = json.loads(manifest_path.read_text())
+        if old.get("scenario_digest") != scenario.digest() or old.get("world_version") != SPEC_VERSION:
+            raise HarnessError(
+                f"{out}: holds a frozen set of another scenario or world version (digest "
+                f"{old.get('scenario_digest')}, world {old.get('world_version')}); pass another --out"
+            )
+    out.mkdir(parents=True, exist_ok=True)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=len(scenario.tasks()) * scenario.scenes, unit="scene", dynamic_ncols=True, desc="freeze"
+        )
+    t0 = time.perf_counter()
+    try:
+        for task in scenario.tasks():
+            runner = OrderedRunner(
+                freeze_scene,
+                (str(Path(scenario_path).resolve()), task, str(out)),
+                workers=workers,
+                address=address,
+            )
+            try:
+                for index, result, failures in runner.results(list(range(scenario.scenes))):
+                    if result is None:
+                        raise HarnessError(
+                            f"{out}: scene {index} ({task}) failed {failures} times: "
+                            f"{runner.errors.get(index)}; "
+                            "rerun the same command to resume"
+                        )
+                    if bar is not None:
+                        bar.update(1)
+            finally:
+                runner.close()
+    finally:
+        if bar is not None:
+            bar.close()
+    shards, counts = {}, {}
+    for task in scenario.tasks():
+        labelled = positives = failed = 0
+        for index in range(scenario.scenes):
+            path = shard_path(out, task, index)
+            scene = read_shard(path)
+            shards[str(path.relative_to(out))] = _sha256(path)
+            failed += bool(scene.get("failed"))
+            labelled += len(scene.get("labels", []))
+            positives += sum(int(r["label"]) for r in scene.get("labels", []))
+        counts[task] = {
+            "scenes": scenario.scenes,
+            "failed_scenes": failed,
+            "labelled": labelled,
+            "positives": positives,
+        }
+    manifest = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "scenario": json.loads(scenario.model_dump_json()),
+        "scenario_file": display_path(scenario.source_file),
+        "scenario_digest": scenario.digest(),
+        "seed": scenario.seed,
+        "world_version": SPEC_VERSION,
+        "code_version": code_version(),
+        "counts": counts,
+        "shards": shards,
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
+    from harness.data.dataset import write_atomic
+
+    write_atomic(manifest_path, json.dumps(manifest, indent=1).encode())
+    return manifest
+
+
+def load_frozen(path: str | Path):
+    """(Scenario, manifest) of a frozen set, refused with the reason if its world version differs."""
+    from harness.scenario import Scenario
+    from harness.world.spec import SPEC_VERSION
+
+    directory = Path(path)
+    manifest = json.loads((directory / MANIFEST).read_text())
+    if manifest.get("format_version") != FORMAT_VERSION:
+        raise HarnessError(
+            f"{directory / MANIFEST}: frozen-set format {manifest.get('format_version')}, this code "
+            f"reads {FORMAT_VERSION}; freeze it again"
+        )
+    if manifest.get("world_version") != SPEC_VERSION:
+        raise HarnessError(
+            f"{directory / MANIFEST}: frozen by world version {manifest.get('world_version')}, this code "
+            f"builds world version {SPEC_VERSION}: its labels are not this world's; freeze it again"
+        )
+    scenario = Scenario.model_validate(manifest["scenario"]).model_copy(update={"source_file": directory})
+    return scenario, manifest
+
+
+def frozen_scene(path: str | Path, task: str, index: int) -> dict[str, Any]:
+    """The verified base result of one scene of a frozen set (checksum against the manifest)."""
+    directory = Path(path)
+    manifest = json.loads((directory / MANIFEST).read_text())
+    shard = shard_path(directory, task, index)
+    key = str(shard.relative_to(directory))
+    expected = manifest.get("shards", {}).get(key)
+    if expected is None or not shard.is_file():
+        raise HarnessError(
+            f"{shard}: missing from the frozen set (its manifest lists "
+            f"{len(manifest.get('shards', {}))} shards); freeze it again"
+        )
+    if _sha256(shard) != expected:
+        raise HarnessError(
+            f"{shard}: checksum differs from {directory / MANIFEST} (the shard was changed); "
+            "restore it or freeze again"
+        )
+    return read_shard(shard)
+
+
+def verify(path: str | Path) -> None:
+    """Check every shard of a frozen set against its manifest (HarnessError naming the first bad file)."""
+    scenario, manifest = load_frozen(path)
+    for task in scenario.tasks():
+        for index in range(scenario.scenes):
+            frozen_scene(path, task, index)
