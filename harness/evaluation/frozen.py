@@ -5,8 +5,9 @@ of its tasks (the settled spec, the labelled points with label, reason, free-spa
 index, link and handle flag) and writes::
 
     benchmarks/<name>/manifest.json        format, the scenario itself (every field), its digest,
-                                           seed, world and code version, counts, each shard's
-                                           SHA-256
+                                           seed, world and code version (and the commits that
+                                           labelled the shards, when a freeze was resumed
+                                           across commits), counts, each shard's SHA-256
     benchmarks/<name>/<task>/scene_0007.parquet   one scene's labelled points (spec in the metadata)
 
 Shards are written atomically as they finish, so an interrupted freeze resumes (a shard that
@@ -68,7 +69,10 @@ def write_shard(path: Path, scene: dict[str, Any]) -> None:
     ]
     frame = pd.DataFrame(rows)
     table = pa.Table.from_pandas(frame, preserve_index=False)
+    from harness.provenance import code_version
+
     head = {k: scene.get(k) for k in ("scene", "task", "failed", "spec", "occluders", "occluder_categories")}
+    head["code_version"] = code_version()
     table = table.replace_schema_metadata({SPEC_META: json.dumps(head, sort_keys=True).encode()})
     buffer = io.BytesIO()
     pq.write_table(table, buffer)
@@ -176,7 +180,7 @@ def freeze(
     finally:
         if bar is not None:
             bar.close()
-    shards, counts = {}, {}
+    shards, counts, versions = {}, {}, {}
     for task in scenario.tasks():
         labelled = positives = failed = 0
         for index in range(scenario.scenes):
@@ -184,6 +188,7 @@ def freeze(
             scene = read_shard(path)
             shards[str(path.relative_to(out))] = _sha256(path)
             failed += bool(scene.get("failed"))
+            versions[scene.get("code_version", "?")] = versions.get(scene.get("code_version", "?"), 0) + 1
             labelled += len(scene.get("labels", []))
             positives += sum(int(r["label"]) for r in scene.get("labels", []))
         counts[task] = {
@@ -201,6 +206,7 @@ def freeze(
         "seed": scenario.seed,
         "world_version": SPEC_VERSION,
         "code_version": code_version(),
+        "shard_code_versions": versions,
         "counts": counts,
         "shards": shards,
         "seconds": round(time.perf_counter() - t0, 1),
