@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from sklearn.metrics import average_precision_score, precision_recall_fscore_support
 
 THRESHOLD = 0.5
 """A point is predicted positive iff its score exceeds this."""
@@ -30,22 +29,45 @@ def balance(labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 def f_score(labels: np.ndarray, scores: np.ndarray) -> float | None:
-    """F1 of the positive class with predictions ``scores > 0.5``; None for an empty set."""
+    """F1 of the positive class with predictions ``scores > 0.5``; None for an empty set.
+
+    Computed as scikit-learn's binary F1 with ``zero_division=0`` does (2 tp / (2 tp + fp + fn)),
+    in numpy: the bootstraps call it tens of thousands of times, where scikit-learn's input
+    validation costs a millisecond a call. tests/evaluation/test_metrics.py checks it against
+    scikit-learn.
+    """
     labels = np.asarray(labels)
     if labels.size == 0:
         return None
-    _, _, f, _ = precision_recall_fscore_support(
-        labels, (np.asarray(scores) > THRESHOLD).astype(int), average="binary", zero_division=0
+    predicted = np.asarray(scores) > THRESHOLD
+    positive = labels == 1
+    tp = int(np.count_nonzero(predicted & positive))
+    denominator = (
+        2 * tp + int(np.count_nonzero(predicted & ~positive)) + int(np.count_nonzero(~predicted & positive))
     )
-    return float(f)
+    return 0.0 if denominator == 0 else float(2 * tp / denominator)
 
 
 def average_precision(labels: np.ndarray, scores: np.ndarray) -> float | None:
-    """sklearn's average precision; None when the set has no positive."""
+    """Average precision as scikit-learn computes it; None when the set has no positive.
+
+    sum over the distinct score thresholds, from the highest, of (recall gain) x precision, with
+    tied scores forming one threshold (scikit-learn's ``_binary_clf_curve``: a stable descending
+    sort). Written in numpy for the bootstraps' sake; checked against scikit-learn in the tests.
+    """
     labels = np.asarray(labels)
     if labels.size == 0 or labels.sum() == 0:
         return None
-    return float(average_precision_score(labels, np.asarray(scores)))
+    scores = np.asarray(scores, dtype=float)
+    order = np.argsort(scores, kind="mergesort")[::-1]
+    y = (labels[order] == 1).astype(np.float64)
+    s = scores[order]
+    last = np.r_[np.flatnonzero(np.diff(s)), y.size - 1]  # the last index of each distinct score
+    tps = np.cumsum(y)[last]
+    fps = 1 + last - tps
+    precision = tps / (tps + fps)
+    recall = tps / tps[-1]
+    return float(np.sum(np.diff(np.r_[0.0, recall]) * precision))
 
 
 def sma(successes: np.ndarray) -> float | None:

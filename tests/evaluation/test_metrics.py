@@ -25,6 +25,22 @@ def test_f_score_and_ap_match_sklearn():
     assert metrics.average_precision(np.zeros(4), np.ones(4)) is None
 
 
+def test_numpy_metrics_equal_sklearn_with_ties_and_edge_cases():
+    """The numpy F1 and AP are scikit-learn's, to rounding, on tied, rounded and degenerate scores."""
+    rng = np.random.default_rng(5)
+    for trial in range(300):
+        n = int(rng.integers(1, 60))
+        labels = rng.integers(0, 2, n)
+        scores = np.round(rng.random(n), int(rng.integers(0, 3)))  # 0-2 decimals: many ties
+        if trial % 7 == 0:
+            scores = np.full(n, 0.5)
+        f = f1_score(labels, scores > 0.5, zero_division=0)
+        assert abs(metrics.f_score(labels, scores) - f) < 1e-12, (labels, scores)
+        if labels.sum():
+            ap = average_precision_score(labels, scores)
+            assert abs(metrics.average_precision(labels, scores) - ap) < 1e-12, (labels, scores)
+
+
 def test_sma_and_bootstrap():
     wins = np.array([1, 0, 0, 1, 1, 0, 0, 0])
     groups = np.array([0, 0, 1, 1, 2, 2, 3, 3])
