@@ -182,12 +182,14 @@ def evaluate_scene(
             return result
     if result.get("failed"):
         return result
+    labelled = "labels" in result
     world, obs = label_scene(scenario, result, task, index)
     cloud = cloud_path(Path(out), index)
     if not cloud.is_file():
         cloud.parent.mkdir(parents=True, exist_ok=True)
         obs.save(cloud)
-    result.setdefault("timings", {})["labels"] = time.perf_counter() - t0
+    timings = result.setdefault("timings", {})
+    timings["labels" if not labelled else "rebuild"] = time.perf_counter() - t0
     spec = SceneSpec.from_json(json.dumps(result["spec"]))
     interactor = Interactor(world)
     robot = spec.robots[0]

@@ -216,7 +216,7 @@ def test_a_frozen_set_reproduces_the_run_that_labelled_the_same_scenes(runs, fro
     for name in ("random", "rrt_ca"):
         assert b["metrics"][name] == a["metrics"][name], name
     scene = json.loads((out / "cache" / "push" / "scene_0000.json").read_text())
-    assert "labels" in scene and scene["timings"]["labels"] < 30  # reused, not simulated again
+    assert "labels" in scene and "labels" not in scene["timings"]  # reused, not simulated again
 
 
 def _harness_run(benchmark: str, out) -> subprocess.CompletedProcess:
