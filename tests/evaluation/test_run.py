@@ -246,3 +246,27 @@ def test_a_tampered_or_foreign_frozen_set_is_refused(frozen, tmp_path):
     assert proc.returncode == 2 and "manifest.json" in proc.stderr and "world version -1" in proc.stderr, (
         proc.stderr
     )
+
+
+def test_freeze_resumes_and_relabels_only_what_is_missing(frozen, tmp_path):
+    """A second freeze keeps finished shards; a lost shard is labelled again, byte for byte."""
+    import shutil
+
+    again = tmp_path / "again"
+    shutil.copytree(frozen, again)
+    manifest = json.loads((again / "manifest.json").read_text())
+    (again / "manifest.json").unlink()
+    lost = again / "pull" / "scene_0000.parquet"
+    lost.unlink()
+    stamps = {p: p.stat().st_mtime_ns for p in again.rglob("*.parquet")}
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness", "freeze", "scenarios/smoke.yaml", "--out", str(again), "--quiet"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # finished shards untouched
+    resumed = json.loads((again / "manifest.json").read_text())
+    assert resumed["shards"] == manifest["shards"]  # the relabelled shard has the same checksum
