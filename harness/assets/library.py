@@ -31,19 +31,20 @@ def target_model(category: str, shape_id: int, folder: str | None = None, scale:
 
 
 @functools.lru_cache(maxsize=16)
-def _directory_shapes(directory: str) -> dict[tuple[str, int], OccluderShape]:
-    """A mesh folder's shapes by (category, per-category id); an unusable folder raises HarnessError.
+def _directory_index(directory: str) -> dict[tuple[str, int], Path]:
+    """A mesh folder's usable shapes by (category, per-category id); an unusable folder raises.
 
-    Files that cannot be loaded are skipped and listed once on stderr.
+    Indexing reads every file (to list the unusable ones, once, on stderr) but decomposes none:
+    a shape is decomposed when a scene first draws it (:func:`_directory_shape`).
     """
     import sys
 
-    from harness.assets.occluders import load_mesh_directory
+    from harness.assets.occluders import index_mesh_directory
     from harness.errors import HarnessError
 
     skipped: list[str] = []
     try:
-        shapes = load_mesh_directory(Path(directory), skipped=skipped)
+        index = index_mesh_directory(Path(directory), skipped=skipped)
     except (OSError, ValueError) as err:
         raise HarnessError(
             f"occluders.source.directory {directory}: {err}; fix or remove the files, or point the "
@@ -53,7 +54,14 @@ def _directory_shapes(directory: str) -> dict[tuple[str, int], OccluderShape]:
         print(f"warning: {directory}: skipped {len(skipped)} unusable file(s):", file=sys.stderr)
         for line in skipped:
             print(f"  {line}", file=sys.stderr)
-    return {(shape.category, shape.shape_id): shape for shape in shapes}
+    return {(category, shape_id): src for category, shape_id, src in index}
+
+
+@functools.lru_cache(maxsize=256)
+def _directory_shape(directory: str, category: str, shape_id: int) -> OccluderShape:
+    from harness.assets.occluders import load_mesh_shape
+
+    return load_mesh_shape(_directory_index(directory)[(category, shape_id)], category, shape_id)
 
 
 def occluder_candidates(*, source: str, categories: list[str], split: str) -> list[tuple[str, int]]:
@@ -63,24 +71,24 @@ def occluder_candidates(*, source: str, categories: list[str], split: str) -> li
     index within that category, in path order (scenario categories do not filter it).
     """
     if source != "procedural":
-        return list(_directory_shapes(source))
+        return list(_directory_index(source))
     from harness.assets.occluders import shape_ids
 
     return [(c, i) for c in categories for i in shape_ids(c, split)]
 
 
 def occluder_shape(category: str, shape_id: int, source: str = "procedural") -> OccluderShape:
-    """The normalised occluder shape of a placement."""
+    """The normalised occluder shape of a placement (a mesh folder's is decomposed on first use)."""
     if source != "procedural":
-        shapes = _directory_shapes(source)
-        if (category, shape_id) not in shapes:
+        index = _directory_index(source)
+        if (category, shape_id) not in index:
             from harness.errors import HarnessError
 
             raise HarnessError(
                 f"{source}: no occluder {category}#{shape_id} in the mesh folder (it has "
-                f"{len(shapes)} shapes); the folder changed since the scene was drawn: draw it again"
+                f"{len(index)} shapes); the folder changed since the scene was drawn: draw it again"
             )
-        return shapes[(category, shape_id)]
+        return _directory_shape(source, category, shape_id)
     from harness.assets.occluders import occluder_shape as procedural
 
     return procedural(category, shape_id)

@@ -90,3 +90,33 @@ def test_category_pick_weighs_categories_equally():
     by_shape = sum(pick_occluder(candidates, "shape", rng)[0] == "chair" for _ in range(400))
     by_category = sum(pick_occluder(candidates, "category", rng)[0] == "chair" for _ in range(400))
     assert by_shape < 20 and 150 < by_category < 250
+
+
+def test_a_mesh_folder_scene_decomposes_only_the_shapes_it_draws(tmp_path, monkeypatch):
+    """60 outside meshes: drafting scene 0 decomposes the drawn ones, not the folder."""
+    import trimesh
+
+    from harness.assets import occluders
+
+    rng = np.random.default_rng(0)
+    for k in range(60):
+        folder = tmp_path / "meshes" / ("crates" if k % 2 else "cans")
+        folder.mkdir(parents=True, exist_ok=True)
+        if k % 2:
+            mesh = trimesh.creation.box(extents=rng.uniform(0.2, 0.5, 3))
+        else:
+            mesh = trimesh.creation.cylinder(
+                radius=float(rng.uniform(0.1, 0.2)), height=float(rng.uniform(0.2, 0.5))
+            )
+        mesh.export(folder / f"shape_{k:02d}.obj")
+    (tmp_path / "s.yaml").write_text(
+        f"include: {SCENARIOS / 'smoke.yaml'}\noccluders:\n  count: [1, 2]\n  source: {{directory: meshes}}\n"
+    )
+    monkeypatch.setenv("ENVAWARE_CACHE", str(tmp_path / "cache"))
+    calls = []
+    real = occluders._decompose
+    monkeypatch.setattr(occluders, "_decompose", lambda mesh: calls.append(1) or real(mesh))
+    spec = draft_scene(load_scenario(tmp_path / "s.yaml"), 0)
+    drawn = {(o.category, o.shape_id) for o in spec.occluders}
+    assert 1 <= len(calls) <= 2 * (len(spec.occluders) + len(spec.discarded)) and len(calls) < 10
+    assert drawn and all(c in ("cans", "crates") for c, _ in drawn)

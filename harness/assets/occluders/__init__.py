@@ -273,57 +273,69 @@ def check_mesh_directory(path: str | os.PathLike[str]) -> tuple[list[Path], list
     return usable, problems
 
 
+def index_mesh_directory(
+    path: str | os.PathLike[str], *, skipped: list[str] | None = None
+) -> list[tuple[str, int, Path]]:
+    """(category, shape id, source file) of every usable shape of a mesh folder, decomposing none.
+
+    A shape's category is :func:`shape_category`, and its id its index among the usable shapes
+    of that category, in path order. Unusable files are left out, their reasons appended to
+    ``skipped``. Raises ``FileNotFoundError`` if ``path`` is not a folder, ``ValueError`` if it
+    holds no usable file.
+    """
+    root = Path(path)
+    if not mesh_directory_files(root):
+        raise ValueError(
+            f"no occluder meshes in {str(root)!r}: looked for {', '.join(MESH_EXTENSIONS + ('.urdf',))} files"
+        )
+    usable, problems = check_mesh_directory(root)
+    if skipped is not None:
+        skipped.extend(problems)
+    if not usable:
+        raise ValueError(f"no usable occluder mesh in {str(root)!r}: " + "; ".join(problems))
+    out, per_category = [], {}
+    for src in usable:
+        category = shape_category(root, src)
+        out.append((category, per_category.get(category, 0), src))
+        per_category[category] = per_category.get(category, 0) + 1
+    return out
+
+
+def load_mesh_shape(
+    source: Path, category: str, shape_id: int, *, cache_dir: str | os.PathLike[str] | None = None
+) -> OccluderShape:
+    """One shape of a mesh folder, normalised and convex-decomposed (cached on disk).
+
+    The shape is normalised like the built-ins and split into convex parts with CoACD (skipped
+    when the mesh is already convex). Decompositions are cached as ``.npz`` files in ``cache_dir``
+    (default ``$ENVAWARE_CACHE/coacd``, i.e. ``~/.cache/envaware/coacd``; never inside the user's
+    folder), keyed by the file bytes and the CoACD settings.
+    """
+    src = Path(source)
+    if src.suffix.lower() == ".urdf":
+        geometries = _parse_urdf(src)
+        mesh = _urdf_mesh(src, geometries)
+        key_files = [src] + sorted({g.filename for g in geometries if g.filename is not None})
+    else:
+        mesh = _load_mesh_file(src)
+        key_files = [src]
+    parts = _decompose_cached(mesh, key_files, _cache_directory(cache_dir))
+    return OccluderShape(category=category, shape_id=shape_id, parts=parts, source=str(src))
+
+
 def load_mesh_directory(
     path: str | os.PathLike[str],
     *,
     cache_dir: str | os.PathLike[str] | None = None,
     skipped: list[str] | None = None,
 ) -> list[OccluderShape]:
-    """User occluders: every source of :func:`mesh_directory_files`, normalised and convex-decomposed.
-
-    Each shape is normalised like the built-ins and split into convex parts with CoACD (skipped
-    when the mesh is already convex). Decompositions are cached as ``.npz`` files in ``cache_dir``
-    (default ``$ENVAWARE_CACHE/coacd``, i.e. ``~/.cache/envaware/coacd``; never inside the user's
-    folder), keyed by the file bytes and the CoACD settings.
-
-    A shape's category is :func:`shape_category`, and its ``shape_id`` is its index within that
-    category (in path order). A file that cannot be loaded is skipped and its reason appended to
-    ``skipped``.
-
-    Raises ``FileNotFoundError`` if ``path`` is not a folder, ``ValueError`` if it holds no usable file.
-    """
-    root = Path(path)
-    sources = mesh_directory_files(root)
-    if not sources:
-        raise ValueError(
-            f"no occluder meshes in {str(root)!r}: looked for {', '.join(MESH_EXTENSIONS + ('.urdf',))} files"
-        )
-    cache = _cache_directory(cache_dir)
-    shapes = []
-    problems: list[str] = []
-    per_category: dict[str, int] = {}
-    for src in sources:
-        category = shape_category(root, src)
-        try:
-            if src.suffix.lower() == ".urdf":
-                geometries = _parse_urdf(src)
-                mesh = _urdf_mesh(src, geometries)
-                key_files = [src] + sorted({g.filename for g in geometries if g.filename is not None})
-            else:
-                mesh = _load_mesh_file(src)
-                key_files = [src]
-        except ValueError as err:
-            problems.append(str(err))
-            continue
-        parts = _decompose_cached(mesh, key_files, cache)
-        shape_id = per_category.get(category, 0)
-        per_category[category] = shape_id + 1
-        shapes.append(OccluderShape(category=category, shape_id=shape_id, parts=parts, source=str(src)))
-    if skipped is not None:
-        skipped.extend(problems)
-    if not shapes:
-        raise ValueError(f"no usable occluder mesh in {str(root)!r}: " + "; ".join(problems))
-    return shapes
+    """Every usable shape of a mesh folder (:func:`index_mesh_directory`), each decomposed
+    (:func:`load_mesh_shape`). A scene decomposes only the shapes it draws
+    (:mod:`harness.assets.library`); this loads them all."""
+    return [
+        load_mesh_shape(src, category, shape_id, cache_dir=cache_dir)
+        for category, shape_id, src in index_mesh_directory(path, skipped=skipped)
+    ]
 
 
 def _load_mesh_file(file: Path) -> trimesh.Trimesh:
