@@ -337,12 +337,11 @@ def run(
     import sys
 
     from harness.evaluation import report
+    from harness.evaluation.frozen import is_frozen_set, verify
     from harness.parallel import OrderedRunner
     from methods.registry import plugin_targets, resolve_methods
 
     scenario = load_benchmark(scenario_path)
-    from harness.evaluation.frozen import is_frozen_set, verify
-
     if is_frozen_set(scenario_path):
         verify(scenario_path)  # a changed shard or another world version: refused before any work
     resolved, broken = resolve_methods(methods or scenario.method_names())
