@@ -184,16 +184,18 @@ def test_a_restored_checkpoint_is_recomputed(runs, tmp_path):
     assert digest[:12] in (out / "sma.md").read_text()
 
 
+def _freeze_smoke(out) -> subprocess.CompletedProcess:
+    """``harness freeze scenarios/smoke.yaml --out OUT`` (quiet)."""
+    args = ["freeze", "scenarios/smoke.yaml", "--out", str(out), "--quiet"]
+    return subprocess.run(
+        [sys.executable, "-m", "harness", *args], cwd=ROOT, capture_output=True, text=True, timeout=900
+    )
+
+
 @pytest.fixture(scope="module")
 def frozen(tmp_path_factory):
     out = tmp_path_factory.mktemp("frozen") / "smoke"
-    proc = subprocess.run(
-        [sys.executable, "-m", "harness", "freeze", "scenarios/smoke.yaml", "--out", str(out), "--quiet"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
+    proc = _freeze_smoke(out)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
 
@@ -259,13 +261,7 @@ def test_freeze_resumes_and_relabels_only_what_is_missing(frozen, tmp_path):
     lost = again / "pull" / "scene_0000.parquet"
     lost.unlink()
     stamps = {p: p.stat().st_mtime_ns for p in again.rglob("*.parquet")}
-    proc = subprocess.run(
-        [sys.executable, "-m", "harness", "freeze", "scenarios/smoke.yaml", "--out", str(again), "--quiet"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
+    proc = _freeze_smoke(again)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # finished shards untouched
     resumed = json.loads((again / "manifest.json").read_text())
