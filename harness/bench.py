@@ -6,7 +6,6 @@ prints a markdown report with the command and the machine.
 
 from __future__ import annotations
 
-import json
 import platform
 import statistics
 import time
@@ -70,6 +69,7 @@ def bench_interactions(
     scenario_path, task: str, n: int, *, per_scene: int = 4, gripper: bool = False
 ) -> dict[str, Any]:
     """Run ``n`` random interactions over the scenario's scenes: success rate, reasons, timings."""
+    from harness.errors import HarnessError
     from harness.interaction.points import attempt_at, draw_point
     from harness.interaction.primitives import Interactor
     from harness.world.scene import build_world, scene_spec
@@ -80,8 +80,16 @@ def bench_interactions(
     labels = 0
     done = 0
     index = 0
+    skipped = 0
     while done < n:
-        spec = scene_spec(scenario, index)
+        try:
+            spec = scene_spec(scenario, index)
+        except HarnessError:  # no room for that many occluders in this scene: the next one
+            index += 1
+            skipped += 1
+            if skipped > 500:
+                raise
+            continue
         world = build_world(spec, gripper=gripper)
         obs = world.observe()
         interactor = Interactor(world)
@@ -109,7 +117,8 @@ def bench_interactions(
         index += 1
     return {
         "interactions": done,
-        "scenes": index,
+        "scenes": index - skipped,
+        "scenes_skipped": skipped,
         "success_rate": labels / max(done, 1),
         "reasons": dict(reasons.most_common()),
         "median_seconds": {k: statistics.median(v) for k, v in stages.items()},
@@ -168,10 +177,15 @@ def run(*, quick: bool = False) -> dict[str, Any]:
     report["interaction"]["push_train_200"] = bench_interactions(
         "scenarios/train.yaml", "push", 8 if quick else 200
     )
-    # Enough units that Ray's start-up (a few seconds per worker) is a small share of the time.
-    report["collection"] = [
-        bench_collection("scenarios/smoke.yaml", w, 4 if quick else 80, tmp / f"c{w}") for w in (1, 2)
-    ]
+    # 200 units (scenes of one anchor each): Ray's start-up (a few seconds per worker) is then a
+    # small share of the time, and the worker count, not the start-up, is what is measured.
+    units = 4 if quick else 200
+    long_smoke = tmp / "smoke_long.yaml"
+    long_smoke.write_text(
+        f"include: {Path('scenarios/smoke.yaml').resolve()}\nname: smoke_long\n"
+        f"collection:\n  scenes: {units}\n  anchors_per_scene: 1\n"
+    )
+    report["collection"] = [bench_collection(str(long_smoke), w, units, tmp / f"c{w}") for w in (1, 2)]
     try:
         from methods import bench as method_bench
 
@@ -194,7 +208,16 @@ INFLUENCE_CASES = (
 """(scenario, scenes, positives) of the influence table; each scene labels INFLUENCE_POINTS points
 per task. The positive pair's agreement is a property of the training data: train only."""
 INFLUENCE_POINTS = 10
-INFLUENCE_BEGIN, INFLUENCE_END = "<!-- influence:begin -->", "<!-- influence:end -->"
+SECTIONS = ("influence", "agreement")
+"""Sections of BENCHMARKS.md made by ``--only NAME`` and kept when the full benchmark rewrites the file."""
+
+
+def markers(name: str) -> tuple[str, str]:
+    """The begin and end markers of section ``name`` in BENCHMARKS.md."""
+    return f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+
+
+INFLUENCE_BEGIN, INFLUENCE_END = markers("influence")
 
 
 def bench_influence(*, workers: int = 2, quick: bool = False) -> list[dict[str, Any]]:
@@ -256,13 +279,118 @@ def influence_markdown(summaries: list[dict[str, Any]], command: str) -> str:
     return "\n".join(lines)
 
 
-def splice_influence(text: str, section: str) -> str:
-    """``text`` with its influence section replaced by ``section`` (appended when it has none)."""
-    if INFLUENCE_BEGIN in text and INFLUENCE_END in text:
-        head, rest = text.split(INFLUENCE_BEGIN, 1)
-        _, tail = rest.split(INFLUENCE_END, 1)
+def splice(text: str, name: str, section: str) -> str:
+    """``text`` with its section ``name`` replaced by ``section`` (appended when it has none)."""
+    begin, end = markers(name)
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        _, tail = rest.split(end, 1)
         return head + section + tail
     return text.rstrip("\n") + "\n\n" + section + "\n"
+
+
+def kept_sections(old: str, new: str) -> str:
+    """``new`` with every ``--only`` section of ``old`` carried over (they are made separately)."""
+    for name in SECTIONS:
+        begin, end = markers(name)
+        if begin in old and end in old:
+            kept = old.split(begin, 1)[1].split(end, 1)[0]
+            new = splice(new, name, begin + kept + end)
+    return new
+
+
+AGREEMENT_BEGIN, AGREEMENT_END = markers("agreement")
+
+
+def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: str) -> str:
+    """The BENCHMARKS.md section comparing two label files of the fixed attempt list (labels, time)."""
+    from harness.interaction.agreement import compare
+
+    c = compare(before, after)
+    lines = [
+        AGREEMENT_BEGIN,
+        "## Interactions before and after the speed-up (the same fixed attempts, labels compared)",
+        "",
+        f"Command: `{command}`  ",
+        f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.  ",
+        f"Before: code {before.get('code', '?')}; after: code {after.get('code', '?')}; "
+        f"{before.get('workers', '?')} and {after.get('workers', '?')} workers, one attempt at a time "
+        "per worker, so the seconds are per core.",
+        "",
+        f"Labels: {c['attempts']} attempts, agreement {c['label_agreement']:.4f} "
+        f"({len(c['label_differences'])} differ); reasons: agreement {c['reason_agreement']:.4f} "
+        f"({len(c['reason_differences'])} differ).",
+        "",
+        "| case | attempts | mean s before | mean s after | ratio | mean physics steps before | after |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    key = lambda r: (r["case"], r["scene"], r["j"])  # noqa: E731
+    old = {key(r): r for r in before["rows"]}
+    new = {key(r): r for r in after["rows"]}
+    cases = sorted({k[0] for k in old} & {k[0] for k in new}, key=lambda x: (x.split("_")[1], x))
+    for case in [*cases, "all"]:
+        ks = [k for k in old if k in new and (case == "all" or k[0] == case)]
+        if not ks:
+            continue
+        sb = statistics.fmean(old[k]["seconds"] for k in ks)
+        sa = statistics.fmean(new[k]["seconds"] for k in ks)
+        stb = statistics.fmean(old[k]["sim_steps"] for k in ks)
+        sta = statistics.fmean(new[k]["sim_steps"] for k in ks)
+        lines.append(f"| {case} | {len(ks)} | {sb:.3f} | {sa:.3f} | {sb / sa:.2f}x | {stb:.0f} | {sta:.0f} |")
+    for title, diffs in (("Label", c["label_differences"]), ("Reason", c["reason_differences"])):
+        if diffs:
+            shown = ", ".join(
+                f"{d['case']} scene {d['scene']} #{d['j']}: {d['before']} -> {d['after']}" for d in diffs
+            )
+            lines += ["", f"{title} differences: {shown}."]
+    lines += ["", AGREEMENT_END]
+    return "\n".join(lines)
+
+
+def methods_markdown(m: dict[str, Any]) -> list[str]:
+    """The Methods section: training speed, and dense scoring before and after the speed-up."""
+    if "error" in m:
+        return ["## Methods", "", m["error"], ""]
+    g = m["grouping"]
+    lines = [
+        "## Methods",
+        "",
+        f"Device {m['device']}, torch {m['torch']}; synthetic scenes of 10 000 points. Backbone forward + "
+        f"backward on {g['clouds']} clouds: cached grouping {g['cached_s']} s, naive {g['naive_s']} s "
+        f"({g['speedup']}x); grouping precompute {g['precompute_grouping_s_per_cloud']} s per cloud. "
+        f"Peak RSS {m['max_rss_mib']} MiB.",
+        "",
+    ]
+    speeds = m["training_samples_per_s"]
+    threads = list(next(iter(speeds.values())).keys())
+    lines += [
+        "Training samples per second:",
+        "",
+        "| method | " + " | ".join(f"{t} thread{'s' if t != '1' else ''}" for t in threads) + " |",
+        "|---|" + "---|" * len(threads),
+    ]
+    lines += [f"| {name} | " + " | ".join(str(v[t]) for t in threads) + " |" for name, v in speeds.items()]
+    dense = m["dense_scoring"]
+    threads = list(next(iter(dense.values())).keys())
+    lines += [
+        "",
+        "Dense scoring of every point of one 10 000-point scene, one call: the evaluation path from "
+        "before the speed-up (`methods.backbone.reference_eval`) and today's, the same weights, in "
+        "the same run; the last column is the largest difference between their scores.",
+        "",
+        "| method | "
+        + " | ".join(f"before {t}t | after {t}t | ratio {t}t" for t in threads)
+        + " | max diff |",
+        "|---|" + "---|---|---|" * len(threads) + "---|",
+    ]
+    for name, row in dense.items():
+        cells = " | ".join(
+            f"{row[t]['before_s']:.2f} s | {row[t]['after_s']:.2f} s | {row[t]['ratio']:.2f}x"
+            for t in threads
+        )
+        diff = max(row[t]["max_score_difference"] for t in threads)
+        lines.append(f"| {name} | {cells} | {diff:.1e} |")
+    return [*lines, ""]
 
 
 def markdown(report: dict[str, Any], command: str) -> str:
@@ -303,7 +431,7 @@ def markdown(report: dict[str, Any], command: str) -> str:
         )
     lines += [
         "",
-        "## Collection (scenarios/smoke.yaml, push)",
+        "## Collection (scenarios/smoke.yaml with 200 scenes of one anchor each, push)",
         "",
         "| workers | records | seconds | records/s |",
         "|---|---|---|---|",
@@ -316,15 +444,15 @@ def markdown(report: dict[str, Any], command: str) -> str:
         speedup = (
             report["collection"][1]["records_per_second"] / report["collection"][0]["records_per_second"]
         )
-        lines.append(f"\nSpeed-up with 2 workers: {speedup:.2f}x (includes Ray start-up).")
+        per_worker = ", ".join(
+            f"{c['workers']} worker{'s' if c['workers'] > 1 else ''}: "
+            f"{c['records_per_second'] / c['workers']:.2f} records/s per worker"
+            for c in report["collection"]
+        )
+        lines.append(f"\nSpeed-up with 2 workers: {speedup:.2f}x (includes Ray start-up); {per_worker}.")
     lines += [
         "",
-        "## Methods",
-        "",
-        "```",
-        json.dumps(report["methods"], indent=1, default=str),
-        "```",
-        "",
+        *methods_markdown(report["methods"]),
         "## Harness run",
         "",
         f"`{report['run_smoke']['scenario']}` with random and rrt_ca: {report['run_smoke']['seconds']:.1f} s",

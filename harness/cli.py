@@ -77,15 +77,31 @@ def cmd_methods(args: argparse.Namespace) -> int:
 
 
 def cmd_assets(args: argparse.Namespace) -> int:
-    """Print the asset library's categories x splits with shape counts (the paper's Table 1)."""
+    """Print the asset library's categories x splits with shape counts (the paper's Table 1),
+    and the shapes of each ``--folder`` (a mesh folder or a scenario using one)."""
     from harness.assets.occluders import CATEGORIES, SPLITS
+    from harness.assets.prepare import folder_counts
     from harness.assets.targets import SPLIT_COUNTS, TARGET_SPLITS
 
+    if getattr(args, "assets_action", None) == "prepare":
+        return _assets_prepare(args)
     occluders = {name: dict(info.counts) for name, info in CATEGORIES.items()}
     targets = {name: dict(counts) for name, counts in SPLIT_COUNTS.items()}
+    folders = [folder_counts(f) for f in args.folder or []]
     if args.json:
-        print(json.dumps({"occluders": occluders, "targets": targets}))
+        print(json.dumps({"occluders": occluders, "targets": targets, "folders": folders}))
         return 0
+    for f in folders:
+        d = f["decomposition"]
+        cats = ", ".join(f"{c} {n}" for c, n in f["by_category"].items())
+        print(
+            f"mesh folder {f['folder']}: {f['shapes']} shapes ({cats}); decomposed {d['ready']}, "
+            f"pending {d['pending']}, failed {d['failed']}; {len(f['unusable_files'])} unusable file(s)"
+        )
+        for line in f["unusable_files"]:
+            print(f"  unusable: {line}")
+    if folders:
+        print()
     print(f"{'occluder category':<18}" + "".join(f"{s:>8}" for s in SPLITS) + f"{'total':>8}")
     for name, counts in occluders.items():
         print(
@@ -101,6 +117,33 @@ def cmd_assets(args: argparse.Namespace) -> int:
         print(
             f"{name:<18}" + "".join(f"{counts[s]:>8}" for s in TARGET_SPLITS) + f"{sum(counts.values()):>8}"
         )
+    return 0
+
+
+def _assets_prepare(args: argparse.Namespace) -> int:
+    from harness.assets.prepare import prepare
+
+    summary = prepare(
+        args.path,
+        workers=args.workers,
+        address=args.address,
+        timeout=args.timeout,
+        retry_failed=args.retry_failed,
+        progress=not args.quiet,
+    )
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        c = summary["counts"]
+        print(
+            f"{summary['folder']}: {summary['shapes']} shapes in {summary['seconds']} s: decomposed now "
+            f"{c['decomposed']}, from the cache {c['cached']}, convex as given {c['convex']}, "
+            f"failed {c['failed']}"
+        )
+        for f in summary["failures"]:
+            print(f"  failed (skipped by every scene): {f['reason']}")
+        for line in summary["unusable_files"]:
+            print(f"  unusable file (skipped): {line}")
     return 0
 
 
@@ -433,25 +476,66 @@ def cmd_bench(args: argparse.Namespace) -> int:
         summaries = bench.bench_influence(workers=args.workers, quick=args.quick)
         command = f"python -m harness bench --only influence --workers {args.workers}"
         section = bench.influence_markdown(summaries, command + (" --quick" if args.quick else ""))
-        target = Path("results/BENCHMARKS.md")
         if not args.quick:
-            target.parent.mkdir(exist_ok=True)
-            target.write_text(bench.splice_influence(target.read_text() if target.is_file() else "", section))
+            _splice_benchmarks("influence", section)
         print(json.dumps(summaries, default=str) if args.json else section)
         return 0
+    if args.only == "agreement":
+        return _bench_agreement(args)
     report = bench.run(quick=args.quick)
     command = "python -m harness bench" + (" --quick" if args.quick else "")
     text = bench.markdown(report, command)
     if not args.quick:
         Path("results").mkdir(exist_ok=True)
         target = Path("results/BENCHMARKS.md")
-        old = target.read_text() if target.is_file() else ""
-        if bench.INFLUENCE_BEGIN in old and bench.INFLUENCE_END in old:  # kept: made by --only influence
-            kept = old.split(bench.INFLUENCE_BEGIN, 1)[1].split(bench.INFLUENCE_END, 1)[0]
-            text = bench.splice_influence(text, bench.INFLUENCE_BEGIN + kept + bench.INFLUENCE_END)
-        target.write_text(text)
+        target.write_text(bench.kept_sections(target.read_text() if target.is_file() else "", text))
     print(json.dumps(report, default=str) if args.json else text)
     return 0
+
+
+def _splice_benchmarks(name: str, section: str) -> None:
+    from pathlib import Path
+
+    from harness import bench
+
+    target = Path("results/BENCHMARKS.md")
+    target.parent.mkdir(exist_ok=True)
+    target.write_text(bench.splice(target.read_text() if target.is_file() else "", name, section))
+
+
+def _bench_agreement(args: argparse.Namespace) -> int:
+    """Label the fixed attempt list; with --before, compare labels and times and write the section."""
+    from pathlib import Path
+
+    from harness import bench
+    from harness.interaction.agreement import compare, label_attempts
+
+    before = None
+    if args.before:
+        path = Path(args.before)
+        try:
+            before = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise HarnessError(
+                f"--before {path}: cannot read a label file ({exc}); write one with --out"
+            ) from exc
+    after = label_attempts(args.n, workers=args.workers)
+    out = Path(args.out or f"results/agreement/labels-{args.n}-{after['code'][:12]}.json")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(after, indent=1))
+    print(f"labels of {len(after['rows'])} attempts written to {out} ({after['seconds']} s)")
+    if before is None:
+        return 0
+    result = compare(before, after)
+    command = (
+        f"python -m harness bench --only agreement --n {args.n} --workers {args.workers} "
+        f"--before {args.before}"
+    )
+    section = bench.agreement_markdown(before, after, command)
+    if not args.quick:
+        _splice_benchmarks("agreement", section)
+    print(json.dumps(result, default=str) if args.json else section)
+    return 0 if not result["label_differences"] else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -470,9 +554,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print a JSON list")
     p.set_defaults(func=cmd_methods)
 
-    p = sub.add_parser("assets", help="the asset library's categories and shape counts")
+    p = sub.add_parser(
+        "assets", help="the asset library's categories and shape counts; prepare a mesh folder"
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--folder",
+        action="append",
+        help="also count the shapes of this mesh folder (or of the folder a scenario uses); repeatable",
+    )
     p.set_defaults(func=cmd_assets)
+    asub = p.add_subparsers(dest="assets_action")
+    q = asub.add_parser("prepare", help="decompose every shape of a mesh folder ahead of time (resumable)")
+    q.add_argument("path", help="a mesh folder, or a scenario whose occluders come from one")
+    q.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
+    q.add_argument("--address", help="Ray cluster address")
+    q.add_argument(
+        "--timeout",
+        type=float,
+        help="seconds one decomposition may take before its shape is skipped (default 300, or "
+        "ENVAWARE_DECOMPOSE_TIMEOUT)",
+    )
+    q.add_argument("--retry-failed", action="store_true", help="try the shapes that failed before again")
+    q.add_argument("--json", action="store_true", help="print the summary as JSON")
+    q.add_argument("--quiet", action="store_true", help="no progress bar")
+    q.set_defaults(func=cmd_assets)
 
     p = sub.add_parser("scene", help="build, settle and observe one scene")
     p.add_argument("scenario", help="scenario YAML file")
@@ -589,10 +695,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
     p.add_argument(
         "--only",
-        choices=["influence"],
-        help="only the occluder-influence section (train, test, novel x push, pull), spliced into the file",
+        choices=["influence", "agreement"],
+        help="only one section, spliced into the file: influence (train, test, novel x push, pull) or "
+        "agreement (the fixed attempt list, labelled; compared with --before)",
     )
-    p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence")
+    p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")
+    p.add_argument("--n", type=int, default=300, help="--only agreement: attempts in the fixed list")
+    p.add_argument("--out", help="--only agreement: the label file to write (default results/agreement/)")
+    p.add_argument(
+        "--before",
+        help="--only agreement: a label file written before a change; labels must agree (exit 1 if not)",
+    )
     p.set_defaults(func=cmd_bench)
 
     return parser

@@ -94,6 +94,33 @@ class TargetConfig(StrictModel):
     drawn per scene, rounded to 0.05."""
     shape_ids: list[NonNegativeInt] | None = None
     """Explicit shape ids to cycle through (default: every id of the split, drawn at random)."""
+    folders: list[Path] | None = None
+    """PartNet-Mobility-style folders (``mobility.urdf``, optional ``semantics.txt``) to use as the
+    targets instead of the procedural library, cycled through scene by scene; a relative path is
+    relative to the scenario file that names it. ``categories``, ``split``, ``scale`` and
+    ``shape_ids`` are then not used (an outside folder is simulated at its own size)."""
+
+    @field_validator("folders")
+    @classmethod
+    def _folders(cls, value: list[Path] | None) -> list[Path] | None:
+        if value is None:
+            return None
+        if not value:
+            raise ValueError("target.folders is empty; list at least one folder or leave the field out")
+        from harness.assets.loaders import TargetFolderError, load_target_folder
+
+        out = []
+        for path in value:
+            if not path.is_dir():
+                raise ValueError(f"target folder '{path}' does not exist; point it at a PartNet-Mobility folder")
+            try:
+                model = load_target_folder(path)
+            except (TargetFolderError, OSError, ValueError) as err:
+                raise ValueError(f"target folder '{path}' cannot be used: {err}") from None
+            if not model.joints:
+                raise ValueError(f"target folder '{path}' has no movable joint to push or pull")
+            out.append(path.resolve())
+        return out
 
     @field_validator("scale", mode="before")
     @classmethod
@@ -397,7 +424,12 @@ class Scenario(StrictModel):
         """
         import hashlib
 
-        body = self.model_dump_json(exclude={"source_file", "methods", "description"})
+        exclude: dict[str, Any] = {"source_file": True, "methods": True, "description": True}
+        if self.target.folders is None:
+            # Left out while unused, so the digests of scenarios (and frozen sets) made before the
+            # field existed stay what they were.
+            exclude["target"] = {"folders"}
+        body = self.model_dump_json(exclude=exclude)
         return hashlib.sha256(body.encode()).hexdigest()[:16]
 
     def tasks(self) -> tuple[Task, ...]:
@@ -450,6 +482,9 @@ def _resolve(path: Path, stack: tuple[Path, ...]) -> dict[str, Any]:
     if isinstance(source, dict) and isinstance(source.get("directory"), str):
         # Relative mesh directories are relative to the file that names them, not to the includer.
         source["directory"] = str(path.parent / source["directory"])
+    target = data.get("target")
+    if isinstance(target, dict) and isinstance(target.get("folders"), list):
+        target["folders"] = [str(path.parent / f) if isinstance(f, str) else f for f in target["folders"]]
     parent = data.pop("include", None)
     if parent is None:
         return data

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -281,10 +282,39 @@ def batched_gather(values: Tensor, index: Tensor) -> Tensor:
     return values.reshape(b * n, c)[index + offset]
 
 
+_FAST_EVAL = True
+
+
+def fast_eval() -> bool:
+    """Whether evaluation-mode layers take their fast path (False inside :func:`reference_eval`)."""
+    return _FAST_EVAL
+
+
+@contextmanager
+def reference_eval():
+    """Score on the evaluation path from before the speed-up (issue "Speed"), for comparison.
+
+    Inside it, every :class:`SharedMLP` runs layer by layer as in training, O2O gathers then
+    multiplies and finds neighbours with scipy's cKDTree, and Ours' field selection takes the
+    tie-breaking top-k for every row. The fast path gives the same scores within float32
+    rounding (tests/methods/test_fast_eval.py checks 1e-5); this context exists for that test
+    and for ``harness bench``, which times both paths side by side.
+    """
+    global _FAST_EVAL
+    previous, _FAST_EVAL = _FAST_EVAL, False
+    try:
+        yield
+    finally:
+        _FAST_EVAL = previous
+
+
 class SharedMLP(nn.Module):
     """Per-point layers Linear (no bias) + BatchNorm + ReLU on the last axis of any (..., C) tensor.
 
     A 1x1 convolution over points, written channels-last so each layer is one matrix product.
+    In evaluation mode each BatchNorm (running statistics: a per-channel affine map) is folded
+    into its linear layer, and :meth:`max_pool` takes the maximum before the last ReLU (ReLU is
+    monotone, so the maximum is the same); training runs the layers one by one.
     """
 
     def __init__(self, widths: Sequence[int], *, last_activation: bool = True):
@@ -297,11 +327,45 @@ class SharedMLP(nn.Module):
                 layers.append(nn.ReLU(inplace=True))
         self.layers = nn.Sequential(*layers)
         self.out_channels = int(widths[-1])
+        self.last_activation = last_activation
+
+    def _fast(self) -> bool:
+        return _FAST_EVAL and not self.training
+
+    def _folded(self) -> list[tuple[Tensor, Tensor]]:
+        """(weight, bias) of each Linear with its BatchNorm folded in (running statistics)."""
+        out = []
+        mods = list(self.layers)
+        for i, linear in enumerate(mods):
+            if isinstance(linear, nn.Linear):
+                bn = mods[i + 1]
+                scale = bn.weight * torch.rsqrt(bn.running_var + bn.eps)
+                out.append((linear.weight * scale.unsqueeze(1), bn.bias - bn.running_mean * scale))
+        return out
+
+    def _fast_layers(self, x: Tensor, *, last_relu: bool) -> Tensor:
+        folded = self._folded()
+        for i, (w, b) in enumerate(folded):
+            x = torch.nn.functional.linear(x, w, b)
+            if i < len(folded) - 1 or last_relu:
+                x = torch.relu_(x)
+        return x
 
     def forward(self, x: Tensor) -> Tensor:
         """Apply to the last axis of ``x``."""
         shape = x.shape
-        return self.layers(x.reshape(-1, shape[-1])).reshape(*shape[:-1], self.out_channels)
+        flat = x.reshape(-1, shape[-1])
+        out = self._fast_layers(flat, last_relu=self.last_activation) if self._fast() else self.layers(flat)
+        return out.reshape(*shape[:-1], self.out_channels)
+
+    def max_pool(self, x: Tensor, dim: int) -> Tensor:
+        """``self(x).max(dim=dim).values``; in evaluation the last ReLU comes after the maximum."""
+        if not self._fast():
+            return self(x).max(dim=dim).values
+        shape = x.shape
+        h = self._fast_layers(x.reshape(-1, shape[-1]), last_relu=False)
+        pooled = h.reshape(*shape[:-1], self.out_channels).amax(dim=dim)
+        return torch.relu_(pooled) if self.last_activation else pooled
 
 
 class PointNet2Seg(nn.Module):
@@ -350,7 +414,7 @@ class PointNet2Seg(nn.Module):
             rel = batched_gather(prev_xyz, nb) - centres.unsqueeze(2)
             grouped = torch.cat([rel, batched_gather(prev_feat, nb)], dim=-1)
             level_xyz.append(centres)
-            level_feat.append(mlp(grouped).max(dim=2).values)
+            level_feat.append(mlp.max_pool(grouped, dim=2))
         feat = level_feat[-1]
         levels = len(self.sa)
         for j, mlp in enumerate(self.fp[:-1]):

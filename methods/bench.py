@@ -4,24 +4,15 @@ Measures, on synthetic scenes of 10 000 points (no simulation):
 
 - training samples per second of each learned method at the ``cpu`` profile's scale (paper
   architecture, batches of 10 triplets / 30 samples), on 1 and on 2 threads;
-- dense scoring time of one scene of 10 000 points (every point scored, one call) per method;
+- dense scoring time of one scene of 10 000 points (every point scored, one call) per method,
+  on the evaluation path from before the speed-up and on today's, side by side;
 - the speed-up of the cached grouping over a deliberately naive PointNet++ (python FPS loop and
   cdist ball query inside the forward pass) on the same batch, forward + backward.
 
 The naive reference (:func:`naive_grouping`, :class:`NaiveBackbone`) lives here and in the
 tests only: it shows what the cache buys and checks that the cached forward is the same function.
 
-Measured once on the 2-core development machine (shared with a simulation), CPU,
-``.venv/bin/python -c "from methods.bench import run; run()"`` (2 timed iterations per method):
-
-- backbone forward + backward, 2 clouds x 10 000 points: cached 0.21 s, naive 1.08 s (x5.2;
-  another run x6.5); precompute_grouping 0.04 s per cloud;
-- training samples/s, 1 thread / 2 threads: w2a 9.1 / 15.9, w2a_r 9.3 / 12.8, o2o 7.1 / 9.3,
-  o2o_m 8.3 / 11.2, ours_no_of 12.6 / 21.8, ours_no_cl 12.2 / 17.9, ours 13.4 / 18.6;
-- dense scoring of all 10 000 points of a scene, 1 thread: w2a 0.12 s, w2a_r 0.14 s, o2o 78 s
-  (its 10 million robot-point 3-NN queries and poolings; on a GPU the 3-NN is brute force),
-  ours / ours_no_cl / ours_no_of 13 s;
-- peak RSS 3.1 GB (a training batch of 20 clouds through the backbone).
+The figures, with the command and the machine, are in results/BENCHMARKS.md (section Methods).
 """
 
 from __future__ import annotations
@@ -297,20 +288,58 @@ def training_speed(
     return count / (time.perf_counter() - start)
 
 
-def scoring_time(method_name: str, obs: Observation, *, threads: int = 1, device: str = "cpu") -> float:
-    """Seconds to score every point of ``obs`` in one call (untrained weights, evaluation mode)."""
+def scoring_time(
+    method_name: str, obs: Observation, *, threads: int = 1, device: str = "cpu", reference: bool = False
+) -> tuple[float, np.ndarray]:
+    """(seconds, scores) of scoring every point of ``obs`` in one call (untrained weights, eval mode).
+
+    ``reference`` scores on the evaluation path from before the speed-up
+    (:func:`methods.backbone.reference_eval`), with the same weights.
+    """
+    from contextlib import nullcontext
+
+    from methods.backbone import reference_eval
     from methods.registry import method_class
     from methods.training import TrainConfig
 
+    previous = torch.get_num_threads()
     torch.set_num_threads(threads)
-    cls = method_class(method_name)
-    torch.manual_seed(0)
-    net = cls.net_class.build(cls.default_model_config(), fresh=True)
-    method = cls(net, task="push", checkpoint={"config": {"train": TrainConfig().to_dict()}}, device=device)
-    robot = np.array([-2.5, 0.3, 0.0])
-    start = time.perf_counter()
-    method.score(obs, robot, "push", np.arange(len(obs)))
-    return time.perf_counter() - start
+    try:
+        cls = method_class(method_name)
+        torch.manual_seed(0)
+        net = cls.net_class.build(cls.default_model_config(), fresh=True)
+        method = cls(
+            net, task="push", checkpoint={"config": {"train": TrainConfig().to_dict()}}, device=device
+        )
+        robot = np.array([-2.5, 0.3, 0.0])
+        with reference_eval() if reference else nullcontext():
+            start = time.perf_counter()
+            scores = method.score(obs, robot, "push", np.arange(len(obs)))
+            return time.perf_counter() - start, scores
+    finally:
+        torch.set_num_threads(previous)
+
+
+def dense_scoring(obs: Observation, methods: tuple[str, ...], threads: tuple[int, ...], device: str):
+    """Seconds of dense scoring on the path before the speed-up and on today's, side by side.
+
+    Per method and thread count: ``before`` and ``after`` seconds, their ratio, and the largest
+    difference between the two paths' scores (the same untrained weights).
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for m in methods:
+        row: dict[str, Any] = {}
+        for t in threads:
+            before, ref = scoring_time(m, obs, threads=t, device=device, reference=True)
+            after, fast = scoring_time(m, obs, threads=t, device=device)
+            row[str(t)] = {
+                "before_s": round(before, 3),
+                "after_s": round(after, 3),
+                "ratio": round(before / after, 2),
+                "max_score_difference": float(np.max(np.abs(ref - fast))),
+            }
+        out[m] = row
+    return out
 
 
 def run(
@@ -337,7 +366,7 @@ def run(
             for m in methods
         }
         obs = synthetic_observation(99)
-        result["dense_scoring_s"] = {m: round(scoring_time(m, obs, device=device), 3) for m in methods}
+        result["dense_scoring"] = dense_scoring(obs, methods, threads, device)
         result["max_rss_mib"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     finally:
         torch.set_num_threads(previous_threads)
@@ -365,14 +394,14 @@ def _print_table(result: dict[str, Any]) -> None:
     print(
         f"{'method':<11} "
         + " ".join(f"{'samples/s ' + t + 't':>14}" for t in threads)
-        + f" {'dense 10k s':>12}",
+        + f" {'dense 10k s ' + max(threads) + 't':>15}",
         file=out,
     )
     for m, speeds in result["training_samples_per_s"].items():
         print(
             f"{m:<11} "
             + " ".join(f"{speeds[t]:>14}" for t in threads)
-            + f" {result['dense_scoring_s'].get(m, float('nan')):>12}",
+            + f" {result['dense_scoring'][m][max(threads)]['after_s']:>12}",
             file=out,
         )
     print(f"peak RSS {result['max_rss_mib']} MiB", file=out)

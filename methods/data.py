@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
 from torch import Tensor
 
 from harness.errors import HarnessError
@@ -284,13 +283,19 @@ class SceneBatch:
     """(B, 3) float64 centres (world = network frame + centre)."""
     xyz_np: list[np.ndarray]
     """The same points as numpy float32 arrays (for KD-tree queries on the CPU)."""
-    trees: dict[int, cKDTree] = field(default_factory=dict, repr=False)
-    """KD-trees of the clouds, built on first use (:meth:`kdtree`)."""
+    trees: dict[int, Any] = field(default_factory=dict, repr=False)
+    """KD-trees of the clouds (pykdtree, float64), built on first use (:meth:`kdtree`)."""
 
-    def kdtree(self, slot: int) -> cKDTree:
-        """A KD-tree of cloud ``slot`` (network frame), built once."""
+    def kdtree(self, slot: int):
+        """A KD-tree of cloud ``slot`` (network frame, float64 like scipy's), built once.
+
+        A pykdtree ``KDTree``: O2O's millions of 3-NN queries are several times faster than with
+        scipy's cKDTree, with the same neighbours (tests/methods/test_fast_eval.py).
+        """
         if slot not in self.trees:
-            self.trees[slot] = cKDTree(self.xyz_np[slot])
+            from pykdtree.kdtree import KDTree
+
+            self.trees[slot] = KDTree(np.asarray(self.xyz_np[slot], dtype=np.float64))
         return self.trees[slot]
 
     @property

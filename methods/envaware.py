@@ -38,7 +38,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from methods.backbone import BackboneConfig, PointNet2Seg, SharedMLP
+from methods.backbone import BackboneConfig, PointNet2Seg, SharedMLP, fast_eval
 from methods.data import SampleBatch, SceneBatch
 from methods.learned import LearnedMethod
 from methods.network import MLP, AffordanceNet, FeatureTable, NetOutput
@@ -77,9 +77,23 @@ def occlusion_field(
 def _smallest_k(values: Tensor, k: int) -> Tensor:
     """(m, k) column indices of the k smallest values of each row, ties broken by column index.
 
-    Ordered by (value, index). ``torch.topk`` alone does not say which of equal values it keeps,
-    so the k-th value is found first and equal values are taken in index order up to k.
+    Ordered by (value, index). ``torch.topk`` alone does not say which of equal values it keeps:
+    where the k-th and the (k+1)-th smallest values differ the set is unique anyway, and only the
+    rows with a tie at the k-th place take the slower tie-breaking path.
     """
+    m, n = values.shape
+    top = values.topk(min(k + 1, n), dim=1, largest=False)
+    index = top.indices[:, :k].sort(dim=1).values
+    index = index.gather(1, values.gather(1, index).argsort(dim=1, stable=True))
+    if n > k:
+        tie = top.values[:, k - 1] == top.values[:, k]
+        if bool(tie.any()):
+            index[tie] = _smallest_k_ties(values[tie], k)
+    return index
+
+
+def _smallest_k_ties(values: Tensor, k: int) -> Tensor:
+    """:func:`_smallest_k` for rows with ties at the k-th place: equal values taken in index order."""
     kth = values.topk(k, dim=1, largest=False).values[:, -1:]
     less = values < kth
     equal = values == kth
@@ -91,10 +105,17 @@ def _smallest_k(values: Tensor, k: int) -> Tensor:
 
 
 def _keys(points: Tensor, robot: Tensor, target: Tensor, mode: str) -> Tensor:
-    """(m, n) selection keys: ``|F|^2`` (field) or ``|x - p|^2`` (nearest) of every point for every query."""
+    """(m, n) selection keys: ``|F|^2`` (field) or ``|x - p|^2`` (nearest) of every point for every query.
+
+    When every query shares one R (dense scoring), ``x - R`` is computed once for all of them.
+    """
     x = points.unsqueeze(0)
     if mode == "field":
-        f = torch.linalg.cross(x - robot.unsqueeze(1), x - target.unsqueeze(1), dim=-1)
+        if fast_eval() and len(robot) > 1 and bool((robot == robot[:1]).all()):
+            from_robot = (points - robot[0]).unsqueeze(0).expand(len(robot), -1, -1)
+        else:
+            from_robot = x - robot.unsqueeze(1)
+        f = torch.linalg.cross(from_robot, x - target.unsqueeze(1), dim=-1)
         return (f * f).sum(dim=-1)
     if mode == "nearest":
         d = x - target.unsqueeze(1)
@@ -143,7 +164,7 @@ def select_field_points(
             if count == 0:
                 continue
             keys = _keys(pts[pool], r, p, mode)
-            parts.append(pool[_smallest_k(keys, count)])
+            parts.append(pool[(_smallest_k if fast_eval() else _smallest_k_ties)(keys, count)])
         rows = torch.cat(parts, dim=1)
         if rows.shape[1] < k:  # a cloud of fewer than k points: repeat the ranked list
             rows = rows.repeat(1, -(-k // rows.shape[1]))[:, :k]
@@ -179,7 +200,7 @@ class TNet(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         """(S, P, k) points -> (S, k, k) matrices."""
-        pooled = self.conv(x).max(dim=1).values
+        pooled = self.conv.max_pool(x, dim=1)
         eye = torch.eye(self.k, device=x.device, dtype=x.dtype)
         return self.out(self.fc(pooled)).view(-1, self.k, self.k) + eye
 
@@ -217,7 +238,7 @@ class PointNetEncoder(nn.Module):
         x = self.conv1(x)
         if self.feature_transform is not None:
             x = torch.bmm(x, self.feature_transform(x))
-        return self.fc(self.conv2(x).max(dim=1).values)
+        return self.fc(self.conv2.max_pool(x, dim=1))
 
 
 def triplet_loss(

@@ -58,6 +58,21 @@ class FeatureTable:
             return self.feats[cloud * self.position.shape[1] + point]
         return self.feats[self.position[cloud, point]]
 
+    def weighted(self, cloud: Tensor, point: Tensor, weight: Tensor) -> Tensor:
+        """``sum_j weight[..., j] * self(cloud, point)[..., j, :]`` over the last axis of ``point``.
+
+        One fused gather-and-sum (``embedding_bag``) instead of gathering (..., J, F) rows first.
+        """
+        rows = cloud * self.position.shape[1] + point if self.identity else self.position[cloud, point]
+        j = rows.shape[-1]
+        out = torch.nn.functional.embedding_bag(
+            rows.reshape(-1, j),
+            self.feats,
+            per_sample_weights=weight.reshape(-1, j).to(self.feats.dtype),
+            mode="sum",
+        )
+        return out.view(*rows.shape[:-1], self.feats.shape[-1])
+
     def mapped(self, fn: Callable[[Tensor], Tensor], key: str | None = None) -> FeatureTable:
         """A table of ``fn`` applied to every computed row (e.g. a linear layer).
 

@@ -32,6 +32,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from methods import backbone
 from methods.backbone import (
     BackboneConfig,
     GroupingBatch,
@@ -208,25 +209,52 @@ class O2ONet(AffordanceNet):
     ) -> Tensor:
         """Max-pooled PointNet over [interpolated scene feature, robot feature] of each robot point."""
         slot = slot.view(-1, 1, 1).expand_as(nn_index)
-        gathered = scene_part(slot, nn_index)  # (s, n, 3, H)
         s, n = nn_index.shape[:2]
-        interp = torch.bmm(nn_weight.reshape(s * n, 1, 3), gathered.reshape(s * n, 3, -1)).view(s, n, -1)
+        if self.training or not backbone.fast_eval():
+            gathered = scene_part(slot, nn_index)  # (s, n, 3, H)
+            interp = torch.bmm(nn_weight.reshape(s * n, 1, 3), gathered.reshape(s * n, 3, -1)).view(s, n, -1)
+            h = interp + robot_part[which]
+            shape = h.shape
+            return self.pool_rest(h.reshape(-1, shape[-1])).reshape(shape).max(dim=1).values
+        # Evaluation: one fused weighted gather (no (s, n, 3, H) tensor), the first BatchNorm as an
+        # affine map, the second folded into its linear layer, and the last ReLU after the max
+        # (ReLU is monotone): the same numbers within float32 rounding.
+        bn1, _, linear, bn2, _ = self.pool_rest
+        interp = scene_part.weighted(slot, nn_index, nn_weight).view(s, n, -1)
         h = interp + robot_part[which]
-        shape = h.shape
-        return self.pool_rest(h.reshape(-1, shape[-1])).reshape(shape).max(dim=1).values
+        scale1 = bn1.weight * torch.rsqrt(bn1.running_var + bn1.eps)
+        h = torch.relu_(torch.addcmul(bn1.bias - bn1.running_mean * scale1, h, scale1))
+        scale2 = bn2.weight * torch.rsqrt(bn2.running_var + bn2.eps)
+        h = torch.nn.functional.linear(
+            h, linear.weight * scale2.unsqueeze(1), bn2.bias - bn2.running_mean * scale2
+        )
+        return torch.relu_(h.amax(dim=1))
 
 
 def _knn_kdtree(scene: SceneBatch, slot: np.ndarray, moved: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """3-NN indices and inverse-distance weights of the points ``moved`` (S, n, 3) in their clouds (CPU)."""
+    """3-NN indices and inverse-distance weights of the points ``moved`` (S, n, 3) in their clouds (CPU).
+
+    pykdtree, not scipy's cKDTree: dense scoring asks for millions of 3-NN queries (10 000 samples
+    x 1 000 robot points), and pykdtree answers them several times faster with the same
+    neighbours and distances (a test compares the two); its OpenMP threads follow torch's count.
+    """
+    from scipy.spatial import cKDTree
+    from threadpoolctl import threadpool_limits
+
     index = np.empty(moved.shape, dtype=np.int64)
     weight = np.empty(moved.shape, dtype=np.float32)
-    workers = max(1, torch.get_num_threads())
-    for s in np.unique(slot):
-        rows = np.flatnonzero(slot == s)
-        dist, idx = scene.kdtree(int(s)).query(moved[rows].reshape(-1, 3), k=3, workers=workers)
-        recip = 1.0 / (dist + 1e-8)
-        index[rows] = idx.reshape(len(rows), -1, 3)
-        weight[rows] = (recip / recip.sum(axis=1, keepdims=True)).reshape(len(rows), -1, 3)
+    threads = max(1, torch.get_num_threads())
+    with threadpool_limits(limits=threads, user_api="openmp"):
+        for s in np.unique(slot):
+            rows = np.flatnonzero(slot == s)
+            queries = moved[rows].reshape(-1, 3)
+            if backbone.fast_eval():
+                dist, idx = scene.kdtree(int(s)).query(queries.astype(np.float64), k=3)
+            else:  # the path before the speed-up (harness bench times both)
+                dist, idx = cKDTree(scene.xyz_np[int(s)]).query(queries, k=3, workers=threads)
+            recip = 1.0 / (dist + 1e-8)
+            index[rows] = idx.reshape(len(rows), -1, 3)
+            weight[rows] = (recip / recip.sum(axis=1, keepdims=True)).reshape(len(rows), -1, 3)
     return index, weight
 
 

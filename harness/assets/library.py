@@ -26,8 +26,14 @@ def target_model(category: str, shape_id: int, folder: str | None = None, scale:
         raise ValueError(
             f"{folder}: a user target folder cannot be scaled (scale {scale}); set target.scale 1"
         )
-    path = Path(folder) if folder else target_folder(category, shape_id, scale=scale)
-    return load_target_folder(path)
+    if not folder:
+        return load_target_folder(target_folder(category, shape_id, scale=scale))
+    model = load_target_folder(Path(folder))
+    # An outside object's frame may be centred on it (PartNet-Mobility's is): stand it on the ground.
+    lift = -float(model.bounds[0][2])
+    model.base_height = lift
+    model.bounds = model.bounds + np.array([0.0, 0.0, lift])
+    return model
 
 
 @functools.lru_cache(maxsize=16)

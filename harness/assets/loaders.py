@@ -87,6 +87,10 @@ class TargetModel:
     """4x4 pose of every link (with or without geometry) in the root frame with every joint at 0."""
     meta: dict = field(default_factory=dict)
     """The folder's meta.json, if any."""
+    base_height: float = 0.0
+    """Height of the root frame above the ground in a scene. Our targets stand at their origin (0);
+    an outside folder is lifted by :func:`harness.assets.library.target_model` so its lowest point
+    touches the ground, and ``bounds`` are then given in that lifted frame."""
 
     def movable_links(self) -> list[str]:
         """Names of the links with geometry whose parent joint moves, in URDF order."""

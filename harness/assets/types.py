@@ -25,6 +25,16 @@ class OccluderShape:
     """Convex collision pieces; their union is the shape (what the camera sees and physics uses)."""
     source: str = "procedural"
     """Where the shape came from: ``procedural`` or the path of the mesh / URDF file."""
+    origins: list[str] = field(default_factory=list)
+    """Per part, for a file's shape: which element of the file it is and whether CoACD made it."""
+
+    def origin_summary(self) -> str:
+        """One line on where the parts came from (``""`` for a procedural shape)."""
+        if not self.origins:
+            return ""
+        kept = sum("as given" in o for o in self.origins)
+        made = len(self.origins) - kept
+        return f"{len(self.origins)} parts: {kept} as the file gives them, {made} from CoACD"
 
     def bounds(self) -> np.ndarray:
         """The (2, 3) axis-aligned bounds of all parts."""

@@ -39,20 +39,24 @@ class ContactMonitor:
     """
 
     def __init__(self, world, *, allowed_link: str | None, timestep: float):
+        import sapien
+
         env = world.env
         self.timestep = timestep
         self.steps = 0
         self.active = False
         self.first: ForbiddenContact | None = None
         self.touched_allowed = False
-        self.robot: dict[object, str] = {
-            link._objs[0].entity: link.name for link in env.agent.robot.get_links()
-        }
-        self.other: dict[object, str] = {env.ground._objs[0]: "ground"}
+        # Keyed by the physics components that contacts name (SAPIEN hands back the same wrapper
+        # object for a component every step), so a step costs one dict look-up per contact body.
+        self.robot: dict[object, str] = {link._objs[0]: link.name for link in env.agent.robot.get_links()}
+        ground = env.ground._objs[0].find_component_by_type(sapien.physx.PhysxRigidStaticComponent)
+        self.other: dict[object, str] = {ground: "ground"}
         for k, actor in enumerate(env.occluders):
-            self.other[actor._objs[0]] = f"occluder_{k}"
+            body = actor._objs[0].find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
+            self.other[body] = f"occluder_{k}"
         for link in env.target.get_links():
-            self.other[link._objs[0].entity] = f"target/{link.name}"
+            self.other[link._objs[0]] = f"target/{link.name}"
         self.allowed = f"target/{allowed_link}" if allowed_link else None
         self.px = world.px
 
@@ -68,21 +72,26 @@ class ContactMonitor:
         self.steps += 1
         if self.first is not None:
             return
+        robot = self.robot
         for contact in self.px.get_contacts():
-            e0, e1 = contact.bodies[0].entity, contact.bodies[1].entity
-            if e0 in self.robot:
-                robot_link, other = self.robot[e0], e1
-            elif e1 in self.robot:
-                robot_link, other = self.robot[e1], e0
+            b0, b1 = contact.bodies
+            if b0 in robot:
+                robot_link, other = robot[b0], b1
+            elif b1 in robot:
+                robot_link, other = robot[b1], b0
             else:
                 continue
-            if other in self.robot:
+            if other in robot:
                 continue  # robot-robot contacts are allowed
-            impulses = [np.linalg.norm(p.impulse) for p in contact.points]
+            name = self.other.get(other, "unknown")
+            allowed = name == self.allowed and robot_link in HAND_LINKS
+            if allowed and self.touched_allowed:
+                continue  # nothing left to learn from this contact
+            # The same float32 arithmetic as np.linalg.norm (sqrt of the dot), without its overhead.
+            impulses = [np.sqrt(i.dot(i)) for i in (p.impulse for p in contact.points)]
             if not impulses or max(impulses) <= IMPULSE_THRESHOLD:
                 continue
-            name = self.other.get(other, "unknown")
-            if name == self.allowed and robot_link in HAND_LINKS:
+            if allowed:
                 self.touched_allowed = True
                 continue
             if name.startswith("occluder"):

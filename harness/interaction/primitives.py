@@ -111,7 +111,9 @@ class Interactor:
     def _control(self, qpos: np.ndarray, grip: float, steps: int = 1, qvel: np.ndarray | None = None) -> None:
         action = self._action(qpos, grip, qvel)
         for _ in range(steps):
-            self.env.step(action)
+            # The physics half of env.step: the observation, reward and info it computes after
+            # every control step are never read here, and cost about 4% of an attempt.
+            self.env._step_action(action)
             self.sim_steps += self.sim_per_control
             for observer in self.observers:
                 observer(self.sim_steps * self.dt)
@@ -260,7 +262,10 @@ class Interactor:
                     if opening > GRASP_MIN_OPENING:
                         self._straight(grasp, grasp + PULL_DISTANCE * n, start_rotation, GRIP_CLOSED, monitor)
                         final_opening = self._opening()
-            self._control(self._last_q, GRIP_CLOSED if attempt.task == "pull" else grip, SETTLE_STEPS)
+            if monitor.first is None and (attempt.task == "push" or final_opening is not None):
+                # Settling only decides the outcome of a motion that ran to its end: after a
+                # forbidden contact or a failed grasp the label is already 0.
+                self._control(self._last_q, GRIP_CLOSED if attempt.task == "pull" else grip, SETTLE_STEPS)
         finally:
             self.env.step_hooks.remove(monitor)
         timings["execute"] = time.perf_counter() - t0

@@ -119,7 +119,7 @@ class EnvAwareEnv(BaseEnv):
         builder = parsed["articulation_builders"][0]
         for link_builder in builder.link_builders:
             link_builder.visual_records = []  # no render device here (STACK.md)
-        builder.initial_pose = sapien.Pose()
+        builder.initial_pose = sapien.Pose(p=[0.0, 0.0, float(model.base_height)])
         self.target = builder.build(name="target")
         # SAPIEN 3.0.3 reads URDF <dynamics friction> but never applies it; without friction a
         # flip-down door falls open under gravity and the scene never settles.

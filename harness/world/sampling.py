@@ -20,6 +20,7 @@ import numpy as np
 
 from harness import seeding
 from harness.assets import library
+from harness.assets.occluders import ShapeUnusable
 from harness.scenario import Scenario
 from harness.world.spec import CameraSpec, OccluderPlacement, SceneSpec, TargetPlacement
 
@@ -106,6 +107,7 @@ def _placed(
     cx: float,
     cy: float,
     height: float = 1.0,
+    parts: str = "",
 ) -> tuple[OccluderPlacement, Box2D]:
     """The placement whose footprint (``bounds`` about the shape origin) is centred at (cx, cy)."""
     x0, x1, y0, y1 = bounds
@@ -118,6 +120,7 @@ def _placed(
         quaternion=yaw_quaternion(yaw),
         source=source,
         height=height,
+        parts=parts,
     )
     return placement, Box2D(ox + x0, ox + x1, oy + y0, oy + y1)
 
@@ -146,6 +149,8 @@ def draw_joint_positions(model, scenario: Scenario, rng: np.random.Generator) ->
         if joint.type not in ("revolute", "prismatic", "continuous"):
             continue
         lo, hi = float(joint.lower), float(joint.upper)
+        if not (np.isfinite(lo) and np.isfinite(hi)):  # a continuous joint (a knob, a screw lid)
+            lo, hi = 0.0, 2.0 * np.pi
         u, v, w = rng.random(3)
         if u < init.random_fraction:
             value = lo + w * (hi - lo)
@@ -163,17 +168,24 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
     t_rng = seeding.rng(seed, "target", index, draft)
     cfg = scenario.target
     category = cfg.categories[int(t_rng.integers(len(cfg.categories)))]
-    if cfg.shape_ids:
+    folder = None
+    if cfg.folders:
+        # An outside folder: cycled scene by scene, at its own size; its category is its own.
+        k = (index + draft) % len(cfg.folders)
+        folder, shape_id, scale = str(cfg.folders[k]), -1, 1.0
+        category = library.target_model("", -1, folder).category
+    elif cfg.shape_ids:
         shape_id = int(cfg.shape_ids[(index + draft) % len(cfg.shape_ids)])
     else:
         from harness.assets.targets import target_shape_ids
 
         ids = target_shape_ids(category, cfg.split)
         shape_id = int(ids[int(t_rng.integers(len(ids)))])
-    lo_s, hi_s = cfg.scale
-    # Quantised to 0.05 so a scale range makes a handful of cached target folders, not one per scene.
-    scale = round(round(float(t_rng.uniform(lo_s, hi_s)) / 0.05) * 0.05, 3) if hi_s > lo_s else float(lo_s)
-    model = library.target_model(category, shape_id, None, scale)
+    if folder is None:
+        lo_s, hi_s = cfg.scale
+        # Quantised to 0.05 so a scale range makes a handful of cached target folders, not one per scene.
+        scale = round(round(float(t_rng.uniform(lo_s, hi_s)) / 0.05) * 0.05, 3) if hi_s > lo_s else float(lo_s)
+    model = library.target_model(category, shape_id, folder, scale)
     joints = draw_joint_positions(model, scenario, seeding.rng(seed, "joints", index, draft))
     lo, hi = np.asarray(model.bounds, dtype=float)
     min_x = float(lo[0])
@@ -202,7 +214,9 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
         seed=seed,
         index=index,
         draft=draft,
-        target=TargetPlacement(category=category, shape_id=shape_id, joint_positions=joints, scale=scale),
+        target=TargetPlacement(
+            category=category, shape_id=shape_id, joint_positions=joints, scale=scale, folder=folder
+        ),
         occluders=occluders,
         robots=robots,
         camera=camera_spec(scenario, (lo + hi) / 2.0),
@@ -223,7 +237,20 @@ def _place_occluders(
     discarded: list[dict] = []
     for slot in range(count):
         category, shape_id = pick_occluder(candidates, cfg.pick, rng)
-        shape = library.occluder_shape(category, shape_id, source)
+        try:
+            shape = library.occluder_shape(category, shape_id, source)
+        except ShapeUnusable as err:  # a folder shape CoACD could not split in time: skipped
+            discarded.append(
+                {
+                    "what": "occluder",
+                    "slot": slot,
+                    "category": category,
+                    "shape_id": int(shape_id),
+                    "reason": "shape_unusable",
+                    "detail": str(err),
+                }
+            )
+            continue
         verts = np.concatenate([p.vertices for p in shape.parts])
         scale = float(rng.uniform(*cfg.scale_range(category)))
         height = _height(cfg, rng)
@@ -234,7 +261,18 @@ def _place_occluders(
             # Released code: centre x in [1.01, 1.1] x (min_x - half depth), i.e. just in front.
             cx = float(rng.uniform(*cfg.band)) * (min_x - half_depth)
             cy = y_mid + float(rng.uniform(-1.0, 1.0)) * cfg.lateral * half_width
-            placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy, height)
+            placement, box = _placed(
+                category,
+                shape_id,
+                scale,
+                yaw,
+                source,
+                (x0, x1, y0, y1),
+                cx,
+                cy,
+                height,
+                shape.origin_summary(),
+            )
             if any(box.overlaps(b) for b in boxes):
                 continue
             boxes.append(box)
@@ -326,7 +364,10 @@ def add_uninfluential_occluder(
     boxes = [occluder_box(o) for o in spec.occluders]
     for _ in range(cfg.placement_retries):
         category, shape_id = pick_occluder(candidates, cfg.pick, rng)
-        shape = library.occluder_shape(category, shape_id, source)
+        try:
+            shape = library.occluder_shape(category, shape_id, source)
+        except ShapeUnusable:  # a folder shape CoACD could not split in time: another try
+            continue
         scale = float(rng.uniform(*cfg.scale_range(category)))
         height = _height(cfg, rng)
         yaw = math.radians(float(rng.uniform(*cfg.yaw_deg)))
@@ -334,7 +375,9 @@ def add_uninfluential_occluder(
         cx = float(rng.uniform(*scenario.collection.positive_band)) * (min_x - (x1 - x0) / 2.0)
         side = 1.0 if rng.random() < 0.5 else -1.0
         cy = y_mid + side * (half_width + (y1 - y0) / 2.0 + float(rng.uniform(0.0, 0.3)))
-        placement, box = _placed(category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy, height)
+        placement, box = _placed(
+            category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy, height, shape.origin_summary()
+        )
         if any(box.overlaps(b) for b in boxes):
             continue
         if any(box.contains(x, y, ROBOT_BASE_RADIUS) for x, y, _ in spec.robots):

@@ -51,6 +51,9 @@ class OccluderPlacement:
     """``procedural`` or the mesh directory it was read from."""
     height: float = 1.0
     """Extra stretch of the scaled shape along z (1: the shape's own proportions)."""
+    parts: str = ""
+    """For a mesh-folder shape: where its convex parts came from (file elements as given, CoACD);
+    empty (and left out of the JSON) for a procedural shape."""
 
     def scale_xyz(self) -> list[float]:
         """Per-axis scale of the normalised shape: ``scale`` across, ``scale * height`` up."""
@@ -110,7 +113,11 @@ class SceneSpec:
 
     def to_json(self) -> str:
         """Canonical JSON (sorted keys), so equal specs give equal bytes."""
-        return json.dumps(asdict(self), sort_keys=True, indent=1)
+        data = asdict(self)
+        for o in data["occluders"]:
+            if not o["parts"]:
+                del o["parts"]  # procedural specs keep the bytes they had before the field existed
+        return json.dumps(data, sort_keys=True, indent=1)
 
     @classmethod
     def from_json(cls, text: str) -> SceneSpec:

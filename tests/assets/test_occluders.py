@@ -202,8 +202,11 @@ def test_load_mesh_directory(mesh_folder: Path, tmp_path: Path) -> None:
     diag = np.linalg.norm([2.0, 1.0, 2.0])
     total = sum(p.volume for p in l_shape.parts)
     assert total == pytest.approx(3.0 / diag**3, rel=0.25)
+    # Only the L is decomposed (and cached); the crate is convex and kept as the file gives it.
+    assert crate.origins == ["crate.obj (convex, as given)"]
+    assert all("CoACD" in o for o in l_shape.origins)
     cached = sorted(cache.glob("*.npz"))
-    assert len(cached) == 2
+    assert len(cached) == 1
     # The second load reads the cache: same parts, and no new files.
     stamp = [os.path.getmtime(f) for f in cached]
     again = load_mesh_directory(mesh_folder, cache_dir=cache)
@@ -217,7 +220,7 @@ def test_load_mesh_directory_default_cache_is_the_users(
     mesh_folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The decomposition cache goes to the user's cache directory, never into the mesh folder."""
-    (mesh_folder / "angle.stl").unlink()
+    (mesh_folder / "crates" / "crate.obj").unlink()  # the L is left: it needs a decomposition
     before = sorted(p.name for p in mesh_folder.rglob("*"))
     monkeypatch.setenv("ENVAWARE_CACHE", str(tmp_path / "user_cache"))
     shapes = load_mesh_directory(mesh_folder)

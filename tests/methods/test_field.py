@@ -153,3 +153,31 @@ def test_default_encoder_has_the_released_widths():
     assert enc.input_transform.k == 3 and enc.feature_transform.k == 64
     linears = [m for m in enc.fc if isinstance(m, torch.nn.Linear)]
     assert [(m.in_features, m.out_features) for m in linears] == [(1024, 512), (512, 256), (256, 128)]
+
+
+@pytest.mark.parametrize("ties", [False, True])
+def test_top_k_fast_path_equals_the_tie_breaking_path(ties):
+    g = torch.Generator().manual_seed(3)
+    for _ in range(60):
+        n = int(torch.randint(2, 200, (1,), generator=g))
+        k = int(torch.randint(1, n + 1, (1,), generator=g))
+        values = (
+            torch.randint(0, 4, (6, n), generator=g).double()
+            if ties
+            else torch.rand(6, n, generator=g, dtype=torch.float64)
+        )
+        assert torch.equal(envaware._smallest_k(values, k), envaware._smallest_k_ties(values, k))
+
+
+def test_selection_with_one_robot_for_all_queries_equals_per_query_robots():
+    g = np.random.default_rng(4)
+    xyz = g.uniform(-1, 1, (500, 3)).astype(np.float32)
+    exclude = np.zeros(500, dtype=bool)
+    targets = g.uniform(-1, 1, (40, 3))
+    robot = np.array([-2.0, 0.5, 0.0])
+    shared = select_field_points(xyz, exclude, robot, targets, 20)
+    # A robot row that differs by nothing but identity still takes the per-query path.
+    per_query = torch.cat(
+        [select_field_points(xyz, exclude, robot, targets[i : i + 1], 20) for i in range(len(targets))]
+    )
+    assert torch.equal(shared, per_query)

@@ -93,21 +93,21 @@ def test_category_pick_weighs_categories_equally():
 
 
 def test_a_mesh_folder_scene_decomposes_only_the_shapes_it_draws(tmp_path, monkeypatch):
-    """60 outside meshes: drafting scene 0 decomposes the drawn ones, not the folder."""
+    """60 outside meshes, half of them non-convex: drafting scene 0 decomposes only drawn ones."""
     import trimesh
 
     from harness.assets import occluders
+    from tests.assets.test_occluders import _l_shape
 
     rng = np.random.default_rng(0)
     for k in range(60):
-        folder = tmp_path / "meshes" / ("crates" if k % 2 else "cans")
+        folder = tmp_path / "meshes" / ("crates" if k % 2 else "angles")
         folder.mkdir(parents=True, exist_ok=True)
         if k % 2:
             mesh = trimesh.creation.box(extents=rng.uniform(0.2, 0.5, 3))
-        else:
-            mesh = trimesh.creation.cylinder(
-                radius=float(rng.uniform(0.1, 0.2)), height=float(rng.uniform(0.2, 0.5))
-            )
+        else:  # an L-shaped block, stretched: one non-convex piece
+            mesh = _l_shape()
+            mesh.apply_scale(rng.uniform(0.1, 0.25, 3))
         mesh.export(folder / f"shape_{k:02d}.obj")
     (tmp_path / "s.yaml").write_text(
         f"include: {SCENARIOS / 'smoke.yaml'}\noccluders:\n  count: [1, 2]\n  source: {{directory: meshes}}\n"
@@ -115,8 +115,18 @@ def test_a_mesh_folder_scene_decomposes_only_the_shapes_it_draws(tmp_path, monke
     monkeypatch.setenv("ENVAWARE_CACHE", str(tmp_path / "cache"))
     calls = []
     real = occluders._decompose
-    monkeypatch.setattr(occluders, "_decompose", lambda mesh: calls.append(1) or real(mesh))
-    spec = draft_scene(load_scenario(tmp_path / "s.yaml"), 0)
+    monkeypatch.setattr(occluders, "_decompose", lambda mesh, limit: calls.append(1) or real(mesh, limit))
+    from harness.world.sampling import DraftDiscarded
+
+    scenario = load_scenario(tmp_path / "s.yaml")
+    for draft in range(10):  # as scene_spec does: a draft the robots cannot stand in is redrawn
+        try:
+            spec = draft_scene(scenario, 0, draft)
+        except DraftDiscarded:
+            continue
+        break
     drawn = {(o.category, o.shape_id) for o in spec.occluders}
-    assert 1 <= len(calls) <= 2 * (len(spec.occluders) + len(spec.discarded)) and len(calls) < 10
-    assert drawn and all(c in ("cans", "crates") for c, _ in drawn)
+    assert drawn and all(c in ("angles", "crates") for c, _ in drawn)
+    # Decompositions only for drawn non-convex shapes (at most 2 per draft), never the folder's 30.
+    assert 1 <= len(calls) <= 2 * (draft + 1) and len(calls) < 30
+    assert all(o.parts for o in spec.occluders)

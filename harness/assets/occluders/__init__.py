@@ -12,8 +12,13 @@ import difflib
 import functools
 import hashlib
 import importlib
+import io
+import json
 import os
+import subprocess
+import sys
 import tempfile
+import time
 import xml.etree.ElementTree as ET
 import zlib
 from collections.abc import Callable
@@ -222,7 +227,7 @@ COACD_PARAMS: dict[str, float | int | str] = {
     "seed": 0,
 }
 """CoACD settings for user meshes (part of the cache key)."""
-_CACHE_VERSION = "occluder-coacd-v1"
+_CACHE_VERSION = "occluder-coacd-v2"  # v2: per piece, in the source frame
 
 
 def mesh_directory_files(path: str | os.PathLike[str]) -> list[Path]:
@@ -262,10 +267,7 @@ def check_mesh_directory(path: str | os.PathLike[str]) -> tuple[list[Path], list
     usable, problems = [], []
     for src in mesh_directory_files(path):
         try:
-            if src.suffix.lower() == ".urdf":
-                _urdf_mesh(src, _parse_urdf(src))
-            else:
-                _load_mesh_file(src)
+            source_pieces(src)
         except ValueError as err:
             problems.append(str(err))
             continue
@@ -301,26 +303,102 @@ def index_mesh_directory(
     return out
 
 
-def load_mesh_shape(
-    source: Path, category: str, shape_id: int, *, cache_dir: str | os.PathLike[str] | None = None
-) -> OccluderShape:
-    """One shape of a mesh folder, normalised and convex-decomposed (cached on disk).
+class ShapeUnusable(ValueError):
+    """A folder shape whose decomposition failed or ran past its time limit (it is skipped)."""
 
-    The shape is normalised like the built-ins and split into convex parts with CoACD (skipped
-    when the mesh is already convex). Decompositions are cached as ``.npz`` files in ``cache_dir``
-    (default ``$ENVAWARE_CACHE/coacd``, i.e. ``~/.cache/envaware/coacd``; never inside the user's
-    folder), keyed by the file bytes and the CoACD settings.
+
+DECOMPOSE_TIMEOUT = float(os.environ.get("ENVAWARE_DECOMPOSE_TIMEOUT", "300"))
+"""Seconds one CoACD decomposition may take before its shape is skipped (``ENVAWARE_DECOMPOSE_TIMEOUT``)."""
+
+
+def source_pieces(source: Path) -> list[tuple[trimesh.Trimesh, str]]:
+    """The pieces a file says its shape is made of, in its own frame, each with where it came from.
+
+    A URDF's ``<collision>`` elements (a link without any: its ``<visual>`` ones), each placed
+    by the link and element origins and scaled by ``scale``: a primitive is one piece; a mesh
+    file is split into its connected parts, the convention of V-HACD output and of SAPIEN's
+    multiple-convex loader. A standalone mesh file is split the same way.
     """
     src = Path(source)
-    if src.suffix.lower() == ".urdf":
-        geometries = _parse_urdf(src)
-        mesh = _urdf_mesh(src, geometries)
-        key_files = [src] + sorted({g.filename for g in geometries if g.filename is not None})
-    else:
-        mesh = _load_mesh_file(src)
-        key_files = [src]
-    parts = _decompose_cached(mesh, key_files, _cache_directory(cache_dir))
-    return OccluderShape(category=category, shape_id=shape_id, parts=parts, source=str(src))
+    out: list[tuple[trimesh.Trimesh, str]] = []
+    if src.suffix.lower() != ".urdf":
+        return _components(_load_mesh_file(src), src.name)
+    for g in _parse_urdf(src):
+        kind = g.element
+        if g.filename is not None:
+            mesh = _load_mesh_file(g.filename).copy()
+            mesh.apply_scale(np.asarray(g.scale))
+            mesh.apply_transform(g.transform)
+            out += _components(mesh, f"{kind} mesh {g.filename.name}")
+            continue
+        if g.primitive == "box":
+            mesh = trimesh.creation.box(extents=g.size)
+        elif g.primitive == "cylinder":
+            mesh = trimesh.creation.cylinder(radius=g.size[0], height=g.size[1], sections=24)
+        else:
+            mesh = trimesh.creation.icosphere(subdivisions=2, radius=g.size[0])
+        mesh.apply_transform(g.transform)
+        out.append((mesh, f"{kind} {g.primitive}"))
+    return out
+
+
+def _components(mesh: trimesh.Trimesh, label: str) -> list[tuple[trimesh.Trimesh, str]]:
+    parts = mesh.split(only_watertight=False) if mesh.body_count > 1 else [mesh]
+    if len(parts) == 1:
+        return [(mesh, label)]
+    return [(part, f"{label} part {k + 1}/{len(parts)}") for k, part in enumerate(parts)]
+
+
+def load_mesh_shape(
+    source: Path,
+    category: str,
+    shape_id: int,
+    *,
+    cache_dir: str | os.PathLike[str] | None = None,
+    timeout: float | None = None,
+    stats: dict | None = None,
+) -> OccluderShape:
+    """One shape of a mesh folder, its convex pieces normalised together (decompositions cached).
+
+    The pieces are the file's own (:func:`source_pieces`): a convex one is kept as it is (its
+    hull), only a non-convex one is split by CoACD, with a time limit of ``timeout`` seconds
+    (default :data:`DECOMPOSE_TIMEOUT`). Decompositions are cached as ``.npz`` files in
+    ``cache_dir`` (default ``$ENVAWARE_CACHE/coacd``; never inside the user's folder), keyed by
+    the piece and the CoACD settings; a failure is cached too. Raises :class:`ShapeUnusable`
+    when a piece cannot be decomposed. ``stats`` (if given) gets the counts of pieces kept,
+    decomposed now and read from the cache, and the seconds spent.
+    """
+    t0 = time.perf_counter()
+    src = Path(source)
+    cache = _cache_directory(cache_dir)
+    limit = DECOMPOSE_TIMEOUT if timeout is None else timeout
+    counts = {"kept": 0, "decomposed": 0, "cached": 0}
+    parts: list[trimesh.Trimesh] = []
+    origins: list[str] = []
+    for piece, label in source_pieces(src):
+        if _is_convex(piece):
+            parts.append(trimesh.convex.convex_hull(piece.vertices))
+            origins.append(f"{label} (convex, as given)")
+            counts["kept"] += 1
+            continue
+        what = str(src) if label.startswith(src.name) else f"{src} ({label})"
+        hulls, fresh = _decompose_cached(piece, cache, limit, what)
+        counts["decomposed" if fresh else "cached"] += 1
+        parts += hulls
+        origins += [f"{label} (CoACD piece {k + 1}/{len(hulls)})" for k in range(len(hulls))]
+    if stats is not None:
+        stats.update(counts, seconds=time.perf_counter() - t0, pieces=len(parts))
+    return OccluderShape(
+        category=category, shape_id=shape_id, parts=normalise_parts(parts), source=str(src), origins=origins
+    )
+
+
+def _is_convex(mesh: trimesh.Trimesh) -> bool:
+    """A closed convex piece (an open or flat one is not: its hull would add volume it lacks)."""
+    try:
+        return bool(mesh.is_watertight and mesh.is_convex)
+    except Exception:  # noqa: BLE001 - degenerate geometry: let CoACD (or the failure path) decide
+        return False
 
 
 def load_mesh_directory(
@@ -358,6 +436,8 @@ class _UrdfGeometry:
     """One collision (or visual) geometry of a URDF, placed in the root link frame."""
 
     transform: np.ndarray
+    element: str = "collision"
+    """``collision``, or ``visual`` for a link that has no collision element."""
     filename: Path | None = None
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     primitive: str = ""
@@ -402,8 +482,8 @@ def _parse_urdf(urdf: Path) -> list[_UrdfGeometry]:
 
     geometries = []
     for name, link in links.items():
-        elements = link.findall("collision") or link.findall("visual")
-        for element in elements:
+        kind = "collision" if link.findall("collision") else "visual"
+        for element in link.findall(kind):
             geom = element.find("geometry")
             if geom is None or len(geom) == 0:
                 continue
@@ -414,16 +494,16 @@ def _parse_urdf(urdf: Path) -> list[_UrdfGeometry]:
                 scale = tuple(float(s) for s in shape.get("scale", "1 1 1").split())
                 if len(scale) == 1:
                     scale = scale * 3
-                geometries.append(_UrdfGeometry(pose, filename=filename, scale=scale))  # type: ignore[arg-type]
+                geometries.append(_UrdfGeometry(pose, kind, filename=filename, scale=scale))  # type: ignore[arg-type]
             elif shape.tag == "box":
                 size = tuple(float(s) for s in shape.get("size", "").split())
-                geometries.append(_UrdfGeometry(pose, primitive="box", size=size))
+                geometries.append(_UrdfGeometry(pose, kind, primitive="box", size=size))
             elif shape.tag == "cylinder":
                 size = (float(shape.get("radius", "0")), float(shape.get("length", "0")))
-                geometries.append(_UrdfGeometry(pose, primitive="cylinder", size=size))
+                geometries.append(_UrdfGeometry(pose, kind, primitive="cylinder", size=size))
             elif shape.tag == "sphere":
                 geometries.append(
-                    _UrdfGeometry(pose, primitive="sphere", size=(float(shape.get("radius", "0")),))
+                    _UrdfGeometry(pose, kind, primitive="sphere", size=(float(shape.get("radius", "0")),))
                 )
             else:
                 raise ValueError(
@@ -467,24 +547,6 @@ def _resolve_urdf_filename(urdf: Path, filename: str) -> Path:
     raise ValueError(f"cannot load occluder URDF {str(urdf)!r}: mesh file {filename!r} not found")
 
 
-def _urdf_mesh(urdf: Path, geometries: list[_UrdfGeometry]) -> trimesh.Trimesh:
-    """All geometries of a URDF combined into one mesh in the root link frame."""
-    meshes = []
-    for g in geometries:
-        if g.filename is not None:
-            mesh = _load_mesh_file(g.filename).copy()
-            mesh.apply_scale(np.asarray(g.scale))
-        elif g.primitive == "box":
-            mesh = trimesh.creation.box(extents=g.size)
-        elif g.primitive == "cylinder":
-            mesh = trimesh.creation.cylinder(radius=g.size[0], height=g.size[1], sections=24)
-        else:
-            mesh = trimesh.creation.icosphere(subdivisions=2, radius=g.size[0])
-        mesh.apply_transform(g.transform)
-        meshes.append(mesh)
-    return trimesh.util.concatenate(meshes)
-
-
 def _cache_directory(cache_dir: str | os.PathLike[str] | None) -> Path:
     """The folder for decomposition caches: ``cache_dir``, else ``<asset cache root>/coacd``.
 
@@ -505,54 +567,99 @@ def _cache_directory(cache_dir: str | os.PathLike[str] | None) -> Path:
     return out
 
 
-def _cache_key(files: list[Path]) -> str:
-    """A hash of the files' bytes and of the decomposition settings."""
+def _cache_key(mesh: trimesh.Trimesh) -> str:
+    """A hash of a piece (vertices and faces) and of the decomposition settings."""
     h = hashlib.sha256(_CACHE_VERSION.encode())
     h.update(repr(sorted(COACD_PARAMS.items())).encode())
-    for f in files:
-        h.update(f.read_bytes())
-        h.update(b"\0")
+    h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
     return h.hexdigest()[:32]
 
 
-def _decompose_cached(mesh: trimesh.Trimesh, key_files: list[Path], cache: Path) -> list[trimesh.Trimesh]:
-    """Normalised convex parts of ``mesh``, from the cache when the same files were seen before."""
-    normalised = normalise_parts([mesh])[0]
-    cache_file = cache / f"{_cache_key(key_files)}.npz"
+def decomposition_cached(mesh: trimesh.Trimesh, cache: Path) -> str | None:
+    """``"done"`` or ``"failed"`` when ``cache`` already holds the outcome of decomposing ``mesh``."""
+    key = _cache_key(mesh)
+    if (cache / f"{key}.npz").is_file():
+        return "done"
+    if (cache / f"{key}.failed.json").is_file():
+        return "failed"
+    return None
+
+
+def _decompose_cached(
+    mesh: trimesh.Trimesh, cache: Path, limit: float, what: str
+) -> tuple[list[trimesh.Trimesh], bool]:
+    """(convex hulls of ``mesh``, whether CoACD ran now): from the cache when seen before.
+
+    A failure (an error or the time limit) is cached as ``<key>.failed.json`` and raised as
+    :class:`ShapeUnusable`; ``harness assets prepare --retry-failed`` tries those again.
+    """
+    key = _cache_key(mesh)
+    cache_file, failed_file = cache / f"{key}.npz", cache / f"{key}.failed.json"
     if cache_file.is_file():
         try:
             with np.load(cache_file) as data:
                 n = int(data["count"])
-                return [trimesh.Trimesh(data[f"v{i}"], data[f"f{i}"], process=False) for i in range(n)]
+                return [trimesh.Trimesh(data[f"v{i}"], data[f"f{i}"], process=False) for i in range(n)], False
         except (OSError, KeyError, ValueError):
             pass  # a broken cache entry is recomputed and overwritten
-    parts = _decompose(normalised)
-    arrays: dict[str, np.ndarray] = {"count": np.array(len(parts))}
-    for i, p in enumerate(parts):
+    if failed_file.is_file():
+        reason = json.loads(failed_file.read_text()).get("reason", "failed before")
+        raise ShapeUnusable(f"{what}: convex decomposition failed before ({reason})")
+    try:
+        hulls = _decompose(mesh, limit)
+    except ShapeUnusable as err:
+        _write_atomic(failed_file, json.dumps({"reason": str(err), "limit_s": limit}).encode())
+        raise ShapeUnusable(f"{what}: {err}") from None
+    arrays: dict[str, np.ndarray] = {"count": np.array(len(hulls))}
+    for i, p in enumerate(hulls):
         arrays[f"v{i}"] = np.asarray(p.vertices, dtype=np.float64)
         arrays[f"f{i}"] = np.asarray(p.faces, dtype=np.int64)
-    # Write then rename, so a concurrent reader never sees half a file.
-    tmp = cache_file.with_suffix(f".{os.getpid()}.tmp.npz")
-    np.savez_compressed(tmp, **arrays)
-    os.replace(tmp, cache_file)
-    return parts
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    _write_atomic(cache_file, buffer.getvalue())
+    return hulls, True
 
 
-def _decompose(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
-    """Convex parts of a normalised mesh: itself if convex, else CoACD's hulls (re-normalised)."""
-    if mesh.is_convex:
-        return [trimesh.convex.convex_hull(mesh.vertices)]
-    import coacd
+def _write_atomic(path: Path, data: bytes) -> None:
+    # Write then rename, so a concurrent reader (another worker) never sees half a file.
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
 
-    coacd.set_log_level("error")
-    result = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)), **COACD_PARAMS)
-    parts = []
-    for vertices, _faces in result:
+
+def _decompose(mesh: trimesh.Trimesh, limit: float) -> list[trimesh.Trimesh]:
+    """Convex hulls of a non-convex piece by CoACD, in a child process killed after ``limit`` s."""
+    with tempfile.TemporaryDirectory(prefix="envaware-coacd-") as tmp:
+        src, dst = Path(tmp) / "in.npz", Path(tmp) / "out.npz"
+        np.savez(
+            src,
+            vertices=np.asarray(mesh.vertices, dtype=np.float64),
+            faces=np.asarray(mesh.faces, dtype=np.int64),
+            params=json.dumps(COACD_PARAMS),
+        )
         try:
-            parts.append(trimesh.convex.convex_hull(np.asarray(vertices)))
+            proc = subprocess.run(
+                [sys.executable, "-m", "harness.assets.coacd_job", str(src), str(dst)],
+                capture_output=True,
+                text=True,
+                timeout=limit,
+            )
+        except subprocess.TimeoutExpired:
+            raise ShapeUnusable(
+                f"CoACD ran past the {limit:g} s limit (ENVAWARE_DECOMPOSE_TIMEOUT)"
+            ) from None
+        if proc.returncode != 0 or not dst.is_file():
+            tail = (proc.stderr or "").strip().splitlines()[-1:] or [f"exit code {proc.returncode}"]
+            raise ShapeUnusable(f"CoACD failed: {tail[0]}")
+        with np.load(dst) as data:
+            hull_vertices = [np.asarray(data[f"v{i}"]) for i in range(int(data["count"]))]
+    hulls = []
+    for vertices in hull_vertices:
+        try:
+            hulls.append(trimesh.convex.convex_hull(vertices))
         except Exception:  # noqa: BLE001 - qhull rejects a flat sliver; dropping it loses no volume
             continue
-    if not parts:
-        parts = [trimesh.convex.convex_hull(mesh.vertices)]
-    # CoACD's hulls can poke a little past the mesh; pin the frame on the parts themselves.
-    return normalise_parts(parts)
+    if not hulls:
+        hulls = [trimesh.convex.convex_hull(mesh.vertices)]
+    return hulls
