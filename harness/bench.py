@@ -321,8 +321,9 @@ def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: s
         f"({len(c['label_differences'])} differ); reasons: agreement {c['reason_agreement']:.4f} "
         f"({len(c['reason_differences'])} differ).",
         "",
-        "| case | attempts | mean s before | mean s after | ratio | mean physics steps before | after |",
-        "|---|---|---|---|---|---|---|",
+        "| case | attempts | mean s before | mean s after | ratio | mean physics steps before | after "
+        "| PhysX alone after (the floor) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     key = lambda r: (r["case"], r["scene"], r["j"])  # noqa: E731
     old = {key(r): r for r in before["rows"]}
@@ -336,7 +337,12 @@ def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: s
         sa = statistics.fmean(new[k]["seconds"] for k in ks)
         stb = statistics.fmean(old[k]["sim_steps"] for k in ks)
         sta = statistics.fmean(new[k]["sim_steps"] for k in ks)
-        lines.append(f"| {case} | {len(ks)} | {sb:.3f} | {sa:.3f} | {sb / sa:.2f}x | {stb:.0f} | {sta:.0f} |")
+        floor = [new[k].get("physics_seconds") for k in ks]
+        floor_text = f"{statistics.fmean(floor):.3f}" if all(f is not None for f in floor) else "-"
+        lines.append(
+            f"| {case} | {len(ks)} | {sb:.3f} | {sa:.3f} | {sb / sa:.2f}x | {stb:.0f} | {sta:.0f} "
+            f"| {floor_text} |"
+        )
     for title, diffs in (("Label", c["label_differences"]), ("Reason", c["reason_differences"])):
         if diffs:
             shown = ", ".join(

@@ -97,8 +97,9 @@ class TargetConfig(StrictModel):
     folders: list[Path] | None = None
     """PartNet-Mobility-style folders (``mobility.urdf``, optional ``semantics.txt``) to use as the
     targets instead of the procedural library, cycled through scene by scene; a relative path is
-    relative to the scenario file that names it. ``categories``, ``split``, ``scale`` and
-    ``shape_ids`` are then not used (an outside folder is simulated at its own size)."""
+    relative to the scenario file that names it. ``categories``, ``split`` and ``shape_ids`` are
+    then not used; ``scale`` scales the folder's object (PartNet-Mobility objects come in a
+    normalised size, often too large for the Panda's reach), and the object is stood on the ground."""
 
     @field_validator("folders")
     @classmethod
@@ -112,7 +113,9 @@ class TargetConfig(StrictModel):
         out = []
         for path in value:
             if not path.is_dir():
-                raise ValueError(f"target folder '{path}' does not exist; point it at a PartNet-Mobility folder")
+                raise ValueError(
+                    f"target folder '{path}' does not exist; point it at a PartNet-Mobility folder"
+                )
             try:
                 model = load_target_folder(path)
             except (TargetFolderError, OSError, ValueError) as err:

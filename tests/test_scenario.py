@@ -158,3 +158,46 @@ def test_base_departs_from_the_released_world_as_documented():
 def test_world_knobs_are_checked(write_yaml, text, fragment):
     with pytest.raises(ScenarioError, match=fragment):
         load_scenario(write_yaml("bad.yaml", "name: bad\n" + text))
+
+
+def test_the_digest_of_the_committed_run_is_stable():
+    """New scenario fields left at their defaults keep old digests (caches, frozen sets)."""
+    import json
+
+    recorded = json.loads((ROOT / "results" / "novel" / "results.json").read_text())["scenario"]["digest"]
+    assert load_scenario(SCENARIOS / "novel.yaml").digest() == recorded
+
+
+def test_target_folders_are_checked_and_resolved(write_yaml, tmp_path, monkeypatch):
+    import numpy as np
+
+    from harness.assets import library
+    from harness.assets.targets import target_folder
+    from harness.world.sampling import draft_scene
+
+    with pytest.raises(ScenarioError, match=r"target\.folders.*nowhere.*does not exist"):
+        load_scenario(
+            write_yaml("a.yaml", f"include: {SCENARIOS / 'smoke.yaml'}\ntarget:\n  folders: [nowhere]\n")
+        )
+    monkeypatch.setenv("ENVAWARE_CACHE", str(tmp_path / "cache"))
+    folder = target_folder("cabinet", 0)  # a PartNet-Mobility-style folder, as an outside one would be
+    path = write_yaml(
+        "b.yaml", f"include: {SCENARIOS / 'smoke.yaml'}\ntarget:\n  folders: [{folder}]\n  scale: 0.5\n"
+    )
+    scenario = load_scenario(path)
+    assert scenario.target.folders == [folder.resolve()]
+    assert load_scenario(SCENARIOS / "smoke.yaml").digest() != scenario.digest()
+    from harness.world.sampling import DraftDiscarded
+
+    for draft in range(20):
+        try:
+            spec = draft_scene(scenario, 0, draft)
+            break
+        except DraftDiscarded:
+            continue
+    assert spec.target.folder == str(folder.resolve()) and spec.target.scale == 0.5
+    full = library.target_model("", -1, str(folder))
+    half = library.target_model("", -1, str(folder), 0.5)
+    np.testing.assert_allclose(half.bounds, full.bounds * 0.5, atol=1e-6)
+    assert full.base_height == pytest.approx(0.0, abs=1e-9)  # ours stands on the ground already
+    assert full.bounds[0][2] == pytest.approx(0.0, abs=1e-9)

@@ -22,18 +22,70 @@ def target_model(category: str, shape_id: int, folder: str | None = None, scale:
     from harness.assets.loaders import load_target_folder
     from harness.assets.targets import target_folder
 
-    if folder and scale != 1.0:
-        raise ValueError(
-            f"{folder}: a user target folder cannot be scaled (scale {scale}); set target.scale 1"
-        )
     if not folder:
         return load_target_folder(target_folder(category, shape_id, scale=scale))
-    model = load_target_folder(Path(folder))
+    model = load_target_folder(Path(folder) if scale == 1.0 else scaled_folder(Path(folder), scale))
     # An outside object's frame may be centred on it (PartNet-Mobility's is): stand it on the ground.
     lift = -float(model.bounds[0][2])
     model.base_height = lift
     model.bounds = model.bounds + np.array([0.0, 0.0, lift])
     return model
+
+
+def scaled_folder(folder: Path, scale: float) -> Path:
+    """A copy of an outside target folder scaled uniformly by ``scale`` (cached, made once).
+
+    Everything with a length is multiplied: joint and element origins, mesh ``scale`` attributes,
+    primitive sizes and prismatic limits (revolute limits are angles and stay). The meshes are not
+    copied: the scaled URDF names the originals by absolute path. The copy lives in the asset
+    cache, keyed by the folder's URDF bytes and the scale; the user's folder is never written.
+    """
+    import shutil
+    import xml.etree.ElementTree as ET
+
+    from harness.assets.loaders import _find_urdf, _resolve_mesh
+
+    urdf = _find_urdf(folder)
+    text = urdf.read_bytes()
+    key = hashlib.sha1(text + repr(float(scale)).encode()).hexdigest()[:12]
+    out = cache_root() / "scaled_targets" / f"{folder.name}_x{scale:g}_{key}"
+    if (out / urdf.name).is_file():
+        return out
+    root = ET.fromstring(text)
+
+    def times(value: str | None) -> str | None:
+        if value is None:
+            return None
+        return " ".join(repr(float(v) * scale) for v in value.split())
+
+    for origin in root.iter("origin"):
+        origin.set("xyz", times(origin.get("xyz", "0 0 0")))
+    for mesh in root.iter("mesh"):
+        mesh.set("filename", str(_resolve_mesh(mesh.get("filename", ""), urdf).resolve()))
+        mesh.set("scale", times(mesh.get("scale", "1 1 1")))
+    for box in root.iter("box"):
+        box.set("size", times(box.get("size")))
+    for tag in ("cylinder", "sphere", "capsule"):
+        for prim in root.iter(tag):
+            for attr in ("radius", "length"):
+                if prim.get(attr) is not None:
+                    prim.set(attr, times(prim.get(attr)))
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if joint.get("type") == "prismatic" and limit is not None:
+            for attr in ("lower", "upper"):
+                if limit.get(attr) is not None:
+                    limit.set(attr, times(limit.get(attr)))
+    tmp = out.with_name(out.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for extra in ("meta.json", "semantics.txt", "result.json", "mobility_v2.json"):
+        if (folder / extra).is_file():
+            shutil.copy2(folder / extra, tmp / extra)
+    (tmp / urdf.name).write_bytes(ET.tostring(root, encoding="utf-8", xml_declaration=True))
+    shutil.rmtree(out, ignore_errors=True)
+    tmp.rename(out)
+    return out
 
 
 @functools.lru_cache(maxsize=16)

@@ -53,6 +53,7 @@ def label_case(task: str, occluders: int, count: int, root: str | Path = ".") ->
             skipped.append(index)
             continue
         world = build_world(spec)
+        physics = _time_physics(world)
         try:
             obs = world.observe()
             interactor = Interactor(world)
@@ -69,6 +70,7 @@ def label_case(task: str, occluders: int, count: int, root: str | Path = ".") ->
                     seed=seeding.int_seed(scenario.seed, f"agreement/{task}/a", index, j),
                 )
                 t0 = time.perf_counter()
+                physics[0] = 0.0
                 record = interactor.run(attempt)
                 rows.append(
                     {
@@ -79,11 +81,31 @@ def label_case(task: str, occluders: int, count: int, root: str | Path = ".") ->
                         "reason": record.reason,
                         "sim_steps": int(record.sim_steps),
                         "seconds": round(time.perf_counter() - t0, 4),
+                        "physics_seconds": round(physics[0], 4),
                     }
                 )
         finally:
             world.close()
     return {"rows": rows, "skipped": skipped}
+
+
+def _time_physics(world) -> list[float]:
+    """Accumulate the seconds spent inside PhysX steps of ``world`` into the returned cell.
+
+    The floor of an attempt's cost without changing its physics: everything else (control,
+    contact checks, planning, IK) is what a speed-up can still remove.
+    """
+    scene = world.env.scene
+    step = scene.step
+    total = [0.0]
+
+    def timed() -> None:
+        t = time.perf_counter()
+        step()
+        total[0] += time.perf_counter() - t
+
+    scene.step = timed  # instance attribute: ManiSkill calls self.scene.step()
+    return total
 
 
 def label_attempts(n: int, *, workers: int = 1, root: str | Path = ".") -> dict[str, Any]:

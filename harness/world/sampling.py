@@ -170,10 +170,10 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
     category = cfg.categories[int(t_rng.integers(len(cfg.categories)))]
     folder = None
     if cfg.folders:
-        # An outside folder: cycled scene by scene, at its own size; its category is its own.
+        # An outside folder: cycled scene by scene (scaled by target.scale); its category is its own.
         k = (index + draft) % len(cfg.folders)
-        folder, shape_id, scale = str(cfg.folders[k]), -1, 1.0
-        category = library.target_model("", -1, folder).category
+        folder, shape_id = str(cfg.folders[k]), -1
+        category = library.target_model("", -1, folder).category or "custom"
     elif cfg.shape_ids:
         shape_id = int(cfg.shape_ids[(index + draft) % len(cfg.shape_ids)])
     else:
@@ -181,10 +181,9 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
 
         ids = target_shape_ids(category, cfg.split)
         shape_id = int(ids[int(t_rng.integers(len(ids)))])
-    if folder is None:
-        lo_s, hi_s = cfg.scale
-        # Quantised to 0.05 so a scale range makes a handful of cached target folders, not one per scene.
-        scale = round(round(float(t_rng.uniform(lo_s, hi_s)) / 0.05) * 0.05, 3) if hi_s > lo_s else float(lo_s)
+    lo_s, hi_s = cfg.scale
+    # Quantised to 0.05 so a scale range makes a handful of cached target folders, not one per scene.
+    scale = round(round(float(t_rng.uniform(lo_s, hi_s)) / 0.05) * 0.05, 3) if hi_s > lo_s else float(lo_s)
     model = library.target_model(category, shape_id, folder, scale)
     joints = draw_joint_positions(model, scenario, seeding.rng(seed, "joints", index, draft))
     lo, hi = np.asarray(model.bounds, dtype=float)
