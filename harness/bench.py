@@ -6,6 +6,7 @@ prints a markdown report with the command and the machine.
 
 from __future__ import annotations
 
+import json
 import platform
 import statistics
 import time
@@ -186,6 +187,7 @@ def run(*, quick: bool = False) -> dict[str, Any]:
         f"collection:\n  scenes: {units}\n  anchors_per_scene: 1\n"
     )
     report["collection"] = [bench_collection(str(long_smoke), w, units, tmp / f"c{w}") for w in (1, 2)]
+    report["collection_units"] = units
     try:
         from methods import bench as method_bench
 
@@ -208,7 +210,7 @@ INFLUENCE_CASES = (
 """(scenario, scenes, positives) of the influence table; each scene labels INFLUENCE_POINTS points
 per task. The positive pair's agreement is a property of the training data: train only."""
 INFLUENCE_POINTS = 10
-SECTIONS = ("influence", "agreement")
+SECTIONS = ("influence", "agreement", "assets")
 """Sections of BENCHMARKS.md made by ``--only NAME`` and kept when the full benchmark rewrites the file."""
 
 
@@ -299,6 +301,149 @@ def kept_sections(old: str, new: str) -> str:
     return new
 
 
+def _copy_sources(src: Path, dst: Path, shapes: int | None) -> int:
+    """Copy the first ``shapes`` shapes of a mesh folder (a URDF with its folder, or a mesh file)."""
+    import shutil
+
+    from harness.assets.occluders import mesh_directory_files
+
+    files = mesh_directory_files(src)[:shapes]
+    for f in files:
+        rel = f.relative_to(src)
+        if f.suffix.lower() == ".urdf":
+            shutil.copytree(f.parent, dst / rel.parent, dirs_exist_ok=True)
+        else:
+            (dst / rel.parent).mkdir(parents=True, exist_ok=True)
+            shutil.copy2(f, dst / rel)
+    return len(files)
+
+
+_SCENE_TIMER = """
+import json, sys, time
+t0 = time.perf_counter()
+from harness.assets import library
+from harness.scenario import load_scenario
+from harness.world.scene import scene_spec
+spent = [0.0]
+def timed(fn):
+    def wrapper(*args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            spent[0] += time.perf_counter() - t
+    return wrapper
+library.occluder_shape = timed(library.occluder_shape)
+library.occluder_candidates = timed(library.occluder_candidates)
+scenario = load_scenario(sys.argv[1])
+t1 = time.perf_counter()
+spec, world = scene_spec(scenario, 0, keep_world=True)
+world.observe()
+print(json.dumps({"imports_s": t1 - t0, "scene_s": time.perf_counter() - t1, "assets_s": spent[0],
+                  "drafts": spec.draft + 1, "settle_steps": world.timings.settle_steps}))
+"""
+
+
+def _timed_scene(scenario: Path | str, cache: Path) -> dict[str, float]:
+    """Scene 0 of ``scenario`` in a fresh process: seconds in all, in the occluder library, drafts."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "ENVAWARE_CACHE": str(cache)}
+    out = subprocess.run(
+        [sys.executable, "-c", _SCENE_TIMER, str(scenario)], env=env, capture_output=True, text=True
+    )
+    if out.returncode != 0:
+        raise RuntimeError(f"scene 0 of {scenario} failed: {out.stderr[-1000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def bench_assets(folder: str, *, shapes: int = 60, workers: int = 2) -> dict[str, Any]:
+    """An outside mesh folder: scene 0 on first use and from the cache, and ``assets prepare``.
+
+    Scene 0 of novel.yaml with its occluders from the folder's first ``shapes`` shapes is built by
+    ``harness scene`` in a fresh process three times: with an empty decomposition cache, again
+    with the cache it left, and with the procedural occluders (the baseline); each time includes
+    the process start-up. Then ``assets prepare`` decomposes the subset and the whole folder,
+    each into an empty cache, on ``workers`` workers.
+    """
+    import os
+    import shutil
+    import tempfile
+
+    from harness.assets.prepare import prepare
+
+    src = Path(folder)
+    tmp = Path(tempfile.mkdtemp(prefix="envaware-assets-"))
+    try:
+        subset = tmp / "folder"
+        copied = _copy_sources(src, subset, shapes)
+        scenario = tmp / "outside.yaml"
+        scenario.write_text(
+            f"include: {Path('scenarios/novel.yaml').resolve()}\nname: outside_folder\n"
+            f"occluders:\n  source: {{directory: {subset}}}\n"
+        )
+        out: dict[str, Any] = {"folder": str(src), "shapes": copied, "workers": workers}
+        out["scene_first_use"] = _timed_scene(scenario, tmp / "cache_scene")
+        out["scene_cached"] = _timed_scene(scenario, tmp / "cache_scene")
+        out["scene_procedural"] = _timed_scene("scenarios/novel.yaml", tmp / "cache_procedural")
+        previous = os.environ.get("ENVAWARE_CACHE")
+        try:
+            os.environ["ENVAWARE_CACHE"] = str(tmp / "cache_prepare")
+            out["prepare_subset"] = prepare(subset, workers=workers, progress=False)
+            os.environ["ENVAWARE_CACHE"] = str(tmp / "cache_prepare_all")
+            out["prepare_all"] = prepare(src, workers=workers, progress=False)
+        finally:
+            if previous is None:
+                os.environ.pop("ENVAWARE_CACHE", None)
+            else:
+                os.environ["ENVAWARE_CACHE"] = previous
+        return out
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def assets_markdown(r: dict[str, Any], command: str) -> str:
+    """The BENCHMARKS.md section of :func:`bench_assets`."""
+    begin, end = markers("assets")
+    lines = [
+        begin,
+        "## An outside occluder folder (scene 0 on first use, from the cache, and `assets prepare`)",
+        "",
+        f"Command: `{command}`  ",
+        f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        "",
+        f"Scene 0 of scenarios/novel.yaml with its occluders from the first {r['shapes']} shapes of the "
+        "folder, drawn, settled and observed in a fresh process; *occluder library* is the time spent "
+        "indexing the folder and loading (decomposing) the drawn shapes, the rest is the scene itself "
+        "(drafts that do not come to rest are settled again).",
+        "",
+        "| scene 0 | seconds (after imports) | occluder library | drafts | settle steps (kept draft) |",
+        "|---|---|---|---|---|",
+        *[
+            f"| {name} | {t['scene_s']:.1f} | {t['assets_s']:.1f} | {t['drafts']} | {t['settle_steps']} |"
+            for name, t in (
+                ("outside folder, first use (empty cache)", r["scene_first_use"]),
+                ("outside folder, from the cache", r["scene_cached"]),
+                ("procedural occluders (the same scenario)", r["scene_procedural"]),
+            )
+        ],
+        "",
+        "| `assets prepare` (empty cache) | shapes | seconds | shapes/s | decomposed | convex as given "
+        "| failed | unusable files |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, p in (("first shapes", r["prepare_subset"]), ("whole folder", r["prepare_all"])):
+        c = p["counts"]
+        rate = p["shapes"] / p["seconds"] if p["seconds"] else float("nan")
+        lines.append(
+            f"| {name}, {r['workers']} workers | {p['shapes']} | {p['seconds']:.1f} | {rate:.1f} | "
+            f"{c['decomposed']} | {c['convex']} | {c['failed']} | {len(p['unusable_files'])} |"
+        )
+    return "\n".join([*lines, "", end])
+
+
 AGREEMENT_BEGIN, AGREEMENT_END = markers("agreement")
 
 
@@ -343,6 +488,16 @@ def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: s
             f"| {case} | {len(ks)} | {sb:.3f} | {sa:.3f} | {sb / sa:.2f}x | {stb:.0f} | {sta:.0f} "
             f"| {floor_text} |"
         )
+    lines += [
+        "",
+        "*PhysX alone* is the time inside the physics steps of the attempt (the protocol's 500 Hz and 20 "
+        "solver iterations, about a thousand steps an attempt). Without changing what is simulated, no "
+        "attempt is cheaper than that: going lower takes fewer steps or fewer contact points (coarser "
+        "occluder pieces, a faster approach, PCM or sleeping), which can change outcomes and so is a "
+        "change of the world version, checked by occluder influence, not a speed-up. The rest of "
+        "each attempt (control, contact checks, planning, IK) is what a "
+        "label-preserving speed-up can still remove.",
+    ]
     for title, diffs in (("Label", c["label_differences"]), ("Reason", c["reason_differences"])):
         if diffs:
             shown = ", ".join(
@@ -437,7 +592,8 @@ def markdown(report: dict[str, Any], command: str) -> str:
         )
     lines += [
         "",
-        "## Collection (scenarios/smoke.yaml with 200 scenes of one anchor each, push)",
+        f"## Collection (scenarios/smoke.yaml with {report.get('collection_units', '?')} scenes of one "
+        "anchor each, push)",
         "",
         "| workers | records | seconds | records/s |",
         "|---|---|---|---|",

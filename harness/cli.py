@@ -482,6 +482,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return 0
     if args.only == "agreement":
         return _bench_agreement(args)
+    if args.only == "assets":
+        if not args.folder:
+            raise HarnessError("--only assets needs --folder PATH (an outside mesh folder)")
+        result = bench.bench_assets(args.folder, workers=args.workers)
+        command = f"python -m harness bench --only assets --folder {args.folder} --workers {args.workers}"
+        section = bench.assets_markdown(result, command)
+        _splice_benchmarks("assets", section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
     report = bench.run(quick=args.quick)
     command = "python -m harness bench" + (" --quick" if args.quick else "")
     text = bench.markdown(report, command)
@@ -695,10 +704,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
     p.add_argument(
         "--only",
-        choices=["influence", "agreement"],
-        help="only one section, spliced into the file: influence (train, test, novel x push, pull) or "
-        "agreement (the fixed attempt list, labelled; compared with --before)",
+        choices=["influence", "agreement", "assets"],
+        help="only one section, spliced into the file: influence (train, test, novel x push, pull), "
+        "agreement (the fixed attempt list, labelled; compared with --before) or assets (an outside "
+        "mesh folder, --folder)",
     )
+    p.add_argument("--folder", help="--only assets: the outside mesh folder to measure")
     p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")
     p.add_argument("--n", type=int, default=300, help="--only agreement: attempts in the fixed list")
     p.add_argument("--out", help="--only agreement: the label file to write (default results/agreement/)")
