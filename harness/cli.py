@@ -93,10 +93,14 @@ def cmd_assets(args: argparse.Namespace) -> int:
         return 0
     for f in folders:
         d = f["decomposition"]
-        cats = ", ".join(f"{c} {n}" for c, n in f["by_category"].items())
+        items = list(f["by_category"].items())
+        cats = ", ".join(f"{c} {n}" for c, n in items[:8]) + (
+            f", +{len(items) - 8} more" if len(items) > 8 else ""
+        )
         print(
-            f"mesh folder {f['folder']}: {f['shapes']} shapes ({cats}); decomposed {d['ready']}, "
-            f"pending {d['pending']}, failed {d['failed']}; {len(f['unusable_files'])} unusable file(s)"
+            f"mesh folder {f['folder']}: {f['shapes']} shapes in {len(items)} categories ({cats}); "
+            f"ready {d['ready']} (nothing left to decompose), pending {d['pending']}, failed {d['failed']}; "
+            f"{len(f['unusable_files'])} unusable file(s)"
         )
         for line in f["unusable_files"]:
             print(f"  unusable: {line}")
