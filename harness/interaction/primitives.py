@@ -54,7 +54,8 @@ FINGER_SETTLE_STEPS = 50
 FINGER_REST_SPEED = 1e-3
 """Finger joint speed (m/s) below which the fingers count as at rest."""
 SETTLE_STEPS = 15
-"""Control steps held after the whole primitive (to see where the target comes to rest)."""
+"""Control steps held after a primitive that ran to its end (to see where the target comes to rest);
+none after a forbidden contact or a failed grasp, whose label is already 0."""
 HOLD_STEPS = 50
 """At most this many control steps to converge on the end of a motion."""
 HOLD_TOLERANCE = 0.005
