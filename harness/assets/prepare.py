@@ -41,11 +41,10 @@ def _index(folder: Path) -> list[tuple[str, int, Path]]:
     return [(c, i, src) for (c, i), src in library._directory_index(str(folder)).items()]
 
 
-def shape_state(source: Path) -> str:
+def shape_state(source: Path, cache: Path) -> str:
     """``ready`` (nothing left to decompose), ``failed`` (cached as failed) or ``pending``."""
-    from harness.assets.occluders import _cache_directory, _is_convex, decomposition_cached, source_pieces
+    from harness.assets.occluders import _is_convex, decomposition_cached, source_pieces
 
-    cache = _cache_directory(None)
     state = "ready"
     for piece, _label in source_pieces(source):
         if _is_convex(piece):
@@ -60,16 +59,17 @@ def shape_state(source: Path) -> str:
 
 def folder_counts(path: str | Path) -> dict[str, Any]:
     """Shapes of a mesh folder by category, its unusable files, and how many are decomposed."""
-    from harness.assets.occluders import check_mesh_directory
+    from harness.assets.occluders import _cache_directory, check_mesh_directory
 
     folder = folder_of(path)
     _, problems = check_mesh_directory(folder)
     index = _index(folder)
+    cache = _cache_directory(None)  # once: it checks that the folder is writable
     by_category: dict[str, int] = {}
     states = {"ready": 0, "pending": 0, "failed": 0}
     for category, _, src in index:
         by_category[category] = by_category.get(category, 0) + 1
-        states[shape_state(src)] += 1
+        states[shape_state(src, cache)] += 1
     return {
         "folder": str(folder),
         "shapes": len(index),
