@@ -465,15 +465,75 @@ def breakdown_tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
     return out
 
 
+def _delta(d: dict[str, Any] | None) -> str:
+    """A paired difference in points: ``+1.23 [-0.5, 2.9] (±1.7) *``, ``*`` when its interval excludes 0."""
+    if not d or d.get("delta") is None:
+        return "–"
+    text = f"{100 * d['delta']:+.2f}"
+    if d.get("ci"):
+        lo, hi = d["ci"]
+        text += f" [{100 * lo:+.1f}, {100 * hi:+.1f}] (±{50 * (hi - lo):.1f})"
+    return text + (" *" if d.get("significant") else "")
+
+
+def half_widths(results: dict[str, Any], metric: str = "ap") -> dict[str, float]:
+    """The widest 95% half-width (fraction) per task among the paired ``metric`` differences reported
+    (every method to the best other method and to the reference): the benchmark's resolution."""
+    widest: dict[str, float] = {}
+    for key in ("differences", "reference_differences"):
+        for per_task in results.get(key, {}).values():
+            for task, per_metric in per_task.items():
+                d = per_metric.get(metric) or {}
+                if d.get("ci"):
+                    half = (d["ci"][1] - d["ci"][0]) / 2
+                    widest[task] = max(widest.get(task, 0.0), half)
+    return widest
+
+
+def difference_table(results: dict[str, Any]) -> pd.DataFrame:
+    """Paired differences (points) of every method to the reference and to the best other method,
+    for F-score, AP and SMA per task (rows: methods; ``vs`` names the other method)."""
+    tasks = sorted({t for m in results["metrics"].values() for t in m}, key=["push", "pull"].index)
+    ref = results.get("reference", "ours")
+    titles = {n: next(iter(per.values()))["title"] or n for n, per in results["metrics"].items()}
+    rows = []
+    for name in results["methods"]:
+        row = {"method": titles[name]}
+        for task in tasks:
+            to_ref = results.get("reference_differences", {}).get(name, {}).get(task, {})
+            to_best = results.get("differences", {}).get(name, {}).get(task, {})
+            for metric, label in (("ap", "AP"), ("f_score", "F"), ("sma", "SMA")):
+                row[f"{task} {label} − {titles.get(ref, ref)}"] = _delta(to_ref.get(metric))
+                best = to_best.get(metric)
+                row[f"{task} {label} − best other"] = (
+                    f"{_delta(best)} vs {titles.get(best['vs'], best['vs'])}" if best else "–"
+                )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def write_tables(results: dict[str, Any], out: Path) -> None:
     """affordance.{md,csv,tex} and sma.{md,csv,tex}; the Markdown ends with :func:`footer`."""
     notes = "".join(f"\n- {line}" for line in footer(results))
+    widest = half_widths(results)
+    resolution = ", ".join(f"{task} ±{100 * w:.1f}" for task, w in widest.items()) or "–"
+    pointer = f"\n- paired differences with intervals: differences.md (widest AP half-width: {resolution})"
     for name, frame in tables(results).items():
         title = "F-score / AP" if name == "affordance" else "Sample Manipulation Accuracy"
-        md = _header(results, title) + "\n\n" + frame.to_markdown(index=False) + "\n" + notes + "\n"
+        md = _header(results, title) + "\n\n" + frame.to_markdown(index=False) + "\n" + notes + pointer + "\n"
         (out / f"{name}.md").write_text(md)
         frame.to_csv(out / f"{name}.csv", index=False)
         (out / f"{name}.tex").write_text(frame.to_latex(index=False, escape=True))
+    diff = difference_table(results)
+    (out / "differences.md").write_text(
+        _header(results, "Paired differences")
+        + "\n"
+        + "> Cells: method minus the other method, in points, with the paired 95% bootstrap interval over "
+        "scenes and its half-width; * where the interval excludes 0. Widest AP half-width among these "
+        f"pairs: {resolution}.\n\n" + diff.to_markdown(index=False) + "\n" + notes + "\n"
+    )
+    diff.to_csv(out / "differences.csv", index=False)
+    (out / "differences.tex").write_text(diff.to_latex(index=False, escape=True))
     parts = [
         _header(results, "Breakdown: AP / SMA by occluder count and category"),
         "",

@@ -93,3 +93,24 @@ def test_unreadable_mesh_folder_exits_2_from_validate_and_scene(tmp_path):
 
 def test_results_json_round_trips(results):
     assert json.loads(json.dumps(results))["metrics"]["ours"]["push"]["missing"]
+
+
+def test_difference_table_shows_intervals_and_the_widest_half_width():
+    def d(delta, lo, hi, vs):
+        return {"delta": delta, "ci": [lo, hi], "significant": lo > 0 or hi < 0, "vs": vs}
+
+    results = {
+        "methods": ["a", "b"],
+        "reference": "b",
+        "metrics": {"a": {"push": {"title": "A"}}, "b": {"push": {"title": "B"}}},
+        "differences": {
+            "a": {"push": {"ap": d(-0.02, -0.05, 0.01, "b")}},
+            "b": {"push": {"ap": d(0.02, 0.01, 0.03, "a")}},
+        },
+        "reference_differences": {"a": {"push": {"ap": d(-0.02, -0.06, 0.01, "b")}}, "b": {"push": {}}},
+    }
+    assert report.half_widths(results) == pytest.approx({"push": 0.035})
+    table = report.difference_table(results).set_index("method")
+    assert table.loc["A", "push AP − B"] == "-2.00 [-6.0, +1.0] (±3.5)"
+    assert table.loc["B", "push AP − best other"] == "+2.00 [+1.0, +3.0] (±1.0) * vs A"
+    assert table.loc["B", "push AP − B"] == "–"
