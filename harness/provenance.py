@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import subprocess
 from importlib import metadata
 from pathlib import Path
@@ -23,6 +25,27 @@ def code_version() -> str:
         return out.stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+SOURCES = ("harness", "methods")
+"""The packages whose code decides scenes, labels, scores and rollouts (:func:`source_digest`)."""
+
+
+@functools.cache
+def source_digest() -> str:
+    """SHA-256 (16 hex digits) of the harness's and methods' Python sources and ``pyproject.toml``.
+
+    What a cached result depends on, as a cache key: unlike :func:`code_version` (the commit,
+    recorded as provenance) it stays the same across commits that change no code (results,
+    frozen shards, docs), so a long run resumes across them, and it changes with uncommitted
+    code edits, which the commit does not see.
+    """
+    digest = hashlib.sha256()
+    files = [p for package in SOURCES for p in (ROOT / package).rglob("*.py")] + [ROOT / "pyproject.toml"]
+    for path in sorted(files):
+        if path.is_file():
+            digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
 
 
 def package_versions() -> dict[str, str]:

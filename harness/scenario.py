@@ -435,6 +435,12 @@ class Scenario(StrictModel):
         body = self.model_dump_json(exclude=exclude)
         return hashlib.sha256(body.encode()).hexdigest()[:16]
 
+    def scene_digest(self) -> str:
+        """:meth:`digest` without the number of scenes: what decides any one scene (scene ``i`` is
+        drawn from the seed and ``i`` alone), so a scenario grown to more scenes keeps the cached
+        scenes it had."""
+        return self.model_copy(update={"scenes": 1}).digest()
+
     def tasks(self) -> tuple[Task, ...]:
         """The tasks as a tuple."""
         return TASKS if self.task == "both" else (self.task,)

@@ -201,3 +201,30 @@ def test_target_folders_are_checked_and_resolved(write_yaml, tmp_path, monkeypat
     np.testing.assert_allclose(half.bounds, full.bounds * 0.5, atol=1e-6)
     assert full.base_height == pytest.approx(0.0, abs=1e-9)  # ours stands on the ground already
     assert full.bounds[0][2] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_scene_digest_ignores_the_number_of_scenes_only():
+    """A scenario grown to more scenes keeps its cached scenes; any other change drops them."""
+    from harness.evaluation.run import scene_inputs
+
+    novel = load_scenario(SCENARIOS / "novel.yaml")
+    grown = novel.model_copy(update={"scenes": 250})
+    assert grown.digest() != novel.digest()
+    assert grown.scene_digest() == novel.scene_digest() and scene_inputs(grown) == scene_inputs(novel)
+    assert novel.model_copy(update={"seed": novel.seed + 1}).scene_digest() != novel.scene_digest()
+
+
+def test_source_digest_follows_the_code_not_the_commit(tmp_path, monkeypatch):
+    from harness import provenance
+
+    assert provenance.source_digest() == provenance.source_digest.__wrapped__()
+    for package in provenance.SOURCES:
+        (tmp_path / package).mkdir()
+        (tmp_path / package / "a.py").write_text("x = 1\n")
+    (tmp_path / "pyproject.toml").write_text("[project]\n")
+    monkeypatch.setattr(provenance, "ROOT", tmp_path)
+    before = provenance.source_digest.__wrapped__()
+    (tmp_path / "results.md").write_text("a result, not code")
+    assert provenance.source_digest.__wrapped__() == before
+    (tmp_path / "methods" / "a.py").write_text("x = 2\n")
+    assert provenance.source_digest.__wrapped__() != before

@@ -171,11 +171,11 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _check_cache(out: Path, scenario) -> None:
-    """Refuse a cache folder made from another scenario or code version (its labels would be stale)."""
+    """Refuse a cache folder made from another scenario or code (its labels would be stale)."""
     from harness.data.dataset import write_atomic
-    from harness.provenance import code_version
+    from harness.provenance import source_digest
 
-    key = {"scenario": scenario.digest(), "code_version": code_version()}
+    key = {"scenario": scenario.digest(), "code": source_digest()}
     manifest = out / "manifest.json"
     if manifest.is_file():
         found = json.loads(manifest.read_text())

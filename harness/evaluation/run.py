@@ -117,13 +117,16 @@ def _load_method(
 
 
 def scene_inputs(scenario) -> dict[str, str]:
-    """What a scene's cached labels depend on: the scenario's contents and the code version.
+    """What a scene's cached labels and rollouts depend on: the scenario's contents and the code.
 
-    See :meth:`~harness.scenario.Scenario.digest` for what of the scenario counts.
+    The scenario counts as :meth:`~harness.scenario.Scenario.scene_digest` (everything but the
+    number of scenes, which decides no one scene), the code as
+    :func:`~harness.provenance.source_digest` (the sources, not the commit: a run resumes across
+    commits that change no code, and not across uncommitted code edits).
     """
-    from harness.provenance import code_version
+    from harness.provenance import source_digest
 
-    return {"scenario": scenario.digest(), "code_version": code_version()}
+    return {"scenario": scenario.scene_digest(), "code": source_digest()}
 
 
 def evaluate_scene(
