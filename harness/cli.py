@@ -17,12 +17,22 @@ Command = Callable[[argparse.Namespace], int]
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    """Validate scenario files; print one line per file."""
+    """Validate scenario files and frozen sets (every shard checked); print one line per file."""
+    from harness.evaluation.frozen import is_frozen_set, load_frozen, verify
     from harness.scenario import load_scenario
 
     failed = 0
     for path in args.files:
         try:
+            if is_frozen_set(path):
+                verify(path)
+                scenario, manifest = load_frozen(path)
+                print(
+                    f"{path}: ok (frozen set of {manifest['scenario_file']}, "
+                    f"{len(manifest['shards'])} shards verified, world version {manifest['world_version']}, "
+                    f"seed {scenario.seed})"
+                )
+                continue
             scenario = load_scenario(path)
         except HarnessError as exc:
             print(str(exc), file=sys.stderr)
@@ -157,11 +167,11 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from harness.scenario import load_scenario
+    from harness.evaluation.run import load_benchmark
     from harness.world.observation import SEGMENT_NAMES
     from harness.world.scene import scene_spec
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_benchmark(args.scenario)
     spec, world = scene_spec(scenario, args.index, keep_world=True)
     obs = world.observe()
     t = world.timings
@@ -210,12 +220,12 @@ def cmd_interact(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from harness import seeding
+    from harness.evaluation.run import load_benchmark
     from harness.interaction.points import attempt_at, draw_point
     from harness.interaction.primitives import Interactor
-    from harness.scenario import load_scenario
     from harness.world.scene import build_world, scene_spec
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_benchmark(args.scenario)
     spec = scene_spec(scenario, args.index)
     world = build_world(spec, gripper=args.gripper)
     obs = world.observe()
@@ -559,8 +569,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("validate", help="check scenario files")
-    p.add_argument("files", nargs="+", help="scenario YAML files")
+    p = sub.add_parser("validate", help="check scenario files and frozen sets")
+    p.add_argument("files", nargs="+", help="scenario YAML files or frozen sets' directories")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("methods", help="list the registered methods")
@@ -594,14 +604,14 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_assets)
 
     p = sub.add_parser("scene", help="build, settle and observe one scene")
-    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory")
     p.add_argument("--index", type=int, default=0, help="scene index")
     p.add_argument("--save", metavar="DIR", help="write DIR/scene.json and DIR/cloud.npz")
     p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
     p.set_defaults(func=cmd_scene)
 
     p = sub.add_parser("interact", help="simulate interactions at random target points of a scene")
-    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory")
     p.add_argument("--index", type=int, default=0, help="scene index")
     p.add_argument("--task", choices=["push", "pull"], required=True)
     p.add_argument("--n", type=int, default=5, help="number of interactions")

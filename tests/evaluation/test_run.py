@@ -228,6 +228,12 @@ def _harness_run(benchmark: str, out) -> subprocess.CompletedProcess:
     )
 
 
+def _run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "harness", *args], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+
+
 def test_a_tampered_or_foreign_frozen_set_is_refused(frozen, tmp_path):
     import shutil
 
@@ -238,6 +244,17 @@ def test_a_tampered_or_foreign_frozen_set_is_refused(frozen, tmp_path):
     proc = _harness_run(str(bad), tmp_path / "o")
     assert proc.returncode == 2 and "scene_0001.parquet" in proc.stderr and "checksum" in proc.stderr, (
         proc.stderr
+    )
+    checked = _run_cli("validate", str(frozen), str(bad))
+    assert checked.returncode == 2 and "4 shards verified" in checked.stdout, checked.stdout
+    assert "scene_0001.parquet" in checked.stderr and "checksum" in checked.stderr, checked.stderr
+    shown = _run_cli("scene", str(frozen), "--index", "1", "--save", str(tmp_path / "shown"))
+    assert shown.returncode == 0, shown.stderr[-2000:]
+    from harness.evaluation.frozen import read_shard
+
+    assert (
+        json.loads((tmp_path / "shown" / "scene.json").read_text())
+        == read_shard(frozen / "push" / "scene_0001.parquet")["spec"]
     )
     other = tmp_path / "other"
     shutil.copytree(frozen, other)
