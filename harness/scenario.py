@@ -436,10 +436,13 @@ class Scenario(StrictModel):
         return hashlib.sha256(body.encode()).hexdigest()[:16]
 
     def scene_digest(self) -> str:
-        """:meth:`digest` without the number of scenes: what decides any one scene (scene ``i`` is
-        drawn from the seed and ``i`` alone), so a scenario grown to more scenes keeps the cached
-        scenes it had."""
-        return self.model_copy(update={"scenes": 1}).digest()
+        """:meth:`digest` without the number of scenes and the name: what decides any one scene.
+
+        Scene ``i`` is drawn from the seed and ``i`` alone, and the name only labels the specs
+        (``SceneSpec.scenario``), so a scenario grown to more scenes (under another name) keeps
+        the cached and frozen scenes it had.
+        """
+        return self.model_copy(update={"scenes": 1, "name": ""}).digest()
 
     def tasks(self) -> tuple[Task, ...]:
         """The tasks as a tuple."""

@@ -203,12 +203,12 @@ def test_target_folders_are_checked_and_resolved(write_yaml, tmp_path, monkeypat
     assert full.bounds[0][2] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_scene_digest_ignores_the_number_of_scenes_only():
+def test_scene_digest_ignores_the_number_of_scenes_and_the_name_only():
     """A scenario grown to more scenes keeps its cached scenes; any other change drops them."""
     from harness.evaluation.run import scene_inputs
 
     novel = load_scenario(SCENARIOS / "novel.yaml")
-    grown = novel.model_copy(update={"scenes": 250})
+    grown = novel.model_copy(update={"scenes": 250, "name": "novel_250"})
     assert grown.digest() != novel.digest()
     assert grown.scene_digest() == novel.scene_digest() and scene_inputs(grown) == scene_inputs(novel)
     assert novel.model_copy(update={"seed": novel.seed + 1}).scene_digest() != novel.scene_digest()

@@ -11,10 +11,12 @@ index, link and handle flag) and writes::
     benchmarks/<name>/<task>/scene_0007.parquet   one scene's labelled points (spec in the metadata)
 
 Shards are written atomically as they finish, so an interrupted freeze resumes (a shard that
-exists and reads is kept). ``harness run benchmarks/<name>`` takes the scenario from the manifest,
-checks the world version and every shard's checksum, and reuses the labels: it only scores and
-runs the SMA rollouts. A set frozen by another world version, or a shard whose bytes changed, is
-refused naming the file.
+exists and reads is kept), and a set grows: freezing a scenario that differs only in having
+more scenes (and another name) into the same directory keeps every shard and adds the new
+scenes (the manifest's ``grown_from`` says from what). ``harness run benchmarks/<name>`` takes
+the scenario from the manifest, checks the world version and every shard's checksum, and reuses
+the labels: it only scores and runs the SMA rollouts. A set frozen by another world version, or
+a shard whose bytes changed, is refused naming the file.
 """
 
 from __future__ import annotations
@@ -141,13 +143,10 @@ def freeze(
     scenario = load_scenario(scenario_path)
     out = Path(out)
     manifest_path = out / MANIFEST
+    grown_from = None
     if manifest_path.is_file():
         old = json.loads(manifest_path.read_text())
-        if old.get("scenario_digest") != scenario.digest() or old.get("world_version") != SPEC_VERSION:
-            raise HarnessError(
-                f"{out}: holds a frozen set of another scenario or world version (digest "
-                f"{old.get('scenario_digest')}, world {old.get('world_version')}); pass another --out"
-            )
+        grown_from = _growth(old, scenario, out)
     out.mkdir(parents=True, exist_ok=True)
     bar = None
     if progress:
@@ -211,10 +210,49 @@ def freeze(
         "shards": shards,
         "seconds": round(time.perf_counter() - t0, 1),
     }
+    if grown_from:
+        manifest["grown_from"] = grown_from
     from harness.data.dataset import write_atomic
 
     write_atomic(manifest_path, json.dumps(manifest, indent=1).encode())
     return manifest
+
+
+def _growth(old: dict[str, Any], scenario, out: Path) -> list[dict[str, Any]] | None:
+    """Whether ``scenario`` may be frozen into ``out``, which holds the set ``old`` describes.
+
+    The same scenario resumes; one that differs only in more scenes (and its name) grows the
+    set, keeping every shard (scene ``i`` does not depend on the count): returns the growth
+    history to record. Anything else, or another world version, is refused.
+    """
+    from harness.scenario import Scenario
+    from harness.world.spec import SPEC_VERSION
+
+    where = f"{out / MANIFEST}: holds a frozen set of"
+    if old.get("world_version") != SPEC_VERSION:
+        raise HarnessError(
+            f"{where} world version {old.get('world_version')}, this code builds {SPEC_VERSION}; "
+            "pass another --out"
+        )
+    if old.get("scenario_digest") == scenario.digest():
+        return old.get("grown_from")
+    before = Scenario.model_validate(old["scenario"])
+    if before.scene_digest() != scenario.scene_digest():
+        raise HarnessError(
+            f"{where} another scenario ({old.get('scenario_file')}, digest {old.get('scenario_digest')}); "
+            "only the number of scenes (and the name) may change to grow a set: pass another --out"
+        )
+    if scenario.scenes < before.scenes:
+        raise HarnessError(
+            f"{where} {before.scenes} scenes; {scenario.scenes} would drop frozen scenes: a set "
+            "only grows (pass another --out)"
+        )
+    step = {
+        "scenario_file": old.get("scenario_file"),
+        "digest": old.get("scenario_digest"),
+        "scenes": before.scenes,
+    }
+    return [*old.get("grown_from", []), step]
 
 
 def load_frozen(path: str | Path):

@@ -283,3 +283,38 @@ def test_freeze_resumes_and_relabels_only_what_is_missing(frozen, tmp_path):
     assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # finished shards untouched
     resumed = json.loads((again / "manifest.json").read_text())
     assert resumed["shards"] == manifest["shards"]  # the relabelled shard has the same checksum
+
+
+def test_a_frozen_set_grows_but_never_changes_or_shrinks(frozen, tmp_path):
+    """More scenes (under another name) keep every shard; another seed or fewer scenes are refused."""
+    import shutil
+
+    grown = tmp_path / "grown"
+    shutil.copytree(frozen, grown)
+    stamps = {p: p.stat().st_mtime_ns for p in grown.rglob("*.parquet")}
+    before = json.loads((grown / "manifest.json").read_text())
+    bigger = tmp_path / "bigger.yaml"
+    bigger.write_text(f"include: {ROOT / 'scenarios' / 'smoke.yaml'}\nname: smoke_3\nscenes: 3\n")
+    proc = _run_cli("freeze", str(bigger), "--out", str(grown), "--quiet")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    after = json.loads((grown / "manifest.json").read_text())
+    assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # the frozen scenes are kept
+    assert len(after["shards"]) == 6 and {k: after["shards"][k] for k in before["shards"]} == before["shards"]
+    assert after["grown_from"] == [
+        {"scenario_file": before["scenario_file"], "digest": before["scenario_digest"], "scenes": 2}
+    ]
+    assert json.loads(read_shard_spec(grown / "pull" / "scene_0002.parquet"))["scenario"] == "smoke_3"
+    other = tmp_path / "other.yaml"
+    other.write_text(f"include: {ROOT / 'scenarios' / 'smoke.yaml'}\nseed: 8\nscenes: 3\n")
+    smaller = tmp_path / "smaller.yaml"
+    smaller.write_text(f"include: {ROOT / 'scenarios' / 'smoke.yaml'}\nscenes: 1\n")
+    for path, why in ((other, "another scenario"), (smaller, "only grows")):
+        proc = _run_cli("freeze", str(path), "--out", str(grown), "--quiet")
+        assert proc.returncode == 2 and why in proc.stderr and "manifest.json" in proc.stderr, proc.stderr
+
+
+def read_shard_spec(path) -> str:
+    """The spec a shard holds, as JSON."""
+    from harness.evaluation.frozen import read_shard
+
+    return json.dumps(read_shard(path)["spec"])
