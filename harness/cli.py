@@ -18,15 +18,14 @@ Command = Callable[[argparse.Namespace], int]
 
 def cmd_validate(args: argparse.Namespace) -> int:
     """Validate scenario files and frozen sets (every shard checked); print one line per file."""
-    from harness.evaluation.frozen import is_frozen_set, load_frozen, verify
+    from harness.evaluation.frozen import is_frozen_set, verify
     from harness.scenario import load_scenario
 
     failed = 0
     for path in args.files:
         try:
             if is_frozen_set(path):
-                verify(path)
-                scenario, manifest = load_frozen(path)
+                scenario, manifest = verify(path)
                 print(
                     f"{path}: ok (frozen set of {manifest['scenario_file']}, "
                     f"{len(manifest['shards'])} shards verified, world version {manifest['world_version']}, "

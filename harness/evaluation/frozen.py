@@ -296,9 +296,11 @@ def frozen_scene(path: str | Path, task: str, index: int) -> dict[str, Any]:
     return read_shard(shard)
 
 
-def verify(path: str | Path) -> None:
-    """Check every shard of a frozen set against its manifest (HarnessError naming the first bad file)."""
+def verify(path: str | Path):
+    """Check every shard of a frozen set against its manifest (HarnessError naming the first bad file);
+    returns (Scenario, manifest) as :func:`load_frozen` does."""
     scenario, manifest = load_frozen(path)
     for task in scenario.tasks():
         for index in range(scenario.scenes):
             frozen_scene(path, task, index)
+    return scenario, manifest
