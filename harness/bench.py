@@ -454,7 +454,8 @@ def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: s
     c = compare(before, after)
     lines = [
         AGREEMENT_BEGIN,
-        "## Interactions before and after the speed-up (the same fixed attempts, labels compared)",
+        "## Interactions before and after a change of the interaction code (the same fixed attempts, labels "
+        "compared)",
         "",
         f"Command: `{command}`  ",
         f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.  ",

@@ -3,6 +3,9 @@
 Fingers and hand may touch only the target link; other arm links may touch only the robot;
 any robot part touching an occluder or the ground is a failure. Contacts count when a contact
 point's impulse exceeds 1e-4. The monitor keeps the first forbidden contact (bodies, point, time).
+When one physics step breaks the rule more than once, it keeps the violation that ranks first
+(``choose``): PhysX lists a step's contacts in an order that varies between processes, so "the
+first in the list" would make the recorded reason and bodies depend on the process.
 """
 
 from __future__ import annotations
@@ -14,6 +17,9 @@ import numpy as np
 from harness.interaction.robot import HAND_LINKS
 
 IMPULSE_THRESHOLD = 1e-4
+REASON_RANK = {"occluder_collision": 0, "ground_collision": 1, "arm_collision": 2}
+"""Which violation of one step is recorded: the environment's (occluders) before the ground's before
+the robot's own (other target links)."""
 
 
 @dataclass
@@ -30,6 +36,20 @@ class ForbiddenContact:
     """World position of the contact point."""
     time: float
     """Simulated seconds since monitoring started."""
+    impulse: float = 0.0
+    """The largest contact-point impulse of the contact (N s)."""
+
+
+def choose(violations: list[ForbiddenContact]) -> ForbiddenContact:
+    """The violation of one physics step to record, whatever order the contacts came in.
+
+    Ranked by reason (``REASON_RANK``), then the other body's name, the robot link, the larger
+    impulse and the point, so the choice is a function of the set of violations alone.
+    """
+    return min(
+        violations,
+        key=lambda v: (REASON_RANK[v.reason], v.other, v.robot_link, -v.impulse, tuple(v.point)),
+    )
 
 
 class ContactMonitor:
@@ -73,6 +93,7 @@ class ContactMonitor:
         if self.first is not None:
             return
         robot = self.robot
+        violations: list[ForbiddenContact] = []
         for contact in self.px.get_contacts():
             b0, b1 = contact.bodies
             if b0 in robot:
@@ -100,8 +121,17 @@ class ContactMonitor:
                 reason = "ground_collision"
             else:
                 reason = "arm_collision"
-            point = contact.points[int(np.argmax(impulses))].position
-            self.first = ForbiddenContact(
-                reason, robot_link, name, [float(v) for v in point], self.steps * self.timestep
+            strongest = int(np.argmax(impulses))
+            point = contact.points[strongest].position
+            violations.append(
+                ForbiddenContact(
+                    reason,
+                    robot_link,
+                    name,
+                    [float(v) for v in point],
+                    self.steps * self.timestep,
+                    float(impulses[strongest]),
+                )
             )
-            return
+        if violations:
+            self.first = choose(violations)
