@@ -12,8 +12,13 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("torch", "sapien", "mani-skill", "ompl", "rerun-sdk", "numpy", "scikit-learn", "ray")
 
 
+@functools.cache
 def code_version() -> str:
-    """``git rev-parse HEAD`` of the harness checkout, or ``unknown`` outside one."""
+    """``git rev-parse HEAD`` of the harness checkout, or ``unknown`` outside one.
+
+    Read once per process: a long job records the commit it started from, not one committed
+    while it ran (whose code it never loaded).
+    """
     try:
         out = subprocess.run(
             ["git", "-C", str(ROOT), "rev-parse", "HEAD"],

@@ -71,10 +71,13 @@ def write_shard(path: Path, scene: dict[str, Any]) -> None:
     ]
     frame = pd.DataFrame(rows)
     table = pa.Table.from_pandas(frame, preserve_index=False)
-    from harness.provenance import code_version
+    from harness.provenance import code_version, source_digest
 
     head = {k: scene.get(k) for k in ("scene", "task", "failed", "spec", "occluders", "occluder_categories")}
+    # Both are cached per process and first read in freeze_scene before it imports the labelling
+    # code: the commit and the sources this process loaded, not whatever is checked out later.
     head["code_version"] = code_version()
+    head["source_digest"] = source_digest()
     table = table.replace_schema_metadata({SPEC_META: json.dumps(head, sort_keys=True).encode()})
     buffer = io.BytesIO()
     pq.write_table(table, buffer)
@@ -106,6 +109,9 @@ def read_shard(path: Path) -> dict[str, Any]:
 
 def freeze_scene(scenario_path: str, task: str, out: str, index: int) -> dict[str, Any]:
     """Label scene ``index`` for ``task`` and write its shard (kept if it already exists and reads)."""
+    from harness.provenance import code_version, source_digest
+
+    code_version(), source_digest()  # pinned before the labelling code is imported (write_shard)
     from harness.evaluation.run import base_result, label_scene
     from harness.scenario import load_scenario
 
@@ -179,7 +185,7 @@ def freeze(
     finally:
         if bar is not None:
             bar.close()
-    shards, counts, versions = {}, {}, {}
+    shards, counts, versions, digests = {}, {}, {}, {}
     for task in scenario.tasks():
         labelled = positives = failed = 0
         for index in range(scenario.scenes):
@@ -188,6 +194,7 @@ def freeze(
             shards[str(path.relative_to(out))] = _sha256(path)
             failed += bool(scene.get("failed"))
             versions[scene.get("code_version", "?")] = versions.get(scene.get("code_version", "?"), 0) + 1
+            digests[scene.get("source_digest", "?")] = digests.get(scene.get("source_digest", "?"), 0) + 1
             labelled += len(scene.get("labels", []))
             positives += sum(int(r["label"]) for r in scene.get("labels", []))
         counts[task] = {
@@ -206,6 +213,7 @@ def freeze(
         "world_version": SPEC_VERSION,
         "code_version": code_version(),
         "shard_code_versions": versions,
+        "shard_source_digests": digests,
         "counts": counts,
         "shards": shards,
         "seconds": round(time.perf_counter() - t0, 1),

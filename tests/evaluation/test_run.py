@@ -204,6 +204,10 @@ def test_a_frozen_set_reproduces_the_run_that_labelled_the_same_scenes(runs, fro
     """Labels come from the set (no relabelling), and the metrics equal a plain run's."""
     manifest = json.loads((frozen / "manifest.json").read_text())
     assert manifest["scenario_digest"] and manifest["world_version"] and len(manifest["shards"]) == 4
+    from harness.provenance import source_digest
+
+    # Every shard records the sources its process loaded (this checkout's, unchanged since).
+    assert manifest["shard_source_digests"] == {source_digest(): 4}
     out = tmp_path / "from_frozen"
     (tmp_path / "empty").mkdir()  # no checkpoints, as in the runs fixture: ours is missing in both
     proc = subprocess.run(
