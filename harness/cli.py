@@ -160,18 +160,44 @@ def _assets_prepare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _benchmark_scene(path: str, index: int):
+    """(Scenario, SceneSpec, World or None) of scene ``index`` of a scenario file or frozen set.
+
+    A frozen set's scene is its stored, checksummed spec (built, not sampled and settled again;
+    the world is None and is built by the caller); a scenario's is sampled and settled here.
+    """
+    from harness.evaluation.frozen import frozen_scene, is_frozen_set
+    from harness.evaluation.run import load_benchmark
+    from harness.world.scene import scene_spec
+    from harness.world.spec import SceneSpec
+
+    scenario = load_benchmark(path)
+    if not is_frozen_set(path):
+        spec, world = scene_spec(scenario, index, keep_world=True)
+        return scenario, spec, world
+    if not 0 <= index < scenario.scenes:
+        raise HarnessError(
+            f"{path}: scene index {index} out of range: this frozen set has {scenario.scenes} scenes; "
+            f"valid --index 0..{scenario.scenes - 1}"
+        )
+    stored = frozen_scene(path, scenario.tasks()[0], index)
+    if stored.get("failed"):
+        raise HarnessError(f"{path}: scene {index} failed when it was frozen: {stored['failed']}")
+    return scenario, SceneSpec.from_json(json.dumps(stored["spec"])), None
+
+
 def cmd_scene(args: argparse.Namespace) -> int:
     """Build, settle and observe one scene; print a summary; optionally save and record it."""
     from pathlib import Path
 
     import numpy as np
 
-    from harness.evaluation.run import load_benchmark
     from harness.world.observation import SEGMENT_NAMES
-    from harness.world.scene import scene_spec
+    from harness.world.scene import build_world
 
-    scenario = load_benchmark(args.scenario)
-    spec, world = scene_spec(scenario, args.index, keep_world=True)
+    scenario, spec, world = _benchmark_scene(args.scenario, args.index)
+    if world is None:
+        world = build_world(spec)
     obs = world.observe()
     t = world.timings
     print(f"scene {scenario.name}#{args.index} (draft {spec.draft}, seed {spec.seed})")
@@ -219,13 +245,13 @@ def cmd_interact(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from harness import seeding
-    from harness.evaluation.run import load_benchmark
     from harness.interaction.points import attempt_at, draw_point
     from harness.interaction.primitives import Interactor
-    from harness.world.scene import build_world, scene_spec
+    from harness.world.scene import build_world
 
-    scenario = load_benchmark(args.scenario)
-    spec = scene_spec(scenario, args.index)
+    scenario, spec, world = _benchmark_scene(args.scenario, args.index)
+    if world is not None:
+        world.close()  # the settled world has the Panda; interact builds its own robot (or gripper)
     world = build_world(spec, gripper=args.gripper)
     obs = world.observe()
     interactor = Interactor(world)

@@ -260,6 +260,12 @@ def test_a_tampered_or_foreign_frozen_set_is_refused(frozen, tmp_path):
         json.loads((tmp_path / "shown" / "scene.json").read_text())
         == read_shard(frozen / "push" / "scene_0001.parquet")["spec"]
     )
+    outside = _run_cli("scene", str(frozen), "--index", "2")
+    assert outside.returncode == 2 and "valid --index 0..1" in outside.stderr, outside.stderr
+    tried = _run_cli("interact", str(frozen), "--index", "1", "--task", "push", "--n", "1", "--json")
+    assert tried.returncode == 0, tried.stderr[-2000:]
+    row = json.loads(tried.stdout.strip().splitlines()[-1])
+    assert row["label"] in (0, 1) and row["reason"] and row["robot"] is not None
     other = tmp_path / "other"
     shutil.copytree(frozen, other)
     manifest = json.loads((other / "manifest.json").read_text())
