@@ -468,6 +468,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_recheck(args: argparse.Namespace) -> int:
+    """Simulate scenes of a run again from nothing and compare them with the run's own results."""
+    from harness.evaluation.recheck import recheck
+
+    scenes = [int(k) for k in args.scenes.split(",")] if args.scenes else None
+    report = recheck(args.dir, scenes=scenes, sample=args.sample, workers=args.workers, address=args.address)
+    differing = 0
+    for task, found in report.items():
+        for index, diffs in found.items():
+            differing += bool(diffs)
+            print(f"{task} scene {index}: " + ("identical" if not diffs else "DIFFERS"))
+            for line in diffs:
+                print(f"    {line}")
+    checked = sum(len(found) for found in report.values())
+    print(f"{checked - differing} of {checked} scene results identical to the run's")
+    return 1 if differing else 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     """Regenerate tables and plots of a run directory from its saved raw data."""
     from harness.evaluation.report import regenerate, tables
@@ -732,6 +750,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dirs", nargs="+", help="run directories (harness run --out)")
     p.add_argument("--out", default="results/LEADERBOARD.md", help="Markdown file (CSV and LaTeX beside it)")
     p.set_defaults(func=cmd_leaderboard)
+
+    p = sub.add_parser("recheck", help="simulate some scenes of a run again and compare with its results")
+    p.add_argument("dir", help="run output directory (its cache or committed archive is compared)")
+    p.add_argument("--scenes", help="comma-separated scene indices (default: --sample of them, seeded)")
+    p.add_argument("--sample", type=int, default=4, help="scenes drawn from the scenario's seed")
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
+    p.add_argument("--address", help="Ray cluster address")
+    p.set_defaults(func=cmd_recheck)
 
     p = sub.add_parser("report", help="regenerate tables, plots and the recording of a run directory")
     p.add_argument("dir", help="run output directory")

@@ -45,11 +45,41 @@ def source_digest() -> str:
     frozen shards, docs), so a long run resumes across them, and it changes with uncommitted
     code edits, which the commit does not see.
     """
+    return _digest(())
+
+
+PRESENTATION = (
+    "harness/__main__.py",
+    "harness/cli.py",
+    "harness/bench.py",
+    "harness/evaluation/report.py",
+    "harness/evaluation/leaderboard.py",
+    "harness/evaluation/recording.py",
+    "harness/evaluation/recheck.py",
+)
+"""Modules that present or drive results and compute none: the command line, benchmarks,
+tables, leaderboard, the Rerun recording and rechecks. No per-scene work imports them
+(``tests/evaluation/test_run.py`` checks it in a process that evaluates a scene), so
+:func:`scene_code_digest` leaves them out."""
+
+
+@functools.cache
+def scene_code_digest() -> str:
+    """:func:`source_digest` less the :data:`PRESENTATION` modules: the key of a run's per-scene results.
+
+    A reference run takes several sessions; a fix to a table, the recording or the command line
+    must not void the scenes it has finished, and cannot change them.
+    """
+    return _digest(PRESENTATION)
+
+
+def _digest(skip: tuple[str, ...]) -> str:
     digest = hashlib.sha256()
     files = [p for package in SOURCES for p in (ROOT / package).rglob("*.py")] + [ROOT / "pyproject.toml"]
     for path in sorted(files):
-        if path.is_file():
-            digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes() + b"\0")
+        name = path.relative_to(ROOT).as_posix()
+        if path.is_file() and name not in skip:
+            digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()[:16]
 
 

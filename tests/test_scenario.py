@@ -226,5 +226,12 @@ def test_source_digest_follows_the_code_not_the_commit(tmp_path, monkeypatch):
     before = provenance.source_digest.__wrapped__()
     (tmp_path / "results.md").write_text("a result, not code")
     assert provenance.source_digest.__wrapped__() == before
+    scene_before = provenance.scene_code_digest.__wrapped__()
+    (tmp_path / "harness" / "evaluation").mkdir()
+    (tmp_path / "harness" / "evaluation" / "report.py").write_text("TABLE = 1\n")
+    assert provenance.scene_code_digest.__wrapped__() == scene_before  # a table's code: scenes stand
+    assert provenance.source_digest.__wrapped__() != before
+    before = provenance.source_digest.__wrapped__()
     (tmp_path / "methods" / "a.py").write_text("x = 2\n")
     assert provenance.source_digest.__wrapped__() != before
+    assert provenance.scene_code_digest.__wrapped__() != scene_before

@@ -60,7 +60,7 @@ def read_run(directory: str | Path) -> Run:
     if missing:
         raise HarnessError(
             f"{d}: lacks {', '.join(missing)}; regenerate it with `python -m harness report {d}` "
-            "(from its cache) or rerun it"
+            "(from its cache or archive) or rerun it"
         )
     return Run(
         directory=Path(display_path(d)),

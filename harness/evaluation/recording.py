@@ -72,7 +72,7 @@ def write_recording(
     """Write the recording of the run whose raw data is in ``out`` to ``path`` (reads saved data only)."""
     import rerun as rr
 
-    from harness.evaluation.layout import cloud_path
+    from harness.evaluation.archive import find_cloud
     from harness.interaction.points import proposal_candidates
 
     names = list(results["methods"])
@@ -82,9 +82,9 @@ def write_recording(
             if scene.get("failed"):
                 continue
             index = scene["scene"]
-            cloud = cloud_path(out, index)
-            if not cloud.is_file():
-                continue
+            cloud = find_cloud(out, index)
+            if cloud is None:
+                continue  # archived in outline only (harness.evaluation.archive): metrics, no cloud
             obs = Observation.load(cloud)
             rec.set_time("scene", sequence=index)
             rec.log(
@@ -174,18 +174,19 @@ def _log_replays(rec, per_task, names, out: Path, count: int) -> None:
     """Each method's first captured rollouts, from the saved trajectories and meshes."""
     import rerun as rr
 
-    from harness.evaluation.layout import cloud_path, mesh_path
+    from harness.evaluation.archive import find_cloud, find_meshes
 
     for task, scenes in per_task.items():
         for name in names:
             for j, (scene, k) in enumerate(captured_rollouts(scenes, name, count)):
                 index = scene["scene"]
-                if not (mesh_path(out, index).is_file() and cloud_path(out, index).is_file()):
+                cloud, meshes = find_cloud(out, index), find_meshes(out, index)
+                if cloud is None or meshes is None:
                     continue
                 rollout = scene["methods"][name]["sma"][k]
                 replay = rollout["replay"]
                 base = f"world/{task}/replay/{name}/{j}"
-                obs = Observation.load(cloud_path(out, index))
+                obs = Observation.load(cloud)
                 rec.set_time("scene", sequence=index)
                 rec.set_time("sim_time", duration=0.0)
                 rec.log(
@@ -215,5 +216,5 @@ def _log_replays(rec, per_task, names, out: Path, count: int) -> None:
                             labels=[f"{contact.get('robot_link')} x {contact.get('other')}"],
                         ),
                     )
-                recording.log_replay(rec, base, replay, recording.load_meshes(mesh_path(out, index)))
+                recording.log_replay(rec, base, replay, recording.load_meshes(meshes))
         rec.reset_time()

@@ -638,31 +638,45 @@ def write_all(
         write_recording(path, results, per_task, scenario, out, replays=replays)
 
 
-def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
-    """``harness report DIR``: metrics, tables, plots and the recording again, from the saved raw data.
+def open_run(directory: str | Path) -> tuple[dict[str, Any], Path, Scenario]:
+    """A run directory's results.json, its benchmark's path and Scenario (its plugins registered).
 
-    Nothing is simulated: the recording's replays are the trajectories the run captured.
+    HarnessError when the directory holds no run.
     """
     from harness.errors import HarnessError
+    from harness.evaluation.run import load_benchmark
     from harness.provenance import resolve_display_path
+    from methods.registry import register
 
     out = Path(directory)
     path = out / "results.json"
     if not path.is_file():
         raise HarnessError(f"{out}: no results.json; run `python -m harness run SCENARIO --out {out}` first")
-    old = json.loads(path.read_text())
-    from methods.registry import register
-
-    for name, (target, source) in old.get("plugins", {}).items():
+    results = json.loads(path.read_text())
+    for name, (target, source) in results.get("plugins", {}).items():
         register(name, target, source)
-    from harness.evaluation.run import load_benchmark
+    benchmark = resolve_display_path(results["scenario"]["file"])
+    return results, benchmark, load_benchmark(benchmark)
 
-    scenario = load_benchmark(resolve_display_path(old["scenario"]["file"]))
+
+def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
+    """``harness report DIR``: metrics, tables, plots and the recording again, from the saved raw data.
+
+    Each scene's result is read from the run's cache, else from its archive
+    (:mod:`harness.evaluation.archive`): a fresh checkout of a committed run reports the same
+    numbers. Nothing is simulated: the recording's replays are the trajectories the run captured.
+    """
+    from harness.provenance import resolve_display_path
+
+    out = Path(directory)
+    old, _, scenario = open_run(out)
     names = tuple(old["methods"])
+    from harness.evaluation.archive import scene_result
+
     per_task = {}
     for task in scenario.tasks():
-        files = sorted((out / "cache" / task).glob("scene_*.json"))
-        per_task[task] = [json.loads(f.read_text()) for f in files][: scenario.scenes]
+        found = (scene_result(out, task, index) for index in range(scenario.scenes))
+        per_task[task] = [result for result in found if result is not None]
     results = aggregate(
         scenario,
         names,
@@ -674,5 +688,6 @@ def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
     results["git"] = old["git"]
     results["method_errors"] = old.get("method_errors", {})
     results["plugins"] = old.get("plugins", {})
+    results["replays"] = old.get("replays", replays)
     write_all(results, per_task, out, rerun=out / "recording.rrd", scenario=scenario, replays=replays)
     return results

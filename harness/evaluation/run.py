@@ -1,6 +1,7 @@
 """The harness run: every method on the same scenes, points, robot positions and seeds.
 
-Per task and scene (one work item, cached on disk so an interrupted run resumes):
+Per task and scene (one work item, cached on disk so an interrupted run resumes, and archived
+in outline, :mod:`harness.evaluation.archive`, so another checkout resumes too):
 1. the settled scene and its observation (from the scenario seed);
 2. ``points_per_scene`` target points on movable parts, labelled once by simulation with the
    Panda at R and the oracle planner, shared by every method, and labelled again with every
@@ -26,6 +27,7 @@ import numpy as np
 from harness import seeding
 from harness.data.dataset import write_atomic
 from harness.errors import HarnessError
+from harness.evaluation.archive import Archiver, read_entry, scene_result
 from harness.evaluation.layout import cloud_path, mesh_path, scene_cache
 from harness.provenance import ROOT as REPO
 from harness.provenance import display_path
@@ -121,12 +123,13 @@ def scene_inputs(scenario) -> dict[str, str]:
 
     The scenario counts as :meth:`~harness.scenario.Scenario.scene_digest` (everything but the
     number of scenes, which decides no one scene), the code as
-    :func:`~harness.provenance.source_digest` (the sources, not the commit: a run resumes across
-    commits that change no code, and not across uncommitted code edits).
+    :func:`~harness.provenance.scene_code_digest` (the sources, not the commit, less the modules
+    that only present results: a run resumes across commits that change no code or only tables
+    and the command line, and not across uncommitted edits of the code that computes a scene).
     """
-    from harness.provenance import source_digest
+    from harness.provenance import scene_code_digest
 
-    return {"scenario": scenario.scene_digest(), "code": source_digest()}
+    return {"scenario": scenario.scene_digest(), "code": scene_code_digest()}
 
 
 def evaluate_scene(
@@ -161,7 +164,9 @@ def evaluate_scene(
     seed, ev = scenario.seed, scenario.evaluation
     cache = scene_cache(Path(out), task, index)
     key = scene_inputs(scenario)
-    result: dict[str, Any] = json.loads(cache.read_text()) if cache.is_file() else {}
+    # The cache is complete; without it, the committed archive (harness.evaluation.archive) has
+    # everything but what only the recording draws, so a later checkout resumes the run from it.
+    result: dict[str, Any] = scene_result(Path(out), task, index) or {}
     if result and result.get("inputs") != key:
         result = {}  # made from another scenario or code version: every label is stale
     inputs = {m: method_inputs(m, task, checkpoints) for m in methods}
@@ -184,6 +189,19 @@ def evaluate_scene(
             _save(cache, result)
             return result
     if result.get("failed"):
+        return result
+    # A method still without a usable checkpoint needs no world: it is recorded missing again.
+    changed = False
+    for name in list(todo):
+        method, meta, missing = load_method(name, task, checkpoints)
+        if method is None:
+            entry = {"missing": missing, "meta": meta, "inputs": inputs[name]}
+            changed |= result["methods"].get(name) != entry
+            result["methods"][name] = entry
+            todo.remove(name)
+    if not todo and "labels" in result:
+        if changed:
+            _save(cache, result)
         return result
     labelled = "labels" in result
     world, obs = label_scene(scenario, result, task, index)
@@ -357,6 +375,10 @@ def run(
     checkpoints = Path(checkpoints) if checkpoints else CHECKPOINTS
     out = Path(out) if out else Path("results") / scenario.name
     out.mkdir(parents=True, exist_ok=True)
+    for task in scenario.tasks():
+        for index in range(scenario.scenes):
+            read_entry(out, task, index)  # a damaged archive entry is refused before any work
+    archiver = Archiver(out, names, replays)
     t0 = time.perf_counter()
     per_task: dict[str, list[dict[str, Any]]] = {}
     runner = None
@@ -391,6 +413,7 @@ def run(
                         "failed": f"worker failed {failures} times: {runner.errors.get(index)}",
                     }
                 scenes.append(result)
+                archiver.add(task, result)
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix_str(f"{task} scene {index}")
@@ -405,6 +428,7 @@ def run(
         scenario, names, per_task, checkpoints=checkpoints, seconds=time.perf_counter() - t0
     )
     results["method_errors"] = broken
+    results["replays"] = replays
     results["plugins"] = {name: list(value) for name, value in plugins.items()}
     report.write_all(results, per_task, out, rerun=rerun, scenario=scenario, replays=replays)
     built = [s for scenes in per_task.values() for s in scenes if not s.get("failed")]

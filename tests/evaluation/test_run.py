@@ -184,6 +184,91 @@ def test_a_restored_checkpoint_is_recomputed(runs, tmp_path):
     assert digest[:12] in (out / "sma.md").read_text()
 
 
+def test_a_run_resumes_from_its_archive_without_the_cache(runs, tmp_path):
+    """A fresh checkout has the committed archive, not the cache: the run resumes and reports from it."""
+    import shutil
+
+    from harness.evaluation.archive import read_entry
+    from harness.evaluation.layout import entry_path
+
+    out = tmp_path / "checkout"
+    shutil.copytree(runs[0], out, ignore=shutil.ignore_patterns("cache"))
+
+    def archived() -> dict:
+        return {p: p.read_bytes() for p in sorted((out / "archive").rglob("*")) if p.is_file()}
+
+    before = archived()
+    empty = json.loads((out / "results.json").read_text())["checkpoints"]["directory"]
+    full = json.loads((runs[0] / "cache" / "push" / "scene_0001.json").read_text())
+    outline = read_entry(out, "push", 1)
+    for name, entry in full["methods"].items():
+        kept = outline["methods"][name]
+        assert kept.get("scores") == entry.get("scores") and kept["inputs"] == entry["inputs"], name
+        assert [{k: v for k, v in r.items() if k != "replay"} for r in entry.get("sma") or []] == (
+            kept.get("sma") or []
+        )
+    proc = _run(out, empty, METHODS, "--no-rerun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    a = json.loads((runs[0] / "results.json").read_text())
+    b = json.loads((out / "results.json").read_text())
+    assert b["metrics"] == a["metrics"] and b["labels"] == a["labels"] and b["influence"] == a["influence"]
+    for table in ("predictions.parquet", "rollouts.parquet"):
+        assert pd.read_parquet(out / table).equals(pd.read_parquet(runs[0] / table)), table
+    assert not (out / "cache").exists()  # nothing was simulated: no world was built to cache
+    assert archived() == before  # untouched
+    # A damaged entry is refused before any work, naming itself; the other entries stay as they were.
+    entry = entry_path(out, "pull", 1)
+    entry.write_bytes(entry.read_bytes()[:40])
+    proc = _run(out, empty, METHODS, "--no-rerun")
+    assert proc.returncode != 0 and "pull/scene_0001.json.gz" in proc.stderr and "damaged" in proc.stderr
+    assert entry_path(out, "push", 0).read_bytes() == before[entry_path(out, "push", 0)]
+
+
+def test_recheck_simulates_scenes_again_and_finds_a_tampered_label(runs, tmp_path):
+    """``harness recheck`` re-simulates scenes from nothing: the run's own are identical, an edit is not."""
+    import shutil
+
+    out = tmp_path / "run"
+    shutil.copytree(runs[0], out)
+    cache = out / "cache" / "push" / "scene_0001.json"
+    scene = json.loads(cache.read_text())
+    scene["labels"][0]["label"] = 1 - scene["labels"][0]["label"]
+    cache.write_text(json.dumps(scene))
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness", "recheck", str(out), "--scenes", "0,1"],
+        cwd=ROOT, capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    for line in ("push scene 0: identical", "pull scene 0: identical", "pull scene 1: identical"):
+        assert line in proc.stdout, proc.stdout
+    assert "push scene 1: DIFFERS" in proc.stdout and "/labels/0/label" in proc.stdout, proc.stdout
+    assert "3 of 4 scene results identical" in proc.stdout
+
+
+SCENE_WORK = """
+import sys
+from pathlib import Path
+
+from harness.evaluation.run import evaluate_scene
+from harness.provenance import PRESENTATION, ROOT
+
+result = evaluate_scene(sys.argv[1], "push", ("random", "rrt_ca", "ours"), sys.argv[2], sys.argv[3], {}, 1, 0)
+assert not result.get("failed") and result["methods"]["ours"]["missing"] is None, result
+loaded = {Path(m.__file__).resolve() for m in list(sys.modules.values()) if getattr(m, "__file__", None)}
+print("imported:", [name for name in PRESENTATION if (ROOT / name).resolve() in loaded])
+"""
+
+
+def test_scene_work_imports_no_module_the_scene_key_leaves_out(tmp_path):
+    """scene_code_digest skips the PRESENTATION modules: labelling, scoring and rollouts never load them."""
+    args = [str(ROOT / "scenarios" / "smoke.yaml"), str(ROOT / "checkpoints"), str(tmp_path)]
+    proc = subprocess.run(
+        [sys.executable, "-c", SCENE_WORK, *args], cwd=ROOT, capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "imported: []" in proc.stdout, proc.stdout
+
+
 def _freeze_smoke(out) -> subprocess.CompletedProcess:
     """``harness freeze scenarios/smoke.yaml --out OUT`` (quiet)."""
     args = ["freeze", "scenarios/smoke.yaml", "--out", str(out), "--quiet"]
