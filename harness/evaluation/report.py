@@ -68,6 +68,21 @@ def _influence(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     )
 
 
+def scene_seconds(per_task: dict[str, list[dict[str, Any]]]) -> float:
+    """Compute time of the run's scenes, summed over workers and sessions (``seconds``: one call's wall time).
+
+    Each scene result keeps its labelling (or world rebuild) time and each method's scoring and
+    rollout time, wherever and whenever it ran; a run resumed from its cache or archive adds
+    nothing to them.
+    """
+    total = 0.0
+    for scenes in per_task.values():
+        for scene in scenes:
+            total += sum(float(v) for v in scene.get("timings", {}).values())
+            total += sum(float(m.get("seconds") or 0.0) for m in scene.get("methods", {}).values())
+    return round(total, 1)
+
+
 def aggregate(
     scenario: Scenario,
     names: tuple[str, ...],
@@ -110,6 +125,7 @@ def aggregate(
         "influence": {},
         "scene_failures": {},
         "seconds": seconds,
+        "scene_seconds": scene_seconds(per_task),
     }
     for task, scenes in per_task.items():
         labelled = _labelled(scenes, scenario.seed, task)

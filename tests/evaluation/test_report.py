@@ -114,3 +114,10 @@ def test_difference_table_shows_intervals_and_the_widest_half_width():
     assert table.loc["A", "push AP − B"] == "-2.00 [-6.0, +1.0] (±3.5)"
     assert table.loc["B", "push AP − best other"] == "+2.00 [+1.0, +3.0] (±1.0) * vs A"
     assert table.loc["B", "push AP − B"] == "–"
+
+
+def test_scene_seconds_sum_every_scene_and_method_wherever_it_ran():
+    a = labelled_scene(0, [1, 0], {"m": {"seconds": 2.5}, "n": {"seconds": 1.0}, "x": {"missing": "no"}})
+    b = labelled_scene(1, [0, 1], {"m": {"seconds": 0.5}})
+    a["timings"], b["timings"] = {"labels": 4.0}, {"rebuild": 1.5}
+    assert report.scene_seconds({"push": [a, b], "pull": []}) == 9.5
