@@ -7,7 +7,6 @@ prints a markdown report with the command and the machine.
 from __future__ import annotations
 
 import json
-import platform
 import statistics
 import time
 from collections import Counter
@@ -17,14 +16,7 @@ from typing import Any
 import numpy as np
 
 from harness import seeding
-
-
-def machine() -> str:
-    """A one-line description of this machine."""
-    import os
-
-    python = f"{platform.python_implementation()} {platform.python_version()}"
-    return f"{platform.machine()} {os.cpu_count()} cores, {python}"
+from harness.provenance import machine
 
 
 def _scenario(scenario):

@@ -83,6 +83,28 @@ def _digest(skip: tuple[str, ...]) -> str:
     return digest.hexdigest()[:16]
 
 
+@functools.cache
+def machine() -> str:
+    """This machine in one line: architecture, CPU model, cores, Python.
+
+    Recorded with every simulated result: PhysX, IK and the planner's floating point follow
+    the CPU, so a rare contact-rich attempt can end differently on another CPU model.
+    """
+    import os
+    import platform
+
+    model = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    python = f"{platform.python_implementation()} {platform.python_version()}"
+    return f"{platform.machine()} {model}, {os.cpu_count()} cores, {python}"
+
+
 def package_versions() -> dict[str, str]:
     """Installed versions of the stack's main packages."""
     out = {}

@@ -19,8 +19,8 @@ from typing import Any
 from harness import seeding
 from harness.errors import HarnessError
 
-IGNORED = ("timings", "seconds")
-"""Fields that measure the machine, not the result."""
+IGNORED = ("timings", "seconds", "machine")
+"""Fields that describe the machine, not the result."""
 
 
 def differences(a: Any, b: Any, path: str = "", limit: int = 5) -> list[str]:
@@ -111,7 +111,14 @@ def recheck(
                         report.setdefault(task, {})[index] = [f"not simulated: {runner.errors.get(index)}"]
                         continue
                     a, b = comparable(kept[index], fresh)
-                    report.setdefault(task, {})[index] = differences(a, b)
+                    found = differences(a, b)
+                    where = kept[index].get("machine", "an unrecorded machine")
+                    if found and where != fresh.get("machine"):
+                        found.append(
+                            f"(the run simulated it on {where}, this recheck on {fresh.get('machine')}: "
+                            "PhysX, IK and planning follow the CPU's floating point)"
+                        )
+                    report.setdefault(task, {})[index] = found
             finally:
                 runner.close()
     return report

@@ -83,6 +83,17 @@ def scene_seconds(per_task: dict[str, list[dict[str, Any]]]) -> float:
     return round(total, 1)
 
 
+def scene_machines(per_task: dict[str, list[dict[str, Any]]]) -> dict[str, int]:
+    """How many scene results each machine simulated (``unrecorded``: made before machines were kept)."""
+    counts: dict[str, int] = {}
+    for scenes in per_task.values():
+        for scene in scenes:
+            if not scene.get("failed"):
+                key = scene.get("machine", "unrecorded")
+                counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
 def aggregate(
     scenario: Scenario,
     names: tuple[str, ...],
@@ -126,6 +137,7 @@ def aggregate(
         "scene_failures": {},
         "seconds": seconds,
         "scene_seconds": scene_seconds(per_task),
+        "machines": scene_machines(per_task),
     }
     for task, scenes in per_task.items():
         labelled = _labelled(scenes, scenario.seed, task)

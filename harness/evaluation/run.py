@@ -30,7 +30,7 @@ from harness.errors import HarnessError
 from harness.evaluation.archive import Archiver, read_entry, scene_result
 from harness.evaluation.layout import cloud_path, mesh_path, scene_cache
 from harness.provenance import ROOT as REPO
-from harness.provenance import display_path
+from harness.provenance import display_path, machine
 from harness.scenario import load_scenario
 
 CHECKPOINTS = REPO / "checkpoints"
@@ -277,6 +277,7 @@ def evaluate_scene(
         entry["seconds"] = time.perf_counter() - t1
         result["methods"][name] = entry
     world.close()
+    result["machine"] = machine()  # the CPU decides the floating point of what was just simulated
     _save(cache, result)
     return result
 

@@ -124,6 +124,8 @@ class _RobotShapes:
     def __init__(self, robot: RobotModel, margin: float = 0.0):
         self.robot = robot
         self.margin = margin
+        self._unposed: list[np.ndarray] | None = None
+        """Link poses the exact shapes still have to be moved to (see :meth:`posed`)."""
         self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
         self.exact: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
         for index, link in enumerate(robot.articulation.get_links()):
@@ -148,21 +150,30 @@ class _RobotShapes:
                             self.self_pairs.append((names[ia], names[ib], oa, ob_))
 
     def posed(self, qpos: np.ndarray, poses: list[np.ndarray] | None = None) -> list[fcl.CollisionObject]:
-        """Every robot object, moved to its pose at ``qpos`` (``poses``: its link poses, if known)."""
+        """Every robot object, moved to its pose at ``qpos`` (``poses``: its link poses, if known).
+
+        The exact shapes of a grown set are posed only when :meth:`self_collisions` needs them:
+        most checks end at a scene contact first, and posing objects is the planner's hot path.
+        """
         poses = self.robot.link_poses(qpos) if poses is None else poses
         objs = []
         for index, objects in self.links:
             for obj, local in objects:
                 obj.setTransform(_transform(poses[index] @ local))
                 objs.append(obj)
-        if self.margin > 0:
+        self._unposed = poses if self.margin > 0 else None
+        return objs
+
+    def _pose_exact(self) -> None:
+        poses, self._unposed = self._unposed, None
+        if poses is not None:
             for index, objects in self.exact:
                 for obj, local in objects:
                     obj.setTransform(_transform(poses[index] @ local))
-        return objs
 
     def self_collisions(self, *, first: bool = True) -> list[tuple[str, str]]:
         """Colliding non-exempt link pairs at the last posed configuration (the first only, by default)."""
+        self._pose_exact()
         hits = []
         request = fcl.CollisionRequest()
         for name_a, name_b, oa, ob_ in self.self_pairs:
@@ -205,6 +216,7 @@ class MeshChecker:
     ):
         if not isinstance(scene_components, dict):
             scene_components = {"scene": list(scene_components)}
+        self.robot = robot
         self.robot_shapes = _RobotShapes(robot, margin)
         self.near_shapes = (
             _RobotShapes(robot, target_margin) if target_margin != margin else self.robot_shapes
@@ -236,11 +248,12 @@ class MeshChecker:
         self.stats = CheckStats()
 
     def _pose(self, qpos: np.ndarray) -> None:
-        self.robot_shapes.posed(qpos)
+        poses = self.robot.link_poses(qpos)  # once for both shape sets
+        self.robot_shapes.posed(qpos, poses)
         self.robot_manager.update()
         self.moving_manager.update()
         if self.near_manager is not self.robot_manager:
-            self.near_shapes.posed(qpos)
+            self.near_shapes.posed(qpos, poses)
             self.near_manager.update()
 
     def _hits(self, group: str) -> bool:

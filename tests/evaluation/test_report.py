@@ -121,3 +121,14 @@ def test_scene_seconds_sum_every_scene_and_method_wherever_it_ran():
     b = labelled_scene(1, [0, 1], {"m": {"seconds": 0.5}})
     a["timings"], b["timings"] = {"labels": 4.0}, {"rebuild": 1.5}
     assert report.scene_seconds({"push": [a, b], "pull": []}) == 9.5
+
+
+def test_scene_machines_count_every_simulated_scene_result():
+    a, b, c = (labelled_scene(k, [1, 0], {}) for k in range(3))
+    a["machine"], b["machine"] = "x86_64 A, 2 cores", "x86_64 A, 2 cores"
+    failed = {"scene": 3, "task": "push", "failed": "no room", "methods": {}}
+    counts = report.scene_machines({"push": [a, b, c, failed]})
+    assert counts == {"x86_64 A, 2 cores": 2, "unrecorded": 1}
+    from harness.provenance import machine
+
+    assert "cores" in machine() and machine() == machine()
