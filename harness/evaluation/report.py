@@ -68,6 +68,32 @@ def _influence(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     )
 
 
+def scene_seconds(per_task: dict[str, list[dict[str, Any]]]) -> float:
+    """Compute time of the run's scenes, summed over workers and sessions (``seconds``: one call's wall time).
+
+    Each scene result keeps its labelling (or world rebuild) time and each method's scoring and
+    rollout time, wherever and whenever it ran; a run resumed from its cache or archive adds
+    nothing to them.
+    """
+    total = 0.0
+    for scenes in per_task.values():
+        for scene in scenes:
+            total += sum(float(v) for v in scene.get("timings", {}).values())
+            total += sum(float(m.get("seconds") or 0.0) for m in scene.get("methods", {}).values())
+    return round(total, 1)
+
+
+def scene_machines(per_task: dict[str, list[dict[str, Any]]]) -> dict[str, int]:
+    """How many scene results each machine simulated (``unrecorded``: made before machines were kept)."""
+    counts: dict[str, int] = {}
+    for scenes in per_task.values():
+        for scene in scenes:
+            if not scene.get("failed"):
+                key = scene.get("machine", "unrecorded")
+                counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
 def aggregate(
     scenario: Scenario,
     names: tuple[str, ...],
@@ -110,6 +136,8 @@ def aggregate(
         "influence": {},
         "scene_failures": {},
         "seconds": seconds,
+        "scene_seconds": scene_seconds(per_task),
+        "machines": scene_machines(per_task),
     }
     for task, scenes in per_task.items():
         labelled = _labelled(scenes, scenario.seed, task)
@@ -638,31 +666,45 @@ def write_all(
         write_recording(path, results, per_task, scenario, out, replays=replays)
 
 
-def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
-    """``harness report DIR``: metrics, tables, plots and the recording again, from the saved raw data.
+def open_run(directory: str | Path) -> tuple[dict[str, Any], Path, Scenario]:
+    """A run directory's results.json, its benchmark's path and Scenario (its plugins registered).
 
-    Nothing is simulated: the recording's replays are the trajectories the run captured.
+    HarnessError when the directory holds no run.
     """
     from harness.errors import HarnessError
+    from harness.evaluation.run import load_benchmark
     from harness.provenance import resolve_display_path
+    from methods.registry import register
 
     out = Path(directory)
     path = out / "results.json"
     if not path.is_file():
         raise HarnessError(f"{out}: no results.json; run `python -m harness run SCENARIO --out {out}` first")
-    old = json.loads(path.read_text())
-    from methods.registry import register
-
-    for name, (target, source) in old.get("plugins", {}).items():
+    results = json.loads(path.read_text())
+    for name, (target, source) in results.get("plugins", {}).items():
         register(name, target, source)
-    from harness.evaluation.run import load_benchmark
+    benchmark = resolve_display_path(results["scenario"]["file"])
+    return results, benchmark, load_benchmark(benchmark)
 
-    scenario = load_benchmark(resolve_display_path(old["scenario"]["file"]))
+
+def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
+    """``harness report DIR``: metrics, tables, plots and the recording again, from the saved raw data.
+
+    Each scene's result is read from the run's cache, else from its archive
+    (:mod:`harness.evaluation.archive`): a fresh checkout of a committed run reports the same
+    numbers. Nothing is simulated: the recording's replays are the trajectories the run captured.
+    """
+    from harness.provenance import resolve_display_path
+
+    out = Path(directory)
+    old, _, scenario = open_run(out)
     names = tuple(old["methods"])
+    from harness.evaluation.archive import scene_result
+
     per_task = {}
     for task in scenario.tasks():
-        files = sorted((out / "cache" / task).glob("scene_*.json"))
-        per_task[task] = [json.loads(f.read_text()) for f in files][: scenario.scenes]
+        found = (scene_result(out, task, index) for index in range(scenario.scenes))
+        per_task[task] = [result for result in found if result is not None]
     results = aggregate(
         scenario,
         names,
@@ -674,5 +716,6 @@ def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
     results["git"] = old["git"]
     results["method_errors"] = old.get("method_errors", {})
     results["plugins"] = old.get("plugins", {})
+    results["replays"] = old.get("replays", replays)
     write_all(results, per_task, out, rerun=out / "recording.rrd", scenario=scenario, replays=replays)
     return results
