@@ -46,20 +46,18 @@ DETAIL_KEYS = ("dense",)
 """Per-method fields kept in the detailed scenes' entries only (the recording's heatmap)."""
 
 
+def _first_file(*paths: Path) -> Path | None:
+    return next((path for path in paths if path.is_file()), None)
+
+
 def find_cloud(out: Path, index: int) -> Path | None:
     """Scene ``index``'s observation file: the cache's, else the archive's, else None."""
-    for path in (cloud_path(Path(out), index), archived_cloud(out, index)):
-        if path.is_file():
-            return path
-    return None
+    return _first_file(cloud_path(Path(out), index), archived_cloud(out, index))
 
 
 def find_meshes(out: Path, index: int) -> Path | None:
     """Scene ``index``'s link meshes: the cache's, else the archive's, else None."""
-    for path in (mesh_path(Path(out), index), archived_meshes(out, index)):
-        if path.is_file():
-            return path
-    return None
+    return _first_file(mesh_path(Path(out), index), archived_meshes(out, index))
 
 
 def compact(result: dict[str, Any], *, detailed: bool) -> dict[str, Any]:

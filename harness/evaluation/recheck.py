@@ -59,7 +59,7 @@ def comparable(kept: dict[str, Any], fresh: dict[str, Any]) -> tuple[dict[str, A
         for entry in kept.get("methods", {}).values()
         for key in DETAIL_KEYS
     )
-    return kept, compact(fresh, detailed=detailed) if not detailed else fresh
+    return kept, compact(fresh, detailed=detailed)
 
 
 def choose_scenes(scenes: int, seed: int, sample: int) -> list[int]:
