@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
+COLLECT_LIMIT = 6
+"""Units (anchors with their pairs) of the small push collection the collection tests share."""
 
 
 @pytest.fixture
@@ -36,3 +40,32 @@ def labelled_scene(index: int, labels: list[int], methods: dict) -> dict:
         ],
         "methods": methods,
     }
+
+
+def collect_command(scenario: Path, out: Path, *extra: str) -> list[str]:
+    """``harness collect`` of push units of ``scenario`` into ``out``, stopped after COLLECT_LIMIT."""
+    return [
+        sys.executable, "-m", "harness", "collect", str(scenario), "--task", "push", "--out", str(out),
+        "--limit", str(COLLECT_LIMIT), "--quiet", *extra,
+    ]  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def tiny(tmp_path_factory) -> Path:
+    """A scenario like smoke.yaml with two anchors per scene (more, faster units)."""
+    path = tmp_path_factory.mktemp("scn") / "tiny.yaml"
+    path.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\nname: tiny\ncollection:\n  anchors_per_scene: 2\n")
+    return path
+
+
+@pytest.fixture(scope="session")
+def straight(tiny, tmp_path_factory) -> Path:
+    """One inline collection of ``tiny``, the reference the resumed, 2-worker and cluster ones must equal.
+
+    Session-scoped: tests/data and tests/test_cluster.py compare against the same one instead of
+    simulating it twice. Tests only read it.
+    """
+    out = tmp_path_factory.mktemp("straight") / "ds"
+    proc = subprocess.run(collect_command(tiny, out), cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return out

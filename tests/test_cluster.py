@@ -21,8 +21,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from tests.conftest import ROOT, SCENARIOS
-from tests.data.test_collect import _command, _records
+from tests.conftest import ROOT, SCENARIOS, collect_command
+from tests.data.test_collect import _records
 
 pytestmark = pytest.mark.sim
 
@@ -87,10 +87,10 @@ def ray_head():
 
 
 @pytest.fixture(scope="module")
-def tiny(tmp_path_factory) -> Path:
-    """smoke.yaml with two anchors per scene (as tests/data/test_collect.py)."""
-    path = tmp_path_factory.mktemp("scn") / "tiny.yaml"
-    path.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\nname: tiny\ncollection:\n  anchors_per_scene: 2\n")
+def one_scene(tmp_path_factory) -> Path:
+    """smoke.yaml with one scene: push and pull still give the two workers a scene each."""
+    path = tmp_path_factory.mktemp("scn") / "one_scene.yaml"
+    path.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\nname: one_scene\nscenes: 1\n")
     return path
 
 
@@ -100,23 +100,20 @@ def _run(args: list[str]) -> subprocess.CompletedProcess:
     )
 
 
-def test_collection_through_address_equals_inline(ray_head, tiny, tmp_path):
-    inline, remote = tmp_path / "inline", tmp_path / "remote"
-    for out, extra in ((inline, []), (remote, ["--address", ray_head, "--workers", "2"])):
-        proc = subprocess.run(
-            _command(tiny, out, *extra), cwd=ROOT, capture_output=True, text=True, timeout=900
-        )
-        assert proc.returncode == 0, proc.stderr[-2000:]
-    pd.testing.assert_frame_equal(_records(remote), _records(inline))
+def test_collection_through_address_equals_inline(ray_head, tiny, straight, tmp_path):
+    """The inline reference is the session's shared collection of ``tiny`` (tests/conftest.py)."""
+    remote = tmp_path / "remote"
+    command = collect_command(tiny, remote, "--address", ray_head, "--workers", "2")
+    proc = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    pd.testing.assert_frame_equal(_records(remote), _records(straight))
 
 
-def test_harness_run_through_address_equals_inline(ray_head, tmp_path):
+def test_harness_run_through_address_equals_inline(ray_head, one_scene, tmp_path):
     metrics = {}
     for name, extra in (("inline", []), ("remote", ["--address", ray_head, "--workers", "2"])):
         out = tmp_path / name
-        proc = _run(
-            ["run", str(SCENARIOS / "smoke.yaml"), "--methods", "random,rrt_ca", "--out", str(out), *extra]
-        )
+        proc = _run(["run", str(one_scene), "--methods", "random,rrt_ca", "--out", str(out), *extra])
         assert proc.returncode == 0, proc.stderr[-2000:]
         result = json.loads((out / "results.json").read_text())
         metrics[name] = (result["metrics"], result["labels"])

@@ -86,10 +86,17 @@ def test_train_and_run_a_plugin_beside_a_builtin(plugin_env, tmp_path):
 
 
 def test_a_broken_plugin_is_named_and_the_others_still_run(plugin_env, tmp_path):
-    """An import path to a class that is not a Method: exit 2 naming it, the built-in still runs."""
+    """An import path to a class that is not a Method: exit 2 naming it, the built-in still runs.
+
+    One push scene is enough to show the built-in ran (smoke.yaml cut down: a quarter of its work).
+    """
+    scenario = tmp_path / "one_push_scene.yaml"
+    scenario.write_text(
+        f"include: {ROOT / 'scenarios' / 'smoke.yaml'}\nname: one_push_scene\nscenes: 1\ntask: push\n"
+    )
     out = tmp_path / "run"
     proc = _harness(
-        plugin_env, "run", "scenarios/smoke.yaml", "--methods", "random,json:JSONDecoder",
+        plugin_env, "run", str(scenario), "--methods", "random,json:JSONDecoder",
         "--out", str(out), "--quiet", "--no-rerun",
     )  # fmt: skip
     assert proc.returncode == 2, proc.stderr[-2000:]

@@ -16,42 +16,14 @@ import pytest
 from harness.data.dataset import Dataset
 from harness.data.stats import dataset_stats
 from harness.errors import HarnessError
-from tests.conftest import ROOT, SCENARIOS
+from tests.conftest import COLLECT_LIMIT, ROOT, SCENARIOS, collect_command
 
 pytestmark = pytest.mark.sim
-
-LIMIT = 6
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory) -> Path:
-    """A scenario like smoke.yaml with two anchors per scene (more, faster units)."""
-    path = tmp_path_factory.mktemp("scn") / "tiny.yaml"
-    path.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\nname: tiny\ncollection:\n  anchors_per_scene: 2\n")
-    return path
-
-
-def _command(scenario: Path, out: Path, *extra: str) -> list[str]:
-    return [
-        sys.executable,
-        "-m",
-        "harness",
-        "collect",
-        str(scenario),
-        "--task",
-        "push",
-        "--out",
-        str(out),
-        "--limit",
-        str(LIMIT),
-        "--quiet",
-        *extra,
-    ]
 
 
 def _collect(scenario: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        _command(scenario, out, *extra),
+        collect_command(scenario, out, *extra),
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -63,18 +35,10 @@ def _records(out: Path) -> pd.DataFrame:
     return Dataset(out).records.drop(columns=["seconds"])
 
 
-@pytest.fixture(scope="module")
-def straight(tiny, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("straight") / "ds"
-    proc = _collect(tiny, out)
-    assert proc.returncode == 0, proc.stderr
-    return out
-
-
 def test_dataset_has_anchors_with_both_pairs(straight):
     stats = dataset_stats(straight)
-    assert stats["anchors"] == LIMIT
-    assert stats["by_pair"] == {"anchor": LIMIT, "positive": LIMIT, "negative": LIMIT}
+    assert stats["anchors"] == COLLECT_LIMIT
+    assert stats["by_pair"] == {"anchor": COLLECT_LIMIT, "positive": COLLECT_LIMIT, "negative": COLLECT_LIMIT}
     data = Dataset(straight)
     for anchor, positive, negative in data.triplets():
         assert positive.label == anchor.label and np.array_equal(positive.point, anchor.point)
@@ -89,7 +53,7 @@ def test_dataset_has_anchors_with_both_pairs(straight):
 def test_killed_and_resumed_gives_identical_records(tiny, straight, tmp_path):
     out = tmp_path / "ds"
     proc = subprocess.Popen(
-        _command(tiny, out),
+        collect_command(tiny, out),
         cwd=ROOT,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -145,4 +109,4 @@ def test_stats_json_shape(straight):
     )
     stats = json.loads(out.stdout)
     assert {"records", "anchors", "by_label", "by_reason", "by_pair", "dropped"} <= set(stats)
-    assert stats["records"] == 3 * LIMIT
+    assert stats["records"] == 3 * COLLECT_LIMIT

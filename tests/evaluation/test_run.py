@@ -33,11 +33,12 @@ def _run(out, checkpoints, methods: str = METHODS, *extra: str) -> subprocess.Co
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
+    """Two runs of the same scenario: inline, and on two Ray workers (scheduling must not matter)."""
     outs = []
     empty = tmp_path_factory.mktemp("no_checkpoints")  # shared: the missing reasons name it
-    for k in range(2):
+    for k, workers in enumerate(("1", "2")):
         out = tmp_path_factory.mktemp(f"run{k}")
-        proc = _run(out, empty)
+        proc = _run(out, empty, METHODS, "--workers", workers)
         assert proc.returncode == 0, proc.stderr[-3000:]
         outs.append(out)
     return outs
@@ -62,6 +63,7 @@ def test_outputs_exist(runs):
 
 
 def test_same_scenario_twice_gives_identical_metrics(runs):
+    """Inline and two workers: the same metrics and labels."""
     a, b = (json.loads((out / "results.json").read_text()) for out in runs)
     assert a["metrics"] == b["metrics"]
     assert a["labels"] == b["labels"]
