@@ -14,6 +14,17 @@ COLLECT_LIMIT = 6
 """Units (anchors with their pairs) of the small push collection the collection tests share."""
 
 
+def smoke_variant(directory: Path, name: str, overrides: str) -> Path:
+    """Write ``directory/<name>.yaml``: scenarios/smoke.yaml with the YAML lines ``overrides`` on top.
+
+    The tests that need a cut-down or altered smoke scenario (fewer scenes, one task, another
+    occluder source) write it through this instead of each spelling out the include.
+    """
+    path = directory / f"{name}.yaml"
+    path.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\n{overrides}")
+    return path
+
+
 @pytest.fixture
 def write_yaml(tmp_path: Path):
     """Write a YAML text to a file in tmp_path and return its path."""
@@ -53,9 +64,9 @@ def collect_command(scenario: Path, out: Path, *extra: str) -> list[str]:
 @pytest.fixture(scope="session")
 def tiny(tmp_path_factory) -> Path:
     """A scenario like smoke.yaml with two anchors per scene (more, faster units)."""
-    path = tmp_path_factory.mktemp("scn") / "tiny.yaml"
-    path.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\nname: tiny\ncollection:\n  anchors_per_scene: 2\n")
-    return path
+    return smoke_variant(
+        tmp_path_factory.mktemp("scn"), "tiny", "name: tiny\ncollection:\n  anchors_per_scene: 2\n"
+    )
 
 
 @pytest.fixture(scope="session")

@@ -21,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from tests.conftest import ROOT, SCENARIOS, collect_command
+from tests.conftest import ROOT, collect_command, smoke_variant
 from tests.data.test_collect import _records
 
 pytestmark = pytest.mark.sim
@@ -89,9 +89,7 @@ def ray_head():
 @pytest.fixture(scope="module")
 def one_scene(tmp_path_factory) -> Path:
     """smoke.yaml with one scene: push and pull still give the two workers a scene each."""
-    path = tmp_path_factory.mktemp("scn") / "one_scene.yaml"
-    path.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\nname: one_scene\nscenes: 1\n")
-    return path
+    return smoke_variant(tmp_path_factory.mktemp("scn"), "one_scene", "name: one_scene\nscenes: 1\n")
 
 
 def _run(args: list[str]) -> subprocess.CompletedProcess:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import ROOT
+from tests.conftest import ROOT, smoke_variant
 
 pytestmark = pytest.mark.sim
 
@@ -90,10 +90,7 @@ def test_a_broken_plugin_is_named_and_the_others_still_run(plugin_env, tmp_path)
 
     One push scene is enough to show the built-in ran (smoke.yaml cut down: a quarter of its work).
     """
-    scenario = tmp_path / "one_push_scene.yaml"
-    scenario.write_text(
-        f"include: {ROOT / 'scenarios' / 'smoke.yaml'}\nname: one_push_scene\nscenes: 1\ntask: push\n"
-    )
+    scenario = smoke_variant(tmp_path, "one_push_scene", "name: one_push_scene\nscenes: 1\ntask: push\n")
     out = tmp_path / "run"
     proc = _harness(
         plugin_env, "run", str(scenario), "--methods", "random,json:JSONDecoder",

@@ -17,7 +17,7 @@ import trimesh
 from harness.assets import occluders
 from harness.assets.occluders import ShapeUnusable, load_mesh_shape
 from tests.assets.test_occluders import _l_shape
-from tests.conftest import ROOT, SCENARIOS
+from tests.conftest import ROOT, smoke_variant
 
 
 def _vhacd_like_urdf(folder: Path) -> Path:
@@ -76,10 +76,9 @@ def test_a_decomposition_past_its_time_limit_is_cached_as_failed_and_skipped(tmp
     from harness.scenario import load_scenario
     from harness.world.sampling import DraftDiscarded, draft_scene
 
-    (tmp_path / "s.yaml").write_text(
-        f"include: {SCENARIOS / 'smoke.yaml'}\noccluders:\n  count: [1, 2]\n  source: {{directory: {root}}}\n"
+    scenario = load_scenario(
+        smoke_variant(tmp_path, "s", f"occluders:\n  count: [1, 2]\n  source: {{directory: {root}}}\n")
     )
-    scenario = load_scenario(tmp_path / "s.yaml")
     seen_unusable = False
     for draft in range(10):
         try:

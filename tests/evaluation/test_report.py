@@ -11,7 +11,7 @@ import pytest
 
 from harness.evaluation import report
 from harness.scenario import load_scenario
-from tests.conftest import ROOT, SCENARIOS, labelled_scene
+from tests.conftest import ROOT, SCENARIOS, labelled_scene, smoke_variant
 
 
 def _scene(index: int, rng: np.random.Generator, *, failed: str | None = None) -> dict:
@@ -72,8 +72,7 @@ def _harness(*args: str) -> subprocess.CompletedProcess:
 def test_empty_mesh_folder_exits_2_everywhere(tmp_path):
     (tmp_path / "meshes").mkdir()
     (tmp_path / "meshes" / "readme.txt").write_text("no meshes")
-    scenario = tmp_path / "s.yaml"
-    scenario.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\noccluders:\n  source: {{directory: meshes}}\n")
+    scenario = smoke_variant(tmp_path, "s", "occluders:\n  source: {directory: meshes}\n")
     for args in (("validate",), ("scene", "--index", "0"), ("run", "--quiet", "--out", str(tmp_path / "o"))):
         proc = _harness(args[0], str(scenario), *args[1:])
         assert proc.returncode == 2, (args, proc.stderr)
@@ -83,8 +82,7 @@ def test_empty_mesh_folder_exits_2_everywhere(tmp_path):
 def test_unreadable_mesh_folder_exits_2_from_validate_and_scene(tmp_path):
     (tmp_path / "meshes").mkdir()
     (tmp_path / "meshes" / "broken.obj").write_text("this is not a mesh")
-    scenario = tmp_path / "s.yaml"
-    scenario.write_text(f"include: {SCENARIOS / 'smoke.yaml'}\noccluders:\n  source: {{directory: meshes}}\n")
+    scenario = smoke_variant(tmp_path, "s", "occluders:\n  source: {directory: meshes}\n")
     for args in (("validate",), ("scene", "--index", "0")):
         proc = _harness(args[0], str(scenario), *args[1:])
         assert proc.returncode == 2, (args, proc.stderr)

@@ -12,7 +12,7 @@ import pytest
 from sklearn.metrics import average_precision_score, f1_score
 
 from harness.recording import entity_paths
-from tests.conftest import ROOT
+from tests.conftest import ROOT, smoke_variant
 
 pytestmark = pytest.mark.sim
 
@@ -390,8 +390,7 @@ def test_a_frozen_set_grows_but_never_changes_or_shrinks(frozen, tmp_path):
     shutil.copytree(frozen, grown)
     stamps = {p: p.stat().st_mtime_ns for p in grown.rglob("*.parquet")}
     before = json.loads((grown / "manifest.json").read_text())
-    bigger = tmp_path / "bigger.yaml"
-    bigger.write_text(f"include: {ROOT / 'scenarios' / 'smoke.yaml'}\nname: smoke_3\nscenes: 3\n")
+    bigger = smoke_variant(tmp_path, "bigger", "name: smoke_3\nscenes: 3\n")
     proc = _run_cli("freeze", str(bigger), "--out", str(grown), "--quiet")
     assert proc.returncode == 0, proc.stderr[-3000:]
     after = json.loads((grown / "manifest.json").read_text())
@@ -401,10 +400,8 @@ def test_a_frozen_set_grows_but_never_changes_or_shrinks(frozen, tmp_path):
         {"scenario_file": before["scenario_file"], "digest": before["scenario_digest"], "scenes": 2}
     ]
     assert json.loads(read_shard_spec(grown / "pull" / "scene_0002.parquet"))["scenario"] == "smoke_3"
-    other = tmp_path / "other.yaml"
-    other.write_text(f"include: {ROOT / 'scenarios' / 'smoke.yaml'}\nseed: 8\nscenes: 3\n")
-    smaller = tmp_path / "smaller.yaml"
-    smaller.write_text(f"include: {ROOT / 'scenarios' / 'smoke.yaml'}\nscenes: 1\n")
+    other = smoke_variant(tmp_path, "other", "seed: 8\nscenes: 3\n")
+    smaller = smoke_variant(tmp_path, "smaller", "scenes: 1\n")
     for path, why in ((other, "another scenario"), (smaller, "only grows")):
         proc = _run_cli("freeze", str(path), "--out", str(grown), "--quiet")
         assert proc.returncode == 2 and why in proc.stderr and "manifest.json" in proc.stderr, proc.stderr

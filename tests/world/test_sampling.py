@@ -8,7 +8,7 @@ import pytest
 from harness.scenario import load_scenario
 from harness.world.sampling import ROBOT_BASE_RADIUS, DraftDiscarded, draft_scene, occluder_box
 from harness.world.spec import SceneSpec
-from tests.conftest import SCENARIOS
+from tests.conftest import SCENARIOS, smoke_variant
 
 
 @pytest.fixture(scope="module")
@@ -109,16 +109,14 @@ def test_a_mesh_folder_scene_decomposes_only_the_shapes_it_draws(tmp_path, monke
             mesh = _l_shape()
             mesh.apply_scale(rng.uniform(0.1, 0.25, 3))
         mesh.export(folder / f"shape_{k:02d}.obj")
-    (tmp_path / "s.yaml").write_text(
-        f"include: {SCENARIOS / 'smoke.yaml'}\noccluders:\n  count: [1, 2]\n  source: {{directory: meshes}}\n"
-    )
+    path = smoke_variant(tmp_path, "s", "occluders:\n  count: [1, 2]\n  source: {directory: meshes}\n")
     monkeypatch.setenv("ENVAWARE_CACHE", str(tmp_path / "cache"))
     calls = []
     real = occluders._decompose
     monkeypatch.setattr(occluders, "_decompose", lambda mesh, limit: calls.append(1) or real(mesh, limit))
     from harness.world.sampling import DraftDiscarded
 
-    scenario = load_scenario(tmp_path / "s.yaml")
+    scenario = load_scenario(path)
     for draft in range(10):  # as scene_spec does: a draft the robots cannot stand in is redrawn
         try:
             spec = draft_scene(scenario, 0, draft)
