@@ -135,6 +135,7 @@ def aggregate(
         "labels": {},
         "influence": {},
         "scene_failures": {},
+        "scenes_reported": {task: len(scenes) for task, scenes in per_task.items()},
         "seconds": seconds,
         "scene_seconds": scene_seconds(per_task),
         "machines": scene_machines(per_task),
@@ -334,6 +335,8 @@ def predictions(
     """The raw per-point predictions and labels of the labelled set (balanced flag included)."""
     frames = []
     for task, scenes in per_task.items():
+        if not scenes:  # a task an unfinished run has not reached: no rows (and no untyped empty frame)
+            continue
         labelled = _labelled(scenes, scenario.seed, task)
         for name in names:
             scores = _scores(name, scenes, labelled)
@@ -455,11 +458,16 @@ def footer(results: dict[str, Any]) -> list[str]:
     total = results["scenario"]["scenes"]
     for task, failed in results.get("scene_failures", {}).items():
         failed = [f if isinstance(f, dict) else {"scene": f, "reason": "?"} for f in failed]
+        # A report of an unfinished run (``harness report`` on a part of a run's cache or archive)
+        # has fewer scene results than the scenario has scenes; results from before this key had all.
+        reported = results.get("scenes_reported", {}).get(task, total)
+        line = f"{task}: {reported - len(failed)} of {total} scenes"
         if failed:
             listed = "; ".join(f"scene {f['scene']}: {f['reason']}" for f in failed)
-            lines.append(f"{task}: {total - len(failed)} of {total} scenes; {len(failed)} failed: {listed}")
-        else:
-            lines.append(f"{task}: {total} of {total} scenes")
+            line += f"; {len(failed)} failed: {listed}"
+        if reported < total:
+            line += f"; {total - reported} not evaluated yet (neither in the run's cache nor in its archive)"
+        lines.append(line)
     for name in results["methods"]:
         for task, r in results["metrics"][name].items():
             if r.get("missing"):

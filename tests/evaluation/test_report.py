@@ -47,6 +47,23 @@ def test_failed_scenes_and_missing_methods_are_in_the_footer(results, tmp_path):
     assert "push: 2 of 3 scenes" in (tmp_path / "affordance.md").read_text()
 
 
+def test_a_report_of_an_unfinished_run_says_how_many_scenes_it_has(tmp_path):
+    """``harness report`` on part of a run (one task not reached): counts in the footer, no crash."""
+    scenario = load_scenario(SCENARIOS / "smoke.yaml").model_copy(update={"scenes": 3})
+    rng = np.random.default_rng(0)
+    per_task = {"push": [_scene(0, rng)], "pull": []}
+    results = report.aggregate(scenario, ("random",), per_task, checkpoints=ROOT / "checkpoints", seconds=1.0)
+    assert results["scenes_reported"] == {"push": 1, "pull": 0}
+    preds = report.predictions(("random",), per_task, scenario)
+    assert set(preds["task"]) == {"push"} and preds["label"].dtype.kind == "i"
+    report.write_tables(results, tmp_path)
+    report.write_plots(results, preds, tmp_path)
+    text = (tmp_path / "sma.md").read_text()
+    assert "push: 1 of 3 scenes; 2 not evaluated yet" in text
+    assert "pull: 0 of 3 scenes; 3 not evaluated yet" in text
+    assert (tmp_path / "pr_curves.png").is_file()
+
+
 def test_sma_table_says_trials_and_distinct_points(results):
     m = results["metrics"]["random"]["push"]
     assert m["n_sma"] == 8 and m["n_sma_points"] == 8
