@@ -9,7 +9,7 @@ import pytest
 
 from harness.errors import ScenarioError
 from harness.scenario import load_scenario
-from tests.conftest import ROOT, SCENARIOS
+from tests.conftest import ROOT, SCENARIOS, smoke_variant
 
 
 @pytest.mark.parametrize("name", ["train", "train_multi", "test", "novel", "smoke", "base"])
@@ -168,7 +168,7 @@ def test_the_digest_of_the_committed_run_is_stable():
     assert load_scenario(SCENARIOS / "novel.yaml").digest() == recorded
 
 
-def test_target_folders_are_checked_and_resolved(write_yaml, tmp_path, monkeypatch):
+def test_target_folders_are_checked_and_resolved(tmp_path, monkeypatch):
     import numpy as np
 
     from harness.assets import library
@@ -176,14 +176,10 @@ def test_target_folders_are_checked_and_resolved(write_yaml, tmp_path, monkeypat
     from harness.world.sampling import draft_scene
 
     with pytest.raises(ScenarioError, match=r"target\.folders.*nowhere.*does not exist"):
-        load_scenario(
-            write_yaml("a.yaml", f"include: {SCENARIOS / 'smoke.yaml'}\ntarget:\n  folders: [nowhere]\n")
-        )
+        load_scenario(smoke_variant(tmp_path, "a", "target:\n  folders: [nowhere]\n"))
     monkeypatch.setenv("ENVAWARE_CACHE", str(tmp_path / "cache"))
     folder = target_folder("cabinet", 0)  # a PartNet-Mobility-style folder, as an outside one would be
-    path = write_yaml(
-        "b.yaml", f"include: {SCENARIOS / 'smoke.yaml'}\ntarget:\n  folders: [{folder}]\n  scale: 0.5\n"
-    )
+    path = smoke_variant(tmp_path, "b", f"target:\n  folders: [{folder}]\n  scale: 0.5\n")
     scenario = load_scenario(path)
     assert scenario.target.folders == [folder.resolve()]
     assert load_scenario(SCENARIOS / "smoke.yaml").digest() != scenario.digest()
