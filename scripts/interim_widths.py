@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from harness.evaluation.archive import scene_result
-from harness.evaluation.report import aggregate
+from harness.evaluation.report import aggregate, paired_widths
 from harness.evaluation.run import load_benchmark
 
 
@@ -33,18 +33,12 @@ def main(bench: str, out: Path) -> None:
             per_task[task] = found
     res = aggregate(scenario, tuple(scenario.method_names()), per_task, checkpoints=Path("checkpoints"),
                     seconds=0.0)
+    widths = paired_widths(res)
     for task, scenes in res["scenes_reported"].items():
-        widths = []
-        for key in ("differences", "reference_differences"):
-            for method, by_task in res[key].items():
-                ap = by_task.get(task, {}).get("ap")
-                if ap:
-                    widths.append((50 * (ap["ci"][1] - ap["ci"][0]), key, method, ap.get("vs")))
-        widths.sort(reverse=True)
-        top = ", ".join(f"{w:.2f} ({m} vs {v})" for w, _, m, v in widths[:3])
-        median = statistics.median(w for w, *_ in widths)
-        print(f"{task}: {scenes} scenes, {len(widths)} pairs; widest {top}; median {median:.2f}")
-
+        found = widths.get(task, [])
+        top = ", ".join(f"{100 * w:.2f} ({m} vs {v})" for w, m, v in found[:3])
+        median = statistics.median(100 * w for w, *_ in found)
+        print(f"{task}: {scenes} scenes, {len(found)} pairs; widest {top}; median {median:.2f}")
 
 if __name__ == "__main__":
     main(sys.argv[1], Path(sys.argv[2]))

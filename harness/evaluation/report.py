@@ -512,18 +512,24 @@ def _delta(d: dict[str, Any] | None) -> str:
     return text + (" *" if d.get("significant") else "")
 
 
-def half_widths(results: dict[str, Any], metric: str = "ap") -> dict[str, float]:
-    """The widest 95% half-width (fraction) per task among the paired ``metric`` differences reported
-    (every method to the best other method and to the reference): the benchmark's resolution."""
-    widest: dict[str, float] = {}
+def paired_widths(results: dict[str, Any], metric: str = "ap") -> dict[str, list[tuple[float, str, str]]]:
+    """Every reported paired ``metric`` difference's 95% half-width (fraction) per task, widest first,
+    as ``(half-width, method, vs)`` (every method to the best other method and to the reference)."""
+    widths: dict[str, list[tuple[float, str, str]]] = {}
     for key in ("differences", "reference_differences"):
-        for per_task in results.get(key, {}).values():
+        for method, per_task in results.get(key, {}).items():
             for task, per_metric in per_task.items():
                 d = per_metric.get(metric) or {}
                 if d.get("ci"):
                     half = (d["ci"][1] - d["ci"][0]) / 2
-                    widest[task] = max(widest.get(task, 0.0), half)
-    return widest
+                    widths.setdefault(task, []).append((half, method, str(d.get("vs"))))
+    return {task: sorted(found, reverse=True) for task, found in widths.items()}
+
+
+def half_widths(results: dict[str, Any], metric: str = "ap") -> dict[str, float]:
+    """The widest 95% half-width (fraction) per task among the paired ``metric`` differences reported
+    (every method to the best other method and to the reference): the benchmark's resolution."""
+    return {task: found[0][0] for task, found in paired_widths(results, metric).items()}
 
 
 def difference_table(results: dict[str, Any]) -> pd.DataFrame:

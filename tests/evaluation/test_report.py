@@ -147,3 +147,18 @@ def test_scene_machines_count_every_simulated_scene_result():
     from harness.provenance import machine
 
     assert "cores" in machine() and machine() == machine()
+
+
+def test_paired_widths_lists_every_pair_widest_first_and_half_widths_takes_the_first():
+    """Half-widths by hand: (hi - lo) / 2 of each reported pair, both difference kinds, per task."""
+    results = {
+        "differences": {
+            "a": {"push": {"ap": {"delta": 0.1, "ci": [0.0, 0.06], "vs": "b"}}},
+            "b": {"push": {"ap": {"delta": -0.1, "ci": [-0.1, 0.0], "vs": "a"}}, "pull": {"ap": {}}},
+        },
+        "reference_differences": {"a": {"pull": {"ap": {"delta": 0.0, "ci": [-0.02, 0.02], "vs": "ours"}}}},
+    }
+    widths = report.paired_widths(results)
+    assert widths["push"] == [(pytest.approx(0.05), "b", "a"), (pytest.approx(0.03), "a", "b")]
+    assert widths["pull"] == [(pytest.approx(0.02), "a", "ours")]
+    assert report.half_widths(results) == {"push": pytest.approx(0.05), "pull": pytest.approx(0.02)}
