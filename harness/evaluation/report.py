@@ -554,12 +554,20 @@ def difference_table(results: dict[str, Any]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def resolution(results: dict[str, Any]) -> str:
+    """Each task's widest paired AP half-width in points, e.g. ``push ±2.87, pull ±3.04``.
+
+    Two decimals, not the cells' one: a set is sized until every width is within ±3, and ±3.04
+    printed as ±3.0 would hide that it is not.
+    """
+    return ", ".join(f"{task} ±{100 * w:.2f}" for task, w in half_widths(results).items()) or "–"
+
+
 def write_tables(results: dict[str, Any], out: Path) -> None:
     """affordance.{md,csv,tex} and sma.{md,csv,tex}; the Markdown ends with :func:`footer`."""
     notes = "".join(f"\n- {line}" for line in footer(results))
-    widest = half_widths(results)
-    resolution = ", ".join(f"{task} ±{100 * w:.1f}" for task, w in widest.items()) or "–"
-    pointer = f"\n- paired differences with intervals: differences.md (widest AP half-width: {resolution})"
+    widest = resolution(results)
+    pointer = f"\n- paired differences with intervals: differences.md (widest AP half-width: {widest})"
     for name, frame in tables(results).items():
         title = "F-score / AP" if name == "affordance" else "Sample Manipulation Accuracy"
         md = _header(results, title) + "\n\n" + frame.to_markdown(index=False) + "\n" + notes + pointer + "\n"
@@ -572,7 +580,7 @@ def write_tables(results: dict[str, Any], out: Path) -> None:
         + "\n"
         + "> Cells: method minus the other method, in points, with the paired 95% bootstrap interval over "
         "scenes and its half-width; * where the interval excludes 0. Widest AP half-width among these "
-        f"pairs: {resolution}.\n\n" + diff.to_markdown(index=False) + "\n" + notes + "\n"
+        f"pairs: {widest}.\n\n" + diff.to_markdown(index=False) + "\n" + notes + "\n"
     )
     diff.to_csv(out / "differences.csv", index=False)
     (out / "differences.tex").write_text(diff.to_latex(index=False, escape=True))
