@@ -31,14 +31,16 @@ def main(bench: str, out: Path) -> None:
             found.append(result)
         if found:
             per_task[task] = found
-    res = aggregate(scenario, tuple(scenario.method_names()), per_task, checkpoints=Path("checkpoints"),
-                    seconds=0.0)
+    res = aggregate(
+        scenario, tuple(scenario.method_names()), per_task, checkpoints=Path("checkpoints"), seconds=0.0
+    )
     widths = paired_widths(res)
     for task, scenes in res["scenes_reported"].items():
         found = widths.get(task, [])
         top = ", ".join(f"{100 * w:.2f} ({m} vs {v})" for w, m, v in found[:3])
         median = statistics.median(100 * w for w, *_ in found)
         print(f"{task}: {scenes} scenes, {len(found)} pairs; widest {top}; median {median:.2f}")
+
 
 if __name__ == "__main__":
     main(sys.argv[1], Path(sys.argv[2]))
