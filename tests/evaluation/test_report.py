@@ -126,9 +126,8 @@ def test_difference_table_shows_intervals_and_the_widest_half_width():
     }
     assert report.half_widths(results) == pytest.approx({"push": 0.035})
     assert report.resolution(results) == "push ±3.50"
-    results["reference_differences"]["a"]["push"]["ap"] = d(-0.02, -0.0504, 0.0104, "b")
-    assert report.resolution(results) == "push ±3.04"  # not ±3.0: the sets are sized to ±3
-    results["reference_differences"]["a"]["push"]["ap"] = d(-0.02, -0.06, 0.01, "b")
+    narrow = {**results, "reference_differences": {"a": {"push": {"ap": d(-0.02, -0.0504, 0.0104, "b")}}}}
+    assert report.resolution(narrow) == "push ±3.04"  # not ±3.0: the sets are sized to ±3
     table = report.difference_table(results).set_index("method")
     assert table.loc["A", "push AP − B"] == "-2.00 [-6.0, +1.0] (±3.5)"
     assert table.loc["B", "push AP − best other"] == "+2.00 [+1.0, +3.0] (±1.0) * vs A"
