@@ -118,6 +118,15 @@ def recheck(
                             f"(the run simulated it on {where}, this recheck on {fresh.get('machine')}: "
                             "PhysX, IK and planning follow the CPU's floating point)"
                         )
+                    elif found:
+                        # Measured on results/reference/test (docs/PROTOCOL.md section 9): the
+                        # recorded name is the CPU's model name only, and two hosts of one name
+                        # gave clouds and network scores that differ in their last bits.
+                        found.append(
+                            f"(the run and this recheck both record {where}; the name is the CPU "
+                            "model's only, and another host of that name can differ in the last bits "
+                            "of the cloud and the network scores: docs/PROTOCOL.md section 9)"
+                        )
                     report.setdefault(task, {})[index] = found
             finally:
                 runner.close()

@@ -244,6 +244,7 @@ def test_recheck_simulates_scenes_again_and_finds_a_tampered_label(runs, tmp_pat
     for line in ("push scene 0: identical", "pull scene 0: identical", "pull scene 1: identical"):
         assert line in proc.stdout, proc.stdout
     assert "push scene 1: DIFFERS" in proc.stdout and "/labels/0/label" in proc.stdout, proc.stdout
+    assert "both record" in proc.stdout and "docs/PROTOCOL.md section 9" in proc.stdout, proc.stdout
     assert "3 of 4 scene results identical" in proc.stdout
 
 
