@@ -63,7 +63,7 @@ def bench_interactions(
 ) -> dict[str, Any]:
     """Run ``n`` random interactions over the scenario's scenes: success rate, reasons, timings."""
     from harness.errors import HarnessError
-    from harness.interaction.points import attempt_at, draw_point
+    from harness.interaction.points import DistinctPoints, attempt_at
     from harness.interaction.primitives import Interactor
     from harness.world.scene import build_world, scene_spec
 
@@ -86,9 +86,10 @@ def bench_interactions(
         world = build_world(spec, gripper=gripper)
         obs = world.observe()
         interactor = Interactor(world)
+        drawer = DistinctPoints(obs, task, handle_fraction=scenario.collection.handle_fraction)
         for j in range(min(per_scene, n - done)):
             rng = seeding.rng(scenario.seed, f"bench/{task}", index, j)
-            point = draw_point(obs, task, rng, handle_fraction=scenario.collection.handle_fraction)
+            point = drawer.draw(rng)
             if point < 0:
                 continue
             robot = None if gripper else spec.robots[j % len(spec.robots)]

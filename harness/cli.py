@@ -207,7 +207,11 @@ def cmd_scene(args: argparse.Namespace) -> int:
     )
     print(
         f"  occluders {len(spec.occluders)}: "
-        + ", ".join(f"{o.category}#{o.shape_id} (scale {o.scale:.2f})" for o in spec.occluders)
+        + ", ".join(
+            f"{o.category}#{o.shape_id} (scale {o.scale:.2f}"
+            + (f", on a {o.stand:.2f} m stand)" if o.stand else ")")
+            for o in spec.occluders
+        )
     )
     print("  robots    " + ", ".join(f"({x:.3f}, {y:.3f})" for x, y, _ in spec.robots))
     counts = np.bincount(obs.segment, minlength=len(SEGMENT_NAMES))

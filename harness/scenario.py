@@ -171,6 +171,27 @@ class DirectorySource(StrictModel):
         return path.resolve()
 
 
+DEFAULT_HEIGHTS_M: dict[str, tuple[float, float]] = {
+    "basket": (0.30, 0.60),
+    "bottle": (0.25, 0.45),
+    "bowl": (0.08, 0.18),
+    "box": (0.25, 0.80),
+    "bucket": (0.28, 0.45),
+    "chair": (0.80, 1.00),
+    "pot": (0.20, 0.45),
+    "trash_can": (0.40, 0.80),
+    "dispenser": (0.60, 1.10),
+    "jar": (0.20, 0.45),
+    "kettle": (0.20, 0.32),
+    "folding_chair": (0.75, 0.95),
+}
+"""Real heights (m) of the occluder categories as found in a room: a laundry basket, a water
+bottle, a stack of moving boxes, a water dispenser, a desk chair (backrest). Used by ``size: reach``."""
+
+DEFAULT_STANDS: tuple[str, ...] = ("bottle", "bowl", "pot", "jar", "kettle")
+"""Categories that sit on a stool or crate rather than on the floor (``size: reach``)."""
+
+
 class OccluderConfig(StrictModel):
     """The occluders standing between the robot and the target."""
 
@@ -199,6 +220,26 @@ class OccluderConfig(StrictModel):
     pick: Literal["category", "shape"] = "shape"
     """How an occluder's shape is drawn: ``shape`` uniformly over every shape of the categories (a
     category weighs as many shapes as it has), ``category`` a category uniformly, then one of its shapes."""
+    size: Literal["scale", "reach"] = "scale"
+    """How an occluder is sized: ``scale`` draws its bounding-box diagonal from ``scale`` /
+    ``scale_by_category`` (the released code); ``reach`` draws the height of its top as ``reach`` x
+    the top of the target's movable parts, within the category's ``height_m`` (docs/PROTOCOL.md
+    section 2), the shape keeping its proportions."""
+    reach: tuple[float, float] = (0.6, 1.1)
+    """With ``size: reach``: the occluder's top, as multiples of the highest point of the target's
+    movable parts (doors, drawers, handles) in the closed state."""
+    height_m: dict[str, tuple[float, float]] = Field(default_factory=lambda: dict(DEFAULT_HEIGHTS_M))
+    """With ``size: reach``: each category's real height range in metres (the object itself, without
+    its stand); the drawn top is clipped to it. Categories left out keep the defaults."""
+    stands: list[str] = Field(default_factory=lambda: list(DEFAULT_STANDS))
+    """With ``size: reach``: categories of objects that sit on something (a stool, a crate): when the
+    drawn top is above the object's own height range, a box stand with the object's footprint makes
+    up the difference. The rest stand on the floor at their own height."""
+    exact_count: bool = False
+    """Whether a scene must keep every occluder its count asks for: a draft that cannot place them
+    all, or loses one that touches the target at load, is redrawn (the count is drawn once per scene,
+    so each count is equally likely). False: the released code's rule (placed ones kept, touching
+    ones removed)."""
 
     @field_validator("count", mode="before")
     @classmethod
@@ -210,10 +251,18 @@ class OccluderConfig(StrictModel):
             return tuple(value)
         return value
 
-    @field_validator("band", "yaw_deg", "scale", "height", mode="before")
+    @field_validator("band", "yaw_deg", "scale", "height", "reach", mode="before")
     @classmethod
     def _ranges(cls, value: Any, info: ValidationInfo) -> Any:
         return _range(value, name=info.field_name, low=0.0 if info.field_name != "yaw_deg" else None)
+
+    @field_validator("height_m", mode="before")
+    @classmethod
+    def _heights(cls, value: Any) -> Any:
+        if not isinstance(value, dict):
+            raise ValueError(f"height_m must map category -> [min, max] metres, got {value!r}")
+        given = {k: _range(v, name=f"height_m.{k}", low=0.0) for k, v in value.items()}
+        return {**DEFAULT_HEIGHTS_M, **given}
 
     @model_validator(mode="after")
     def _categories(self) -> OccluderConfig:
@@ -234,9 +283,13 @@ class OccluderConfig(StrictModel):
                     f"categories[{i}]: '{name}' has no '{self.split}' split "
                     f"(it has {', '.join(info.counts)}); pick another split or category"
                 )
-        for name in self.scale_by_category:
+        for field_name in ("scale_by_category", "height_m"):
+            for name in getattr(self, field_name):
+                if name not in CATEGORIES:
+                    raise ValueError(f"{field_name}: " + unknown("occluder category", name, CATEGORIES))
+        for i, name in enumerate(self.stands):
             if name not in CATEGORIES:
-                raise ValueError("scale_by_category: " + unknown("occluder category", name, CATEGORIES))
+                raise ValueError(f"stands[{i}]: " + unknown("occluder category", name, CATEGORIES))
         return self
 
     def category_list(self) -> list[str]:
@@ -250,6 +303,10 @@ class OccluderConfig(StrictModel):
     def count_range(self) -> tuple[int, int]:
         """(min, max) occluders per scene."""
         return (self.count, self.count) if isinstance(self.count, int) else self.count
+
+    def height_range(self, category: str) -> tuple[float, float]:
+        """The real height range (m) of ``category`` under ``size: reach`` (mesh-folder categories: any)."""
+        return self.height_m.get(category, (0.0, float("inf")))
 
     def scale_range(self, category: str) -> tuple[float, float]:
         """The scale range that applies to ``category``."""
@@ -303,12 +360,22 @@ class CameraConfig(StrictModel):
     """Far clipping distance, metres."""
     distance: Annotated[float, Field(gt=0)] = 5.0
     """Distance from the camera to the target's centre, metres."""
-    elevation_deg: float = 18.0
-    """Elevation above the horizontal, degrees (released code: pi/10)."""
-    azimuth_deg: float = 0.0
-    """Azimuth around z; 0 puts the camera on the -x side, looking at +x."""
+    elevation_deg: tuple[float, float] = (18.0, 18.0)
+    """Elevation above the horizontal, degrees: a number, or [min, max] drawn per scene (released
+    code: pi/10; Where2Act drew it in 30-60)."""
+    azimuth_deg: tuple[float, float] = (0.0, 0.0)
+    """Azimuth around z, degrees: a number, or [min, max] drawn per scene; 0 puts the camera on the
+    -x side, looking at +x."""
     points: PositiveInt = 10000
     """Points kept by furthest-point sampling."""
+
+    @field_validator("elevation_deg", "azimuth_deg", mode="before")
+    @classmethod
+    def _angles(cls, value: Any, info: ValidationInfo) -> Any:
+        lo, hi = _range(value, name=info.field_name)
+        if info.field_name == "elevation_deg" and not -90.0 < lo <= hi < 90.0:
+            raise ValueError(f"elevation_deg [{lo}, {hi}] must lie within (-90, 90) degrees")
+        return (lo, hi)
 
     @model_validator(mode="after")
     def _clip(self) -> CameraConfig:

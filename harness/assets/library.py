@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 from pathlib import Path
 
 import numpy as np
@@ -136,7 +137,59 @@ def occluder_candidates(*, source: str, categories: list[str], split: str) -> li
 
 
 def occluder_shape(category: str, shape_id: int, source: str = "procedural") -> OccluderShape:
-    """The normalised occluder shape of a placement (a mesh folder's is decomposed on first use)."""
+    """The normalised occluder shape of a placement, at most ``coarsen.MAX_PIECES`` convex pieces.
+
+    A mesh folder's shape is decomposed on first use; every shape with more pieces is merged down
+    (:func:`harness.assets.coarsen.merge_pieces`, cached on disk), and the camera, the physics and
+    the planner all use the merged pieces.
+    """
+    import dataclasses
+
+    fine = fine_occluder_shape(category, shape_id, source)
+    parts = [
+        trimesh.Trimesh(vertices=v.copy(), faces=f.copy(), process=False) for v, f in _coarse_parts(fine)
+    ]
+    return dataclasses.replace(fine, parts=parts)
+
+
+def _coarse_parts(shape: OccluderShape) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    from harness.assets.coarsen import MAX_PIECES, merge_pieces
+
+    digest = hashlib.sha1(repr(MAX_PIECES).encode())
+    for part in shape.parts:
+        digest.update(np.ascontiguousarray(part.vertices, dtype=np.float64).tobytes())
+    key = digest.hexdigest()[:16]
+    if key in _COARSE:
+        return _COARSE[key]
+    path = cache_root() / "coarse_occluders" / f"{shape.category}_{shape.shape_id}_{key}.npz"
+    out = None
+    if path.is_file():
+        try:
+            with np.load(path) as data:
+                n = int(data["n"])
+                out = tuple((data[f"v{k}"], data[f"f{k}"]) for k in range(n))
+        except (OSError, ValueError, KeyError):  # a torn or foreign file: made again below
+            out = None
+    if out is None:
+        merged = merge_pieces(shape.parts, MAX_PIECES)
+        out = tuple((np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64)) for m in merged)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {"n": np.array(len(out))}
+        for k, (v, f) in enumerate(out):
+            arrays[f"v{k}"], arrays[f"f{k}"] = v, f
+        tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, **arrays)
+        tmp.replace(path)
+    _COARSE[key] = out
+    return out
+
+
+_COARSE: dict[str, tuple[tuple[np.ndarray, np.ndarray], ...]] = {}
+"""Merged pieces by the digest of the fine ones (this process's copy of the disk cache)."""
+
+
+def fine_occluder_shape(category: str, shape_id: int, source: str = "procedural") -> OccluderShape:
+    """The occluder shape with every convex piece its generator or file gives (before merging)."""
     if source != "procedural":
         index = _directory_index(source)
         if (category, shape_id) not in index:

@@ -115,6 +115,12 @@ class TargetModel:
         """4x4 pose of every link in the root frame; ``qpos`` maps joint names to values (default 0)."""
         return _forward_kinematics(self.root, self.joints, qpos or {})
 
+    def movable_top(self) -> float:
+        """Height above the ground of the highest point of the movable links (closed state)."""
+        tops = [float(mesh.bounds[1][2]) for name, mesh, _ in self.world_parts() if self.links[name].movable]
+        top = max(tops) if tops else float(self.bounds[1][2]) - self.base_height
+        return top + self.base_height
+
     def world_parts(self, qpos: Mapping[str, float] | None = None) -> list[tuple[str, trimesh.Trimesh, bool]]:
         """(link, mesh in the root frame, is-handle) for every collision part at joint values ``qpos``."""
         poses = self.link_transforms(qpos)

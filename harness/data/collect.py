@@ -49,10 +49,9 @@ def settle_positive(spec, scenario: Scenario):
 
 def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dict[str, Any]:
     """Simulate work unit ``unit``: its anchors and their pairs. Returns rows and the specs they name."""
-    import numpy as np
 
     from harness.interaction.labels import FreeSpace
-    from harness.interaction.points import attempt_at, draw_point
+    from harness.interaction.points import DistinctPoints, attempt_at
     from harness.interaction.primitives import Interactor
     from harness.world.observation import Observation
     from harness.world.sampling import add_uninfluential_occluder
@@ -96,10 +95,11 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
             break
 
     rows: list[dict[str, Any]] = []
+    drawer = DistinctPoints(obs, task, handle_fraction=cfg.handle_fraction)
     for j in range(cfg.anchors_per_scene):
         item = unit * cfg.anchors_per_scene + j
         rng = seeding.rng(seed, f"collect/{task}", unit, j)
-        index = draw_point(obs, task, rng, handle_fraction=cfg.handle_fraction)
+        index = drawer.draw(rng)
         if index < 0:
             continue
         robot = None if gripper else spec.robots[j % len(spec.robots)]
@@ -109,10 +109,9 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
             )
         )
         # Negative: same scene and R, a point on a different movable link (simulated).
-        other = np.flatnonzero(obs.movable & (obs.link != obs.link[index]))
+        neg_index = drawer.draw(rng, among=obs.movable & (obs.link != obs.link[index]))
         negative = None
-        if other.size:
-            neg_index = int(rng.choice(other))
+        if neg_index >= 0:
             negative = interactor.run(
                 attempt_at(
                     obs,

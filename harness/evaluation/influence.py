@@ -64,6 +64,7 @@ def influence_scene(
                 [min(a, b) for a, b in zip(box[0], lo, strict=True)],
                 [max(a, b) for a, b in zip(box[1], hi, strict=True)],
             )
+    visible = movable_visible_share(world)
     free = FreeSpace(spec)
     try:
         rows = label_points(scenario, spec, obs, Interactor(world), task, index, free=free, points=points)
@@ -81,6 +82,7 @@ def influence_scene(
         ],
         "robots": spec.robots,
         "target": [spec.target.category, spec.target.shape_id],
+        "visible_share": visible,
         "rows": rows,
     }
     if positives:
@@ -89,6 +91,29 @@ def influence_scene(
     cache.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(cache, json.dumps(result).encode())
     return result
+
+
+def movable_visible_share(world) -> float | None:
+    """Camera pixels on the target's movable parts with the occluders, over those without them.
+
+    The share of the movable surface the camera sees past the occluders (None when the target
+    shows no movable part even unoccluded).
+    """
+    import numpy as np
+
+    from harness.world import camera
+    from harness.world.observation import SEGMENT_TARGET_HANDLE, SEGMENT_TARGET_MOVABLE
+
+    meshes = world.labelled_meshes()
+    spec = world.spec.camera
+
+    def movable_pixels(pieces) -> int:
+        segment = camera.ray_cast(pieces, spec)["segment"]
+        return int(np.isin(segment, (SEGMENT_TARGET_MOVABLE, SEGMENT_TARGET_HANDLE)).sum())
+
+    seen = movable_pixels(meshes)
+    free = movable_pixels([m for m in meshes if m.occluder < 0])
+    return round(seen / free, 4) if free else None
 
 
 def _positive_agreement(scenario, spec, obs, rows, task: str, index: int) -> dict[str, Any] | None:
@@ -140,8 +165,10 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     f2s = sum(r["free_label"] == 0 and r["label"] == 1 for _, r in rows)
     by_count: dict[int, list] = defaultdict(list)
     by_category: dict[str, list] = defaultdict(list)
+    by_target: dict[str, list] = defaultdict(list)
     for s, r in rows:
         by_count[len(s["occluders"])].append((s, r))
+        by_target[s["target"][0]].append((s, r))
         for category in sorted(set(s["occluders"])):
             by_category[category].append((s, r))
     out: dict[str, Any] = {
@@ -159,7 +186,15 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
         "by_free_reason": dict(sorted(Counter(r["free_reason"] for _, r in rows).items())),
         "by_occluder_count": {str(k): block(v) for k, v in sorted(by_count.items())},
         "by_category": {k: block(v) for k, v in sorted(by_category.items())},
+        "by_target": {k: block(v) for k, v in sorted(by_target.items())},
+        "scenes_by_occluder_count": dict(
+            sorted(Counter(str(len(s["occluders"])) for s in scenes if not s.get("failed")).items())
+        ),
+        "handle_shortfall": sum(bool(r.get("handle_shortfall")) for _, r in rows),
     }
+    shares = [s["visible_share"] for s in scenes if s.get("visible_share") is not None]
+    if shares:
+        out["visible_share"] = round(sum(shares) / len(shares), 4)
     positives = [s["positive"] for s in scenes if s.get("positive")]
     if positives:
         total = sum(len(p["labels"]) for p in positives)

@@ -37,7 +37,7 @@ def label_case(task: str, occluders: int, count: int, root: str | Path = ".") ->
     """Label the first ``count`` attempts of one case; returns rows and the scenes skipped."""
     from harness.bench import with_occluders
     from harness.errors import HarnessError
-    from harness.interaction.points import attempt_at, draw_point
+    from harness.interaction.points import DistinctPoints, attempt_at
     from harness.interaction.primitives import Interactor
     from harness.world.scene import build_world, scene_spec
 
@@ -57,9 +57,10 @@ def label_case(task: str, occluders: int, count: int, root: str | Path = ".") ->
         try:
             obs = world.observe()
             interactor = Interactor(world)
+            drawer = DistinctPoints(obs, task, handle_fraction=scenario.collection.handle_fraction)
             for j in range(min(PER_SCENE, count - len(rows))):
                 rng = seeding.rng(scenario.seed, f"agreement/{task}", index, j)
-                point = draw_point(obs, task, rng, handle_fraction=scenario.collection.handle_fraction)
+                point = drawer.draw(rng)
                 if point < 0:
                     continue
                 attempt = attempt_at(

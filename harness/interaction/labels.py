@@ -67,17 +67,22 @@ def label_points(
 ) -> list[dict[str, Any]]:
     """The evaluation's labelled points of scene ``index`` for ``task`` (and their free-space labels).
 
+    Every point is a distinct cloud point (:class:`~harness.interaction.points.DistinctPoints`); a
+    row whose draw wanted a handle but found every visible handle point taken says
+    ``handle_shortfall``.
+
     Points and seeds come from the streams ``eval/points/<task>`` and ``eval/label/<task>`` at
     (index, j), so the harness run and ``harness influence`` label exactly the same attempts;
     ``points`` keeps the first ``points`` of them (default: the scenario's ``points_per_scene``).
     """
-    from harness.interaction.points import attempt_at, draw_point
+    from harness.interaction.points import DistinctPoints, attempt_at
 
     seed, ev = scenario.seed, scenario.evaluation
     rows = []
+    drawer = DistinctPoints(obs, task, handle_fraction=ev.handle_fraction)
     for j in range(ev.points_per_scene if points is None else points):
         rng = seeding.rng(seed, f"eval/points/{task}", index, j)
-        point = draw_point(obs, task, rng, handle_fraction=ev.handle_fraction)
+        point = drawer.draw(rng)
         if point < 0:
             continue
         k = j % len(spec.robots)
@@ -99,6 +104,8 @@ def label_points(
             "link": attempt.link,
             "handle": bool(attempt.handle),
         }
+        if drawer.last_shortfall:
+            row["handle_shortfall"] = True
         if record.contact and record.contact.get("blocked_by"):
             row["blocked_by"] = record.contact["blocked_by"]
         if free is not None:

@@ -8,19 +8,53 @@ from harness.interaction.record import Attempt
 from harness.world.observation import Observation
 
 
+class DistinctPoints:
+    """Draws the target points of one scene and task, each cloud point at most once.
+
+    For pull, a draw asks for a handle with probability ``handle_fraction`` (the paper's "half the
+    interactions on the handles"); when every visible handle point is taken it falls back to another
+    movable point and counts a handle shortfall. The generator is asked for the same draws in the
+    same order as when points could repeat, so a scene with plenty of points draws what it drew.
+    """
+
+    def __init__(self, obs: Observation, task: str, *, handle_fraction: float = 0.5):
+        self.obs = obs
+        self.task = task
+        self.handle_fraction = handle_fraction
+        self.used = np.zeros(len(obs.xyz), dtype=bool)
+        self.shortfall = 0
+        """Draws that asked for a handle and found none left."""
+        self.last_shortfall = False
+        """Whether the latest draw was one of them."""
+
+    def draw(self, rng: np.random.Generator, *, among: np.ndarray | None = None) -> int:
+        """A point not drawn before (on a movable link, or within the mask ``among``); -1 if none is left."""
+        self.last_shortfall = False
+        pool = (self.obs.movable if among is None else among) & ~self.used
+        movable = np.flatnonzero(pool)
+        if movable.size == 0:
+            return -1
+        point = -1
+        if among is None and self.task == "pull" and rng.random() < self.handle_fraction:
+            handles = np.flatnonzero(self.obs.handle & ~self.used)
+            if handles.size:
+                point = int(rng.choice(handles))
+            else:
+                self.shortfall += 1
+                self.last_shortfall = True
+        if point < 0:
+            point = int(rng.choice(movable))
+        self.used[point] = True
+        return point
+
+
 def draw_point(obs: Observation, task: str, rng: np.random.Generator, *, handle_fraction: float = 0.5) -> int:
     """Index of a random point on a movable link; for pull, on a handle with ``handle_fraction``.
 
-    Returns -1 when the observation shows no movable point.
+    One draw on its own (``harness interact``); a scene's several points come from
+    :class:`DistinctPoints`. Returns -1 when the observation shows no movable point.
     """
-    movable = np.flatnonzero(obs.movable)
-    if movable.size == 0:
-        return -1
-    if task == "pull" and rng.random() < handle_fraction:
-        handles = np.flatnonzero(obs.handle)
-        if handles.size:
-            return int(rng.choice(handles))
-    return int(rng.choice(movable))
+    return DistinctPoints(obs, task, handle_fraction=handle_fraction).draw(rng)
 
 
 def attempt_at(

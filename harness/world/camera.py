@@ -103,17 +103,32 @@ def ray_cast(meshes: list[LabelledMesh], spec: CameraSpec) -> dict[str, np.ndarr
     }
 
 
+QUANTUM = 1e-4
+"""Grid (m, and unit-normal components) that ray hits are rounded to before sampling."""
+
+
+def quantise(values: np.ndarray) -> np.ndarray:
+    """``values`` as integer multiples of :data:`QUANTUM` (float64 holding exact integers).
+
+    Embree's ray hits differ in their last bits between hosts (AVX-512 or not), and furthest-point
+    sampling turns such a difference into another cloud. On the grid both hosts hold the same
+    integers (a hit would have to lie within 1e-16 m of a grid boundary to round apart), and the
+    sampler's squared distances of integers are exact, so the cloud is the same on any x86-64 host.
+    """
+    return np.round(np.asarray(values, dtype=np.float64) / QUANTUM)
+
+
 def sample(hits: dict[str, np.ndarray], spec: CameraSpec, link_names: tuple[str, ...]) -> Observation:
-    """Furthest-point sample ray-cast hits to ``spec.points`` (all hits if there are fewer)."""
-    xyz = hits["xyz"]
-    if len(xyz) > spec.points:
+    """Furthest-point sample ray-cast hits to ``spec.points`` (all hits if there are fewer), on the grid."""
+    grid = quantise(hits["xyz"])
+    if len(grid) > spec.points:
         # Start from the first hit pixel: deterministic, unlike fpsample's random default start.
-        idx = np.sort(fpsample.bucket_fps_kdline_sampling(xyz, spec.points, h=7, start_idx=0))
+        idx = np.sort(fpsample.bucket_fps_kdline_sampling(grid, spec.points, h=7, start_idx=0))
     else:
-        idx = np.arange(len(xyz))
+        idx = np.arange(len(grid))
     return Observation(
-        xyz=xyz[idx].astype(np.float32),
-        normal=hits["normal"][idx].astype(np.float32),
+        xyz=(grid[idx] * QUANTUM).astype(np.float32),
+        normal=(quantise(hits["normal"][idx]) * QUANTUM).astype(np.float32),
         segment=hits["segment"][idx],
         link=hits["link"][idx],
         occluder=hits["occluder"][idx],

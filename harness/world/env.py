@@ -62,6 +62,26 @@ def robot_pose(position: np.ndarray | list[float]) -> sapien.Pose:
     return sapien.Pose(p=p.tolist(), q=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
 
 
+OCCLUDER_DENSITY = 300.0
+"""kg/m^3 of every occluder piece and stand."""
+
+
+def stand_box(placement) -> tuple[list[float], list[float]] | None:
+    """(centre, half size) of an occluder's stand in its actor frame, or None without a stand.
+
+    The stand is a box under the object with the scaled shape's xy bounds, from the ground to
+    ``placement.stand``, so it adds nothing to the footprint placement checks against.
+    """
+    if placement.stand <= 0.0:
+        return None
+    shape = library.occluder_shape(placement.category, placement.shape_id, placement.source)
+    lo, hi = shape.bounds()
+    sx, sy, _ = placement.scale_xyz()
+    centre = [float((lo[0] + hi[0]) / 2 * sx), float((lo[1] + hi[1]) / 2 * sy), placement.stand / 2.0]
+    half = [float((hi[0] - lo[0]) / 2 * sx), float((hi[1] - lo[1]) / 2 * sy), placement.stand / 2.0]
+    return centre, half
+
+
 @register_env(ENV_ID, max_episode_steps=10**9)
 class EnvAwareEnv(BaseEnv):
     """A scene of the benchmark built from a :class:`SceneSpec` (see the module task sheet)."""
@@ -133,8 +153,15 @@ class EnvAwareEnv(BaseEnv):
         for k, placement in enumerate(spec.occluders):
             shape = library.occluder_shape(placement.category, placement.shape_id, placement.source)
             b = self.scene.create_actor_builder()
+            lift = sapien.Pose(p=[0.0, 0.0, placement.stand])
             for path in library.occluder_part_files(shape):
-                b.add_convex_collision_from_file(str(path), scale=placement.scale_xyz(), density=300)
+                b.add_convex_collision_from_file(
+                    str(path), pose=lift, scale=placement.scale_xyz(), density=OCCLUDER_DENSITY
+                )
+            box = stand_box(placement)
+            if box is not None:
+                centre, half = box
+                b.add_box_collision(sapien.Pose(p=centre), half_size=half, density=OCCLUDER_DENSITY)
             b.initial_pose = sapien.Pose(p=placement.position, q=placement.quaternion)
             self.occluders.append(b.build(name=f"occluder_{k}"))
 

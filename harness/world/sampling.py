@@ -79,10 +79,19 @@ def occluder_box(placement: OccluderPlacement) -> Box2D:
     return Box2D(px + x0, px + x1, py + y0, py + y1)
 
 
-def camera_spec(scenario: Scenario, centre: np.ndarray) -> CameraSpec:
-    """The camera looking at ``centre`` from the scenario's distance, elevation and azimuth."""
+def _draw(bounds: tuple[float, float], rng: np.random.Generator) -> float:
+    """A uniform draw in ``bounds`` (no draw for a single value, so other draws keep their place)."""
+    lo, hi = bounds
+    return float(rng.uniform(lo, hi)) if hi > lo else float(lo)
+
+
+def camera_spec(scenario: Scenario, centre: np.ndarray, rng: np.random.Generator) -> CameraSpec:
+    """The camera looking at ``centre`` from the scenario's distance, elevation and azimuth.
+
+    Elevation and azimuth ranges are drawn from ``rng`` (the scene's ``camera`` stream).
+    """
     cam = scenario.camera
-    el, az = math.radians(cam.elevation_deg), math.radians(cam.azimuth_deg)
+    el, az = math.radians(_draw(cam.elevation_deg, rng)), math.radians(_draw(cam.azimuth_deg, rng))
     direction = np.array([-math.cos(el) * math.cos(az), -math.cos(el) * math.sin(az), math.sin(el)])
     eye = centre + cam.distance * direction
     return CameraSpec(
@@ -108,6 +117,7 @@ def _placed(
     cy: float,
     height: float = 1.0,
     parts: str = "",
+    stand: float = 0.0,
 ) -> tuple[OccluderPlacement, Box2D]:
     """The placement whose footprint (``bounds`` about the shape origin) is centred at (cx, cy)."""
     x0, x1, y0, y1 = bounds
@@ -121,6 +131,7 @@ def _placed(
         source=source,
         height=height,
         parts=parts,
+        stand=stand,
     )
     return placement, Box2D(ox + x0, ox + x1, oy + y0, oy + y1)
 
@@ -134,10 +145,28 @@ def pick_occluder(candidates: list[tuple[str, int]], pick: str, rng: np.random.G
     return candidates[int(rng.integers(len(candidates)))]
 
 
-def _height(cfg, rng: np.random.Generator) -> float:
-    """An occluder's z stretch (no draw when the range is a single value, so other draws keep their place)."""
-    lo, hi = cfg.height
-    return float(rng.uniform(lo, hi)) if hi > lo else float(lo)
+def draw_size(
+    cfg, category: str, shape, reach_top: float, rng: np.random.Generator
+) -> tuple[float, float, float]:
+    """(scale, z stretch, stand height) of one occluder of ``shape`` (docs/PROTOCOL.md section 2).
+
+    ``size: scale``: the bounding-box diagonal from the category's scale range. ``size: reach``: the
+    occluder's top at ``reach`` x ``reach_top`` (the top of the target's movable parts); a floor
+    object takes that height within its category's real range, an object of ``stands`` keeps a
+    height of its own range and stands on a box making up the rest. The shape keeps its proportions.
+    """
+    if cfg.size == "scale":
+        return float(rng.uniform(*cfg.scale_range(category))), _draw(cfg.height, rng), 0.0
+    lo, hi = cfg.height_range(category)
+    top = _draw(cfg.reach, rng) * reach_top
+    if category in cfg.stands:
+        own = _draw((lo, hi), rng)
+        stand = max(0.0, top - own)
+    else:
+        own, stand = min(max(top, lo), hi), 0.0
+    bounds = shape.bounds()
+    unit_height = float(bounds[1][2] - bounds[0][2])
+    return own / unit_height, _draw(cfg.height, rng), round(stand, 4)
 
 
 def draw_joint_positions(model, scenario: Scenario, rng: np.random.Generator) -> dict[str, float]:
@@ -192,12 +221,25 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
     y_mid = float(hi[1] + lo[1]) / 2.0
 
     occ_rng = seeding.rng(seed, "occluders", index, draft)
+    cmin, cmax = scenario.occluders.count_range()
+    if scenario.occluders.exact_count:
+        # Drawn once per scene, not per draft: a redrawn draft keeps its count, so every count in the
+        # range is equally likely however often large counts fail to fit.
+        count = int(seeding.rng(seed, "occluder_count", index).integers(cmin, cmax + 1))
+    else:
+        count = int(occ_rng.integers(cmin, cmax + 1))
     occluders, discarded = _place_occluders(
-        scenario, occ_rng, min_x=min_x, half_width=half_width, y_mid=y_mid
+        scenario,
+        occ_rng,
+        count,
+        min_x=min_x,
+        half_width=half_width,
+        y_mid=y_mid,
+        reach_top=model.movable_top(),
     )
-    cmin, _ = scenario.occluders.count_range()
-    if len(occluders) < cmin:
-        raise DraftDiscarded("occluder_placement_failed", f"placed {len(occluders)} of at least {cmin}")
+    need = count if scenario.occluders.exact_count else cmin
+    if len(occluders) < need:
+        raise DraftDiscarded("occluder_placement_failed", f"placed {len(occluders)} of {need}")
     boxes = [occluder_box(o) for o in occluders]
     robots = _place_robots(
         scenario,
@@ -218,19 +260,24 @@ def draft_scene(scenario: Scenario, index: int, draft: int = 0) -> SceneSpec:
         ),
         occluders=occluders,
         robots=robots,
-        camera=camera_spec(scenario, (lo + hi) / 2.0),
+        camera=camera_spec(scenario, (lo + hi) / 2.0, seeding.rng(seed, "camera", index, draft)),
         discarded=discarded,
     )
 
 
 def _place_occluders(
-    scenario: Scenario, rng: np.random.Generator, *, min_x: float, half_width: float, y_mid: float
+    scenario: Scenario,
+    rng: np.random.Generator,
+    count: int,
+    *,
+    min_x: float,
+    half_width: float,
+    y_mid: float,
+    reach_top: float,
 ) -> tuple[list[OccluderPlacement], list[dict]]:
     cfg = scenario.occluders
     source = "procedural" if cfg.source == "procedural" else str(cfg.source.directory)
     candidates = library.occluder_candidates(source=source, categories=cfg.category_list(), split=cfg.split)
-    cmin, cmax = cfg.count_range()
-    count = int(rng.integers(cmin, cmax + 1))
     placed: list[OccluderPlacement] = []
     boxes: list[Box2D] = []
     discarded: list[dict] = []
@@ -251,8 +298,7 @@ def _place_occluders(
             )
             continue
         verts = np.concatenate([p.vertices for p in shape.parts])
-        scale = float(rng.uniform(*cfg.scale_range(category)))
-        height = _height(cfg, rng)
+        scale, height, stand = draw_size(cfg, category, shape, reach_top, rng)
         for _ in range(cfg.placement_retries):
             yaw = math.radians(float(rng.uniform(*cfg.yaw_deg)))
             x0, x1, y0, y1 = footprint(verts * scale, yaw)
@@ -271,6 +317,7 @@ def _place_occluders(
                 cy,
                 height,
                 shape.origin_summary(),
+                stand,
             )
             if any(box.overlaps(b) for b in boxes):
                 continue
@@ -361,21 +408,34 @@ def add_uninfluential_occluder(
     source = "procedural" if cfg.source == "procedural" else str(cfg.source.directory)
     candidates = library.occluder_candidates(source=source, categories=cfg.category_list(), split=cfg.split)
     boxes = [occluder_box(o) for o in spec.occluders]
+    model = library.target_model(
+        spec.target.category, spec.target.shape_id, spec.target.folder, spec.target.scale
+    )
+    reach_top = model.movable_top()
     for _ in range(cfg.placement_retries):
         category, shape_id = pick_occluder(candidates, cfg.pick, rng)
         try:
             shape = library.occluder_shape(category, shape_id, source)
         except ShapeUnusable:  # a folder shape CoACD could not split in time: another try
             continue
-        scale = float(rng.uniform(*cfg.scale_range(category)))
-        height = _height(cfg, rng)
+        scale, height, stand = draw_size(cfg, category, shape, reach_top, rng)
         yaw = math.radians(float(rng.uniform(*cfg.yaw_deg)))
         x0, x1, y0, y1 = footprint(np.concatenate([p.vertices for p in shape.parts]) * scale, yaw)
         cx = float(rng.uniform(*scenario.collection.positive_band)) * (min_x - (x1 - x0) / 2.0)
         side = 1.0 if rng.random() < 0.5 else -1.0
         cy = y_mid + side * (half_width + (y1 - y0) / 2.0 + float(rng.uniform(0.0, 0.3)))
         placement, box = _placed(
-            category, shape_id, scale, yaw, source, (x0, x1, y0, y1), cx, cy, height, shape.origin_summary()
+            category,
+            shape_id,
+            scale,
+            yaw,
+            source,
+            (x0, x1, y0, y1),
+            cx,
+            cy,
+            height,
+            shape.origin_summary(),
+            stand,
         )
         if any(box.overlaps(b) for b in boxes):
             continue

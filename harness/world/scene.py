@@ -14,12 +14,13 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import numpy as np
 import sapien
+import trimesh
 
 from harness.assets import library
 from harness.errors import HarnessError
 from harness.scenario import Scenario
 from harness.world import camera
-from harness.world.env import ENV_ID, EnvAwareEnv, robot_pose
+from harness.world.env import ENV_ID, EnvAwareEnv, robot_pose, stand_box
 from harness.world.observation import Observation
 from harness.world.sampling import DraftDiscarded, draft_scene
 from harness.world.spec import SceneSpec
@@ -36,6 +37,14 @@ TOUCH_DISTANCE = 1e-3
 """Contact separation below which an occluder counts as touching the target at load."""
 
 log = logging.getLogger(__name__)
+
+
+def _translation(offset) -> np.ndarray:
+    matrix = np.eye(4)
+    matrix[:3, 3] = offset
+    return matrix
+
+
 logging.getLogger("mani_skill").setLevel(logging.ERROR)
 
 
@@ -181,9 +190,19 @@ class World:
         for k, (actor, placement) in enumerate(zip(self.env.occluders, self.spec.occluders, strict=True)):
             shape = library.occluder_shape(placement.category, placement.shape_id, placement.source)
             matrix = actor._objs[0].pose.to_transformation_matrix()
+            pieces = []
             for part in shape.parts:
                 mesh = part.copy()
                 mesh.apply_scale(placement.scale_xyz())
+                mesh.apply_translation([0.0, 0.0, placement.stand])
+                pieces.append(mesh)
+            box = stand_box(placement)
+            if box is not None:
+                centre, half = box
+                pieces.append(
+                    trimesh.creation.box(extents=2.0 * np.asarray(half), transform=_translation(centre))
+                )
+            for mesh in pieces:
                 meshes.append(camera.LabelledMesh(mesh.apply_transform(matrix), occluder=k))
         return meshes
 
@@ -226,7 +245,7 @@ def settle_draft(spec: SceneSpec, scenario: Scenario) -> World:
             )
         spec.occluders = [o for k, o in enumerate(spec.occluders) if k not in touching]
         world.close()
-        if len(spec.occluders) < scenario.occluders.count_range()[0]:
+        if scenario.occluders.exact_count or len(spec.occluders) < scenario.occluders.count_range()[0]:
             raise DraftDiscarded("occluder_touching_target", f"occluders {touching}")
         world = World(spec)
     ok, reason = world.settle()

@@ -13,8 +13,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-SPEC_VERSION = 2
-"""2: target scale, robots validated against the settled scene; 1: neither."""
+SPEC_VERSION = 3
+"""The world version. 3: occluders sized by reach and standing on stands, at most 16 convex pieces,
+cameras drawn per scene, clouds quantised (host-independent), distinct labelled points; 2: target
+scale, robots validated against the settled scene; 1: neither."""
 
 
 @dataclass
@@ -54,6 +56,9 @@ class OccluderPlacement:
     parts: str = ""
     """For a mesh-folder shape: where its convex parts came from (file elements as given, CoACD);
     empty (and left out of the JSON) for a procedural shape."""
+    stand: float = 0.0
+    """Height (m) of the box stand the object sits on (0: on the floor); the stand has the scaled
+    shape's footprint and belongs to the occluder."""
 
     def scale_xyz(self) -> list[float]:
         """Per-axis scale of the normalised shape: ``scale`` across, ``scale * height`` up."""
