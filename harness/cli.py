@@ -543,6 +543,26 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return 0
     if args.only == "agreement":
         return _bench_agreement(args)
+    if args.only in ("settle", "world"):
+        from harness import bench_world
+
+        if args.only == "settle":
+            result = bench_world.bench_settle(args.scenario, args.scenes)
+            command = f"python -m harness bench --only settle --scenario {args.scenario} --scenes {args.scenes}"
+            section = bench_world.settle_markdown(result, command)
+        else:
+            result = bench_world.bench_world(
+                args.base, scenario=args.scenario, scenes=args.scenes, attempts=args.n
+            )
+            command = (
+                f"python -m harness bench --only world --base {args.base} --scenario {args.scenario} "
+                f"--scenes {args.scenes} --n {args.n}"
+            )
+            section = bench_world.world_markdown(result, command)
+        if not args.quick:
+            _splice_benchmarks(args.only, section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
     if args.only == "assets":
         if not args.folder:
             raise HarnessError("--only assets needs --folder PATH (an outside mesh folder)")
@@ -773,14 +793,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
     p.add_argument(
         "--only",
-        choices=["influence", "agreement", "assets"],
+        choices=["influence", "agreement", "assets", "settle", "world"],
         help="only one section, spliced into the file: influence (train, test, novel x push, pull), "
-        "agreement (the fixed attempt list, labelled; compared with --before) or assets (an outside "
-        "mesh folder, --folder)",
+        "agreement (the fixed attempt list, labelled; compared with --before), assets (an outside "
+        "mesh folder, --folder), settle (the settling rule against the released 5 000 steps) or world "
+        "(scene and attempt cost of commit --base against this checkout)",
     )
+    p.add_argument(
+        "--scenario", default="scenarios/train_multi.yaml", help="--only settle/world: the scenario measured"
+    )
+    p.add_argument("--scenes", type=int, default=100, help="--only settle/world: scenes measured")
+    p.add_argument("--base", help="--only world: the commit whose world is compared (git archive)")
     p.add_argument("--folder", help="--only assets: the outside mesh folder to measure")
     p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")
-    p.add_argument("--n", type=int, default=300, help="--only agreement: attempts in the fixed list")
+    p.add_argument(
+        "--n", type=int, default=300, help="--only agreement: attempts in the fixed list; --only world: attempts"
+    )
     p.add_argument("--out", help="--only agreement: the label file to write (default results/agreement/)")
     p.add_argument(
         "--before",

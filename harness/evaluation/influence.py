@@ -168,7 +168,7 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     by_target: dict[str, list] = defaultdict(list)
     for s, r in rows:
         by_count[len(s["occluders"])].append((s, r))
-        by_target[s["target"][0]].append((s, r))
+        by_target[s.get("target", ["unknown"])[0]].append((s, r))
         for category in sorted(set(s["occluders"])):
             by_category[category].append((s, r))
     out: dict[str, Any] = {

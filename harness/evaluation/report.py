@@ -146,6 +146,9 @@ def aggregate(
             "labelled": int(len(labelled)),
             "positives": int(labelled["label"].sum()),
             "balanced": int(labelled["balanced"].sum()),
+            "handle_shortfall": sum(
+                bool(r.get("handle_shortfall")) for s in scenes for r in s.get("labels", [])
+            ),
             "reasons": labelled["reason"].value_counts().to_dict(),
         }
         best, ref = differences(

@@ -67,9 +67,9 @@ def label_points(
 ) -> list[dict[str, Any]]:
     """The evaluation's labelled points of scene ``index`` for ``task`` (and their free-space labels).
 
-    Every point is a distinct cloud point (:class:`~harness.interaction.points.DistinctPoints`); a
-    row whose draw wanted a handle but found every visible handle point taken says
-    ``handle_shortfall``.
+    Every point is a distinct cloud point (:class:`~harness.interaction.points.DistinctPoints`); the
+    row's ``handle_shortfall`` says its draw wanted a handle but found every visible handle point
+    taken.
 
     Points and seeds come from the streams ``eval/points/<task>`` and ``eval/label/<task>`` at
     (index, j), so the harness run and ``harness influence`` label exactly the same attempts;
@@ -103,9 +103,8 @@ def label_points(
             "xyz": [round(float(v), 4) for v in attempt.point],
             "link": attempt.link,
             "handle": bool(attempt.handle),
+            "handle_shortfall": drawer.last_shortfall,
         }
-        if drawer.last_shortfall:
-            row["handle_shortfall"] = True
         if record.contact and record.contact.get("blocked_by"):
             row["blocked_by"] = record.contact["blocked_by"]
         if free is not None:

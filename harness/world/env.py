@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 import sapien
+from sapien import physx
 import torch
 from mani_skill.agents.registration import register_agent
 from mani_skill.agents.robots.panda.panda import Panda
@@ -61,6 +62,9 @@ def robot_pose(position: np.ndarray | list[float]) -> sapien.Pose:
     yaw = _yaw_towards_origin(p)
     return sapien.Pose(p=p.tolist(), q=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
 
+
+STATIC_PAIR_BIT = 1 << 29
+"""Collision group-2 bit shared by the ground and the target's fixed links (never in contact)."""
 
 OCCLUDER_DENSITY = 300.0
 """kg/m^3 of every occluder piece and stand."""
@@ -148,6 +152,7 @@ class EnvAwareEnv(BaseEnv):
             joint.set_drive_properties(stiffness=0.0, damping=JOINT_DAMPING)
             joint.set_friction(friction)
         self.target_model = model
+        self._filter_static_contacts(model)
 
         self.occluders = []
         for k, placement in enumerate(spec.occluders):
@@ -164,6 +169,33 @@ class EnvAwareEnv(BaseEnv):
                 b.add_box_collision(sapien.Pose(p=centre), half_size=half, density=OCCLUDER_DENSITY)
             b.initial_pose = sapien.Pose(p=placement.position, q=placement.quaternion)
             self.occluders.append(b.build(name=f"occluder_{k}"))
+
+    def _filter_static_contacts(self, model) -> None:
+        """No contacts between the ground and the target links that can never move.
+
+        The target's root is fixed, so its resting contacts with the ground (36 points a step in a
+        typical scene) only cost solver time. A shared bit in collision group 2 makes PhysX skip
+        the pair (SAPIEN's filter: equal group-3 words and a common group-2 bit); the Panda's own
+        group-2 bits (ManiSkill's self-collision masks) do not use it.
+        """
+        static = {model.root}
+        changed = True
+        while changed:
+            changed = False
+            for joint in model.joints.values():
+                if joint.type == "fixed" and joint.parent in static and joint.child not in static:
+                    static.add(joint.child)
+                    changed = True
+        shapes = list(
+            self.ground._objs[0].find_component_by_type(physx.PhysxRigidStaticComponent).collision_shapes
+        )
+        for link in self.target.get_links():
+            if link.name in static:
+                shapes.extend(link._objs[0].collision_shapes)
+        for shape in shapes:
+            groups = shape.get_collision_groups()
+            groups[2] |= STATIC_PAIR_BIT
+            shape.set_collision_groups(groups)
 
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
         self.reset_objects()

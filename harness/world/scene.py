@@ -29,8 +29,9 @@ MAX_DRAFTS = 20
 """Draws of one scene index before giving up with an error."""
 SETTLE_MAX_STEPS = 20000
 """Physics steps a scene may take to come to rest."""
-SETTLE_REST_STEPS = 5000
-"""Consecutive still steps that make a scene at rest (the released code's rule)."""
+SETTLE_REST_STEPS = 500
+"""Consecutive still steps (1 s at 500 Hz) that make a scene at rest. The released code waits 5 000;
+``harness bench --only settle`` compares the two rules' settled poses (results/BENCHMARKS.md)."""
 SETTLE_TOLERANCE = 1e-6
 """A step is still when no joint or occluder coordinate changes more than this."""
 TOUCH_DISTANCE = 1e-3
@@ -228,8 +229,11 @@ def build_world(spec: SceneSpec, *, gripper: bool = False) -> World:
     return World(spec, gripper=gripper)
 
 
-def settle_draft(spec: SceneSpec, scenario: Scenario) -> World:
-    """Build a draft, remove occluders touching the target, settle; raises DraftDiscarded."""
+def settle_draft(spec: SceneSpec, scenario: Scenario, *, rest_steps: int | None = None) -> World:
+    """Build a draft, remove occluders touching the target, settle; raises DraftDiscarded.
+
+    ``rest_steps`` overrides :data:`SETTLE_REST_STEPS` (``harness bench --only settle`` compares rules).
+    """
     world = World(spec)
     touching = world.touching_occluders()
     if touching:
@@ -248,7 +252,7 @@ def settle_draft(spec: SceneSpec, scenario: Scenario) -> World:
         if scenario.occluders.exact_count or len(spec.occluders) < scenario.occluders.count_range()[0]:
             raise DraftDiscarded("occluder_touching_target", f"occluders {touching}")
         world = World(spec)
-    ok, reason = world.settle()
+    ok, reason = world.settle(rest_steps)
     if not ok:
         world.close()
         raise DraftDiscarded(reason, f"after {world.timings.settle_steps} steps")

@@ -69,6 +69,16 @@ def test_same_scenario_twice_gives_identical_metrics(runs):
     assert a["labels"] == b["labels"]
 
 
+def test_labelled_points_are_distinct(runs):
+    """No cloud point is labelled twice in a scene and task, so none counts twice in F-score and AP."""
+    preds = pd.read_parquet(runs[0] / "predictions.parquet")
+    one = preds[preds["method"] == "random"]
+    assert len(one) and not one.duplicated(["task", "scene", "point"]).any()
+    results = json.loads((runs[0] / "results.json").read_text())
+    for task in ("push", "pull"):
+        assert results["labels"][task]["handle_shortfall"] >= 0
+
+
 def test_metrics_recomputed_from_predictions(runs):
     out = runs[0]
     results = json.loads((out / "results.json").read_text())

@@ -72,6 +72,69 @@ def test_rebuild_from_spec_gives_identical_cloud(built):
     assert np.array_equal(obs.xyz, obs2.xyz) and np.array_equal(obs.segment, obs2.segment)
 
 
+def test_cloud_does_not_depend_on_the_last_bits_of_the_ray_hits(built, smoke):
+    """Another host's embree may return hits that differ in their last bits; the cloud must not move.
+
+    Every hit coordinate and normal is nudged by a few ulps in random directions (what a different
+    SIMD path does); the sampled cloud, its labels and the labelled points drawn from it are the same.
+    """
+    from harness.interaction.points import DistinctPoints
+    from harness.world import camera
+
+    spec, world, obs = built
+    hits = camera.ray_cast(world.labelled_meshes(), spec.camera)
+    rng = np.random.default_rng(0)
+    nudged = dict(hits)
+    for key in ("xyz", "normal"):
+        steps = rng.integers(-4, 5, size=hits[key].shape)
+        nudged[key] = hits[key] + steps * np.spacing(hits[key])
+        assert not np.array_equal(nudged[key], hits[key])
+    a = camera.sample(hits, spec.camera, world.link_names)
+    b = camera.sample(nudged, spec.camera, world.link_names)
+    assert np.array_equal(a.xyz, obs.xyz) and np.array_equal(a.xyz, b.xyz)
+    assert np.array_equal(a.normal, b.normal)
+    for key in ("segment", "link", "occluder"):
+        assert np.array_equal(getattr(a, key), getattr(b, key))
+    for task in ("push", "pull"):
+        picks = []
+        for o in (a, b):
+            drawer = DistinctPoints(o, task, handle_fraction=smoke.evaluation.handle_fraction)
+            picks.append(
+                [drawer.draw(np.random.default_rng(j)) for j in range(smoke.evaluation.points_per_scene)]
+            )
+        assert picks[0] == picks[1]
+
+
+def test_occluders_on_stands_are_seen_and_simulated_with_their_stand(tmp_path):
+    """A tabletop object sized by reach stands on a box: the camera sees it and PhysX holds it."""
+    from tests.conftest import smoke_variant
+
+    path = smoke_variant(
+        tmp_path,
+        "stands",
+        "name: stands\noccluders:\n  size: reach\n  categories: [jar, kettle]\n"
+        "  reach: [1.0, 1.0]\n  exact_count: true\n",
+    )
+    scenario = load_scenario(path)
+    spec, world = scene_spec(scenario, 0, keep_world=True)
+    try:
+        top = world.model.movable_top()
+        assert spec.occluders and all(o.stand > 0 for o in spec.occluders)
+        for k, o in enumerate(spec.occluders):
+            pieces = [m.mesh for m in world.labelled_meshes() if m.occluder == k]
+            assert abs(max(p.bounds[1][2] for p in pieces) - top) < 0.02  # top where reach put it
+            assert min(p.bounds[0][2] for p in pieces) < 0.01  # the stand reaches the ground
+            shapes = (
+                world.env.occluders[k]
+                ._objs[0]
+                .find_component_by_type(__import__("sapien").physx.PhysxRigidDynamicComponent)
+                .collision_shapes
+            )
+            assert len(shapes) == len(pieces) <= 17  # at most 16 pieces and the stand
+    finally:
+        world.close()
+
+
 def test_scene_cli_is_byte_identical(tmp_path):
     outs = []
     for k in range(2):
