@@ -79,7 +79,10 @@ def bench_settle(scenario_path: str, scenes: int) -> dict[str, Any]:
                 default=0.0,
             )
             dj = max(
-                [abs(a.target.joint_positions[k] - b.target.joint_positions[k]) for k in a.target.joint_positions],
+                [
+                    abs(a.target.joint_positions[k] - b.target.joint_positions[k])
+                    for k in a.target.joint_positions
+                ],
                 default=0.0,
             )
             row.update(
@@ -99,7 +102,9 @@ def bench_settle(scenario_path: str, scenes: int) -> dict[str, Any]:
         "scenes": len(rows),
         "compared": len(compared),
         "agree": sum(r["agree"] for r in compared),
-        "discarded_differently": [r for r in rows if "discarded" in r and r["discarded"][0] != r["discarded"][1]],
+        "discarded_differently": [
+            r for r in rows if "discarded" in r and r["discarded"][0] != r["discarded"][1]
+        ],
         "max_position": max((r["position"] for r in compared), default=0.0),
         "max_angle": max((r["angle"] for r in compared), default=0.0),
         "max_joint": max((r["joint"] for r in compared), default=0.0),
@@ -224,13 +229,15 @@ def world_markdown(r: dict[str, Any], command: str) -> str:
         f"Each tree's own {r['scenario']}: {b['scenes']} scenes (mean of draft + build + settle) and "
         f"{b['attempts']} labelled push attempts (Panda at R, oracle planner), one after the other.",
         "",
-        "| code | scene build + settle | of it settle | whole spec | pieces per occluder | attempt | success |",
+        "| code | scene build + settle | of it settle | whole spec | pieces per occluder | attempt "
+        "| success |",
         "|---|---|---|---|---|---|---|",
     ]
     for name, x in (("world 2", b), (f"world {r['world_after']}", a)):
         lines.append(
-            f"| {name} | {x['mean_build_settle']:.3f} s | {x['mean_settle']:.3f} s | {x['mean_spec']:.3f} s | "
-            f"{x['pieces_per_occluder']:.1f} | {x['mean_attempt']:.3f} s | {x['success_rate']:.2f} |"
+            f"| {name} | {x['mean_build_settle']:.3f} s | {x['mean_settle']:.3f} s | "
+            f"{x['mean_spec']:.3f} s | {x['pieces_per_occluder']:.1f} | {x['mean_attempt']:.3f} s | "
+            f"{x['success_rate']:.2f} |"
         )
     lines += [
         "",

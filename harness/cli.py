@@ -548,7 +548,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         if args.only == "settle":
             result = bench_world.bench_settle(args.scenario, args.scenes)
-            command = f"python -m harness bench --only settle --scenario {args.scenario} --scenes {args.scenes}"
+            command = (
+                f"python -m harness bench --only settle --scenario {args.scenario} --scenes {args.scenes}"
+            )
             section = bench_world.settle_markdown(result, command)
         else:
             result = bench_world.bench_world(
@@ -807,7 +809,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--folder", help="--only assets: the outside mesh folder to measure")
     p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")
     p.add_argument(
-        "--n", type=int, default=300, help="--only agreement: attempts in the fixed list; --only world: attempts"
+        "--n",
+        type=int,
+        default=300,
+        help="--only agreement: attempts in the fixed list; --only world: attempts",
     )
     p.add_argument("--out", help="--only agreement: the label file to write (default results/agreement/)")
     p.add_argument(

@@ -173,20 +173,15 @@ class DirectorySource(StrictModel):
 
 DEFAULT_HEIGHTS_M: dict[str, tuple[float, float]] = {
     "basket": (0.30, 0.60),
-    "bottle": (0.25, 0.45),
-    "bowl": (0.08, 0.18),
     "box": (0.25, 0.80),
     "bucket": (0.28, 0.45),
     "chair": (0.80, 1.00),
-    "pot": (0.20, 0.45),
     "trash_can": (0.40, 0.80),
     "dispenser": (0.60, 1.10),
-    "jar": (0.20, 0.45),
-    "kettle": (0.20, 0.32),
     "folding_chair": (0.75, 0.95),
 }
-"""Real heights (m) of the occluder categories as found in a room: a laundry basket, a water
-bottle, a stack of moving boxes, a water dispenser, a desk chair (backrest). Used by ``size: reach``."""
+"""Real heights (m) of the floor-standing occluder categories: a laundry basket, a stack of moving
+boxes, a bucket, a desk chair (backrest), a bin, a water dispenser. Used by ``size: reach``."""
 
 DEFAULT_STANDS: tuple[str, ...] = ("bottle", "bowl", "pot", "jar", "kettle")
 """Categories that sit on a stool or crate rather than on the floor (``size: reach``)."""
@@ -227,14 +222,15 @@ class OccluderConfig(StrictModel):
     section 2), the shape keeping its proportions."""
     reach: tuple[float, float] = (0.6, 1.1)
     """With ``size: reach``: the occluder's top, as multiples of the highest point of the target's
-    movable parts (doors, drawers, handles) in the closed state."""
+    movable parts (doors, drawers, handles) in the closed state. The object's scale stays within its
+    category's scale range, so a flat shape may end lower than drawn."""
     height_m: dict[str, tuple[float, float]] = Field(default_factory=lambda: dict(DEFAULT_HEIGHTS_M))
-    """With ``size: reach``: each category's real height range in metres (the object itself, without
-    its stand); the drawn top is clipped to it. Categories left out keep the defaults."""
+    """With ``size: reach``: the real height range in metres of each floor-standing category; the drawn
+    top is clipped to it. Categories left out keep the defaults; ``stands`` categories do not use it."""
     stands: list[str] = Field(default_factory=lambda: list(DEFAULT_STANDS))
-    """With ``size: reach``: categories of objects that sit on something (a stool, a crate): when the
-    drawn top is above the object's own height range, a box stand with the object's footprint makes
-    up the difference. The rest stand on the floor at their own height."""
+    """With ``size: reach``: categories of objects that sit on something (a stool, a crate): the
+    object's size is drawn from its scale range and a box stand with its footprint lifts its top to
+    the drawn height. The rest stand on the floor."""
     exact_count: bool = False
     """Whether a scene must keep every occluder its count asks for: a draft that cannot place them
     all, or loses one that touches the target at load, is redrawn (the count is drawn once per scene,

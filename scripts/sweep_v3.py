@@ -27,10 +27,16 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "results" / "ablation" / "v3"
 
+SIZES_M = {
+    "basket": [0.5, 0.9], "box": [0.4, 1.1], "bucket": [0.45, 0.75], "chair": [0.95, 1.35],
+    "trash_can": [0.5, 1.1], "dispenser": [0.7, 1.4], "folding_chair": [0.95, 1.3],
+    "bottle": [0.3, 0.5], "bowl": [0.3, 0.45], "pot": [0.3, 0.5], "jar": [0.25, 0.45], "kettle": [0.25, 0.4],
+}  # fmt: skip
+"""Bounding-box diagonals (m) that keep each category's width plausible under ``size: reach``."""
 SIZE = {
     "scale": {"size": "scale"},
-    "reach": {"size": "reach", "reach": [0.6, 1.1]},
-    "tall": {"size": "reach", "reach": [0.9, 1.3]},
+    "reach": {"size": "reach", "reach": [0.6, 1.1], "scale_by_category": SIZES_M},
+    "tall": {"size": "reach", "reach": [0.9, 1.3], "scale_by_category": SIZES_M},
 }
 ELEVATION = {"e18": 18, "e30_60": [30, 60]}
 BAND = {"b12_18": [1.2, 1.8], "b105_15": [1.05, 1.5]}
@@ -80,7 +86,8 @@ def run(names: list[str], *, scenes: int, points: int, workers: int, task: str) 
 def table(task: str) -> str:
     """Markdown rows of every finished cell (knob levels, influence, success, free-space success)."""
     lines = [
-        "| scenario | size | elevation | band | pick | attempts | influence | success | free success | harness |",
+        "| scenario | size | elevation | band | pick | attempts | influence | success | free success "
+        "| harness |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in cells():

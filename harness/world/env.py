@@ -19,13 +19,13 @@ from collections.abc import Callable
 
 import numpy as np
 import sapien
-from sapien import physx
 import torch
 from mani_skill.agents.registration import register_agent
 from mani_skill.agents.robots.panda.panda import Panda
 from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.utils.registration import register_env
 from mani_skill.utils.structs.types import DefaultMaterialsConfig, SceneConfig, SimConfig
+from sapien import physx
 
 from harness.assets import library
 from harness.world.spec import SceneSpec

@@ -151,22 +151,23 @@ def draw_size(
     """(scale, z stretch, stand height) of one occluder of ``shape`` (docs/PROTOCOL.md section 2).
 
     ``size: scale``: the bounding-box diagonal from the category's scale range. ``size: reach``: the
-    occluder's top at ``reach`` x ``reach_top`` (the top of the target's movable parts); a floor
-    object takes that height within its category's real range, an object of ``stands`` keeps a
-    height of its own range and stands on a box making up the rest. The shape keeps its proportions.
+    occluder's top is drawn at ``reach`` x ``reach_top`` (the top of the target's movable parts). A
+    floor object takes that height, within its category's real heights (``height_m``) and its scale
+    range (so a flat shape is not blown up to a giant); an object of ``stands`` draws its own size
+    from its scale range and sits on a box stand making up the rest. Shapes keep their proportions.
     """
+    s_lo, s_hi = cfg.scale_range(category)
     if cfg.size == "scale":
-        return float(rng.uniform(*cfg.scale_range(category))), _draw(cfg.height, rng), 0.0
-    lo, hi = cfg.height_range(category)
-    top = _draw(cfg.reach, rng) * reach_top
-    if category in cfg.stands:
-        own = _draw((lo, hi), rng)
-        stand = max(0.0, top - own)
-    else:
-        own, stand = min(max(top, lo), hi), 0.0
+        return float(rng.uniform(s_lo, s_hi)), _draw(cfg.height, rng), 0.0
     bounds = shape.bounds()
     unit_height = float(bounds[1][2] - bounds[0][2])
-    return own / unit_height, _draw(cfg.height, rng), round(stand, 4)
+    top = _draw(cfg.reach, rng) * reach_top
+    if category in cfg.stands:
+        scale = _draw((s_lo, s_hi), rng)
+        return scale, _draw(cfg.height, rng), round(max(0.0, top - scale * unit_height), 4)
+    h_lo, h_hi = cfg.height_range(category)
+    scale = min(max(min(max(top, h_lo), h_hi) / unit_height, s_lo), s_hi)
+    return scale, _draw(cfg.height, rng), 0.0
 
 
 def draw_joint_positions(model, scenario: Scenario, rng: np.random.Generator) -> dict[str, float]:

@@ -120,7 +120,7 @@ def test_occluders_on_stands_are_seen_and_simulated_with_their_stand(tmp_path):
     try:
         top = world.model.movable_top()
         assert spec.occluders and all(o.stand > 0 for o in spec.occluders)
-        for k, o in enumerate(spec.occluders):
+        for k in range(len(spec.occluders)):
             pieces = [m.mesh for m in world.labelled_meshes() if m.occluder == k]
             assert abs(max(p.bounds[1][2] for p in pieces) - top) < 0.02  # top where reach put it
             assert min(p.bounds[0][2] for p in pieces) < 0.01  # the stand reaches the ground
