@@ -39,7 +39,11 @@ SIZE = {
     "tall": {"size": "reach", "reach": [0.9, 1.3], "scale_by_category": SIZES_M},
 }
 ELEVATION = {"e18": 18, "e30_60": [30, 60]}
-BAND = {"b12_18": [1.2, 1.8], "b105_15": [1.05, 1.5]}
+BAND = {
+    "train": {"b12_18": {"band": [1.2, 1.8]}, "b105_15": {"band": [1.05, 1.5]}},
+    # Five occluders need room: world 2's band [1.2, 1.8] x 1.05 m fitted 2-3 (issue 33).
+    "multi": {"w105_20": {"band": [1.05, 2.0], "lateral": 1.5}, "w11_22": {"band": [1.1, 2.2], "lateral": 1.5}},
+}
 PICK = {"shape": "shape", "cat": "category"}
 SCENARIOS = {"train": "train.yaml", "multi": "train_multi.yaml"}
 
@@ -47,16 +51,17 @@ SCENARIOS = {"train": "train.yaml", "multi": "train_multi.yaml"}
 def cells() -> dict[str, dict]:
     """Every cell of the factorial: name -> scenario body."""
     out = {}
-    for (scn, base), (sz, size), (el, elev), (bd, band), (pk, pick) in itertools.product(
-        SCENARIOS.items(), SIZE.items(), ELEVATION.items(), BAND.items(), PICK.items()
-    ):
-        name = f"{scn}-{sz}-{el}-{bd}-{pk}"
-        out[name] = {
-            "include": f"../../../scenarios/{base}",
-            "name": f"v3_{name}".replace("-", "_"),
-            "occluders": {**size, "band": band, "pick": pick, "exact_count": True},
-            "camera": {"elevation_deg": elev},
-        }
+    for scn, base in SCENARIOS.items():
+        for (sz, size), (el, elev), (bd, region), (pk, pick) in itertools.product(
+            SIZE.items(), ELEVATION.items(), BAND[scn].items(), PICK.items()
+        ):
+            name = f"{scn}-{sz}-{el}-{bd}-{pk}"
+            out[name] = {
+                "include": f"../../../scenarios/{base}",
+                "name": f"v3_{name}".replace("-", "_"),
+                "occluders": {**size, **region, "pick": pick, "exact_count": True},
+                "camera": {"elevation_deg": elev},
+            }
     return out
 
 
