@@ -262,14 +262,26 @@ def influence_markdown(summaries: list[dict[str, Any]], command: str) -> str:
             f"{(str(agree.get('agreement')) + ' (' + str(agree.get('attempts')) + ')') if agree else '-'} | "
             f"{s['seconds']} |"
         )
-    lines += ["", "Reasons (with occluders) and influence by occluder count and category:", ""]
+    lines += [
+        "",
+        "By target kind (influence, attempts), occluder count (influence, attempts; scenes per count), "
+        "visible share of the movable surface, handle shortfall (attempts whose scene had fewer distinct "
+        "handle points than its quota), reasons (with occluders) and influence by category:",
+        "",
+    ]
     for s in summaries:
         reasons = ", ".join(f"{k} {v}" for k, v in s["by_reason"].items())
         counts = ", ".join(
             f"{k}: {v['influence']} ({v['attempts']})" for k, v in s["by_occluder_count"].items()
         )
+        targets = ", ".join(f"{k}: {v['influence']} ({v['attempts']})" for k, v in s["by_target"].items())
+        per_count = ", ".join(f"{k}: {v}" for k, v in s.get("scenes_by_occluder_count", {}).items())
         cats = ", ".join(f"{k}: {v['influence']}" for k, v in s["by_category"].items())
-        lines.append(f"- {s['scenario']} {s['task']}: {reasons}; by count {counts}; by category {cats}")
+        lines.append(
+            f"- {s['scenario']} {s['task']}: by target {targets}; by count {counts}; scenes per count "
+            f"{per_count}; visible share {s.get('visible_share')}; handle shortfall "
+            f"{s.get('handle_shortfall', 0)}; {reasons}; by category {cats}"
+        )
     lines += ["", INFLUENCE_END]
     return "\n".join(lines)
 

@@ -210,7 +210,42 @@ def bench_world(base: str, *, scenario: str, scenes: int, attempts: int) -> dict
         "world_after": world_before.stdout.strip(),
         "attempt_ratio": after["mean_attempt"] / before["mean_attempt"],
         "scene_ratio": after["mean_build_settle"] / before["mean_build_settle"],
+        "coarse": coarse_agreement(),
     }
+
+
+COARSE_SHAPES = 4
+"""Shapes per category and split whose merged pieces :func:`coarse_agreement` compares with the fine ones."""
+
+
+def coarse_agreement(shapes: int = COARSE_SHAPES) -> dict[str, dict[str, Any]]:
+    """Per occluder category: pieces before and after merging and how closely the merge follows the shape.
+
+    The first ``shapes`` shapes of every split of every procedural category;
+    :func:`harness.assets.coarsen.agreement` gives the volume agreement (fine volume over coarse)
+    and how far added volume reaches (95th percentile, in units of the shape's unit diagonal).
+    """
+    from harness.assets import library
+    from harness.assets.coarsen import agreement
+    from harness.assets.occluders import CATEGORIES, shape_ids
+
+    out: dict[str, dict[str, Any]] = {}
+    for category, info in CATEGORIES.items():
+        rows = []
+        for split in info.counts:
+            for shape_id in shape_ids(category, split)[:shapes]:
+                fine = library.fine_occluder_shape(category, shape_id).parts
+                coarse = library.occluder_shape(category, shape_id).parts
+                rows.append((len(fine), len(coarse), agreement(fine, coarse)))
+        out[category] = {
+            "shapes": len(rows),
+            "fine_pieces": [min(r[0] for r in rows), max(r[0] for r in rows)],
+            "coarse_pieces": [min(r[1] for r in rows), max(r[1] for r in rows)],
+            "volume_agreement": [round(min(r[2]["volume"] for r in rows), 3),
+                                 round(sum(r[2]["volume"] for r in rows) / len(rows), 3)],
+            "fill_p95": round(max(r[2]["fill_p95"] for r in rows), 3),
+        }  # fmt: skip
+    return out
 
 
 def world_markdown(r: dict[str, Any], command: str) -> str:
@@ -245,6 +280,24 @@ def world_markdown(r: dict[str, Any], command: str) -> str:
         f"labelled attempt {r['attempt_ratio']:.2f}x. The scenes differ (world 3's occluders are "
         "taller and its counts exact), so this is the cost of each world as benchmarked, not of one scene.",
         "",
+    ]
+    if r.get("coarse"):
+        lines += [
+            f"Occluder collision pieces before and after merging (first {COARSE_SHAPES} shapes of each "
+            "split; volume agreement: the fine shape's volume over the merged one's, min and mean; fill: "
+            "how far added volume reaches, 95th percentile, largest shape, in units of the shape's diagonal):",
+            "",
+            "| category | shapes | fine pieces | merged pieces | volume agreement (min, mean) | fill p95 |",
+            "|---|---|---|---|---|---|",
+        ]
+        for name, c in r["coarse"].items():
+            lines.append(
+                f"| {name} | {c['shapes']} | {c['fine_pieces'][0]}-{c['fine_pieces'][1]} | "
+                f"{c['coarse_pieces'][0]}-{c['coarse_pieces'][1]} | {c['volume_agreement'][0]}, "
+                f"{c['volume_agreement'][1]} | {c['fill_p95']} |"
+            )
+        lines.append("")
+    lines += [
         end,
     ]
     return "\n".join(lines)
