@@ -285,7 +285,7 @@ def world_markdown(r: dict[str, Any], command: str) -> str:
         lines += [
             f"Occluder collision pieces before and after merging (first {COARSE_SHAPES} shapes of each "
             "split; volume agreement: the fine shape's volume over the merged one's, min and mean; fill: "
-            "how far added volume reaches, 95th percentile, largest shape, in units of the shape's diagonal):",
+            "how far added volume reaches, 95th percentile, largest shape, in units of the diagonal):",
             "",
             "| category | shapes | fine pieces | merged pieces | volume agreement (min, mean) | fill p95 |",
             "|---|---|---|---|---|---|",

@@ -42,7 +42,10 @@ ELEVATION = {"e18": 18, "e30_60": [30, 60]}
 BAND = {
     "train": {"b12_18": {"band": [1.2, 1.8]}, "b105_15": {"band": [1.05, 1.5]}},
     # Five occluders need room: world 2's band [1.2, 1.8] x 1.05 m fitted 2-3 (issue 33).
-    "multi": {"w105_20": {"band": [1.05, 2.0], "lateral": 1.5}, "w11_22": {"band": [1.1, 2.2], "lateral": 1.5}},
+    "multi": {
+        "w105_20": {"band": [1.05, 2.0], "lateral": 1.5},
+        "w11_22": {"band": [1.1, 2.2], "lateral": 1.5},
+    },
 }
 PICK = {"shape": "shape", "cat": "category"}
 SCENARIOS = {"train": "train.yaml", "multi": "train_multi.yaml"}

@@ -113,7 +113,8 @@ def test_occluders_on_stands_are_seen_and_simulated_with_their_stand(tmp_path):
         tmp_path,
         "stands",
         "name: stands\noccluders:\n  size: reach\n  categories: [jar, kettle]\n"
-        "  reach: [1.0, 1.0]\n  exact_count: true\n  scale_by_category: {jar: [0.3, 0.35], kettle: [0.3, 0.35]}\n",
+        "  reach: [1.0, 1.0]\n  exact_count: true\n"
+        "  scale_by_category: {jar: [0.3, 0.35], kettle: [0.3, 0.35]}\n",
     )
     scenario = load_scenario(path)
     spec, world = scene_spec(scenario, 0, keep_world=True)
