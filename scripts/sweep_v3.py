@@ -38,7 +38,7 @@ SIZE = {
     "reach": {"size": "reach", "reach": [0.6, 1.1], "scale_by_category": SIZES_M},
     "tall": {"size": "reach", "reach": [0.9, 1.3], "scale_by_category": SIZES_M},
 }
-ELEVATION = {"e18": 18, "e30_60": [30, 60]}
+ELEVATION = {"e18": 18, "e15_30": [15, 30], "e30_60": [30, 60]}
 BAND = {
     "train": {"b12_18": {"band": [1.2, 1.8]}, "b105_15": {"band": [1.05, 1.5]}},
     # Five occluders need room: world 2's band [1.2, 1.8] x 1.05 m fitted 2-3 (issue 33).

@@ -1,2 +1,0 @@
-include: ../../scenarios/train.yaml
-name: abl_a3

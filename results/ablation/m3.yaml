@@ -1,2 +1,0 @@
-include: ../../scenarios/train_multi.yaml
-name: abl_m3
