@@ -13,5 +13,8 @@ target:
   split: test
 occluders:
   count: [1, 5]
+  # Room for five occluders (base.yaml's band fits two or three): docs/PROTOCOL.md section 5.
+  band: [1.05, 2.0]
+  lateral: 1.5
   split: novel
   yaw_deg: [-180, 180]

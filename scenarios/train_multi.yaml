@@ -6,3 +6,6 @@ description: >-
 seed: 2000
 occluders:
   count: [1, 5]
+  # Room for five occluders (base.yaml's band fits two or three): docs/PROTOCOL.md section 5.
+  band: [1.05, 2.0]
+  lateral: 1.5

@@ -95,8 +95,8 @@ def table(task: str) -> str:
     """Markdown rows of every finished cell (knob levels, influence, success, free-space success)."""
     lines = [
         "| scenario | size | elevation | band | pick | attempts | influence | success | free success "
-        "| harness |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| visible share | harness |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in cells():
         path = OUT / f"{name}.{task}.json"
@@ -106,7 +106,7 @@ def table(task: str) -> str:
         levels = " | ".join(name.split("-"))
         lines.append(
             f"| {levels} | {d['attempts']} | {d['influence']:.3f} | {d['success']:.3f} | "
-            f"{d['free_success']:.3f} | {d['harness_failures']} |"
+            f"{d['free_success']:.3f} | {d['visible_share']:.2f} | {d['harness_failures']} |"
         )
     return "\n".join(lines)
 

@@ -34,11 +34,13 @@ CHECK_RESOLUTION = 0.004
 """OMPL's motion-validation resolution as a fraction of the joint space's extent."""
 WAYPOINT_STEP = 0.03
 """Maximum joint change (rad) between consecutive executed waypoints."""
-PLAN_CLEARANCE = 0.02
+PLAN_CLEARANCE = 0.03
 """The oracle planner keeps the robot this far from occluders and the ground (m): its shapes are grown.
 
 Shortcut paths graze obstacles, and the heavily damped arm tracks a fast path a few centimetres
-off; without the clearance collision-free plans brushed occluders on the way to the start pose."""
+off; without the clearance collision-free plans brushed occluders on the way to the start pose.
+World 3 raised it from 2 to 3 cm: with occluders as tall as the target's parts, start poses 2-3 cm
+from an occluder's top let the fingers catch on it (``start_missed``, 2 of 1 320 sweep attempts)."""
 TARGET_CLEARANCE = 0.005
 """The (smaller) clearance from the target: the start pose is a few centimetres from its surface,
 where the arm moves slowly and tracks closely; 2 cm there blocked one start pose in four."""

@@ -1,7 +1,8 @@
 """The interaction keeps its labels: a small fixed list of attempts against labels made before.
 
 ``agreement_12.json`` holds the labels of ``harness.interaction.agreement.label_attempts(12)``
-made by the interaction code before the speed-up issue (commit 2fd1cd6). Speed-ups must leave
+on world 3 (regenerated when world 3's constants were set: scenarios/base.yaml version 3, the
+planner's 3 cm clearance). Speed-ups must leave
 every label as it was (reasons may gain detail). A change that is meant to change outcomes (a
 new world version) regenerates the file and says so:
 ``python -m harness bench --only agreement --n 12 --workers 1 --out tests/interaction/agreement_12.json``.
