@@ -821,6 +821,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_bench)
 
+    from harness.cli_docs import DESCRIPTIONS
+
+    for name, command in sub.choices.items():
+        command.description = DESCRIPTIONS[name]
+        command.formatter_class = argparse.RawDescriptionHelpFormatter
     return parser
 
 

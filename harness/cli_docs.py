@@ -1,0 +1,273 @@
+"""The command reference (docs/CLI.md), generated from the argument parser so that it cannot drift.
+
+Each subcommand's long description lives here and is the ``description`` of its parser, so
+``python -m harness COMMAND --help`` prints the same text. ``python -m harness.cli_docs`` rewrites
+docs/CLI.md; tests/test_cli_docs.py checks that the committed file is current.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+DESCRIPTIONS: dict[str, str] = {
+    "validate": """\
+Checks scenario files (strict keys with "did you mean", known categories, sane ranges,
+`include:` resolved without cycles, YAML syntax errors with line numbers) and occluder mesh
+folders: every file is read (none decomposed); a folder with no usable file exits 2, unusable
+files among good ones are listed and skipped by every command. A frozen set's directory
+(`python -m harness validate benchmarks/novel`) is checked against its manifest: the world
+version and every shard's SHA-256. `scene` and `interact` take a frozen set too (its scenario).
+
+Occluders from your own folder: `occluders: {source: {directory: PATH}}` (relative to the
+scenario file). Every `.obj .stl .ply .glb` and `.urdf` file below it is a shape, except meshes
+a URDF names (collision or visual): those belong to their URDF. A shape's category is the first
+folder below PATH that holds it (`custom` at the top) and its id (`category#N`) is its index
+within that category in path order. A shape's convex pieces are the file's own: a URDF's
+`<collision>` elements (its `<visual>` ones only for a link without collision), placed by their
+origins and scaled by `scale`, each mesh split into its connected parts (as V-HACD writes them
+and SAPIEN loads them). Convex pieces are used as they are; only non-convex ones go through
+CoACD, in a child process with a time limit (`ENVAWARE_DECOMPOSE_TIMEOUT`, default 300 s).
+Decompositions, and failures, are cached in `$ENVAWARE_CACHE/coacd` (default
+`~/.cache/envaware/coacd`), never in your folder. A scene decomposes only the shapes it draws;
+a shape that fails or runs past the limit is skipped (recorded in the scene's `discarded` list),
+never a crash. Which part came from where is in the scene spec (`occluders[].parts`).
+
+Targets from outside: `target: {folders: [PATH, ...], scale: S}` uses PartNet-Mobility-style
+folders (`mobility.urdf`, optional `semantics.txt` and `meta.json`) instead of the procedural
+cabinets and tables, one per scene in turn, scaled by `scale` (PartNet-Mobility comes in a
+normalised size) and stood on the ground. Its movable joints (revolute, prismatic, continuous)
+are the doors, drawers and lids to push and pull. `docs/PROTOCOL.md` says what was checked on a
+real one.
+
+```
+python -m harness validate scenarios/*.yaml
+```
+""",
+    "methods": """\
+Lists the registered methods: the title the tables use, the short name flags take, whether it
+needs training, its data, and what the method is in the paper's words.
+""",
+    "assets": """\
+The asset library: occluder categories x splits with shape counts (the paper's Table 1) and the
+target categories; with `--folder` (a mesh folder, or a scenario that uses one) also that
+folder's shapes per category, its unusable files and how many shapes are decomposed, pending or
+failed. `assets prepare` decomposes a whole mesh folder ahead of time, on N Ray workers, with a
+progress bar (rate, time left, failures): a killed `prepare` resumes where it stopped (the cache
+is its state); shapes that fail or run past `--timeout` are listed and skipped by every scene
+(`--retry-failed` tries them again).
+""",
+    "scene": """\
+Builds, settles and observes scene I; prints assets, occluders, robot positions and points per
+label; `--save` writes `DIR/scene.json` (the spec that rebuilds the scene) and `DIR/cloud.npz`
+(`xyz` (N,3) float32, `normal` (N,3) float32, `segment` (N,) int8 with codes
+0 target_body, 1 target_movable, 2 target_handle, 3 occluder; also `link`, `occluder`,
+`link_names`, `segment_names`).
+""",
+    "interact": """\
+Runs K interactions at random target points of scene I with the Panda at the scene's robot
+position (or Where2Act's flying gripper) and prints one line each: point, link, label, reason,
+joint motion, seconds; `--json` prints one object per line (`point`, `normal`, `label`,
+`reason`, `joint_delta`, `seconds`, `contact`, `timings`, ...). The recording plays the robot
+and target links on the `sim_time` timeline, with the target point, normal and contacts.
+""",
+    "collect": """\
+Collects anchors until the scenario's quotas (`collection:`; paper: push 900 + 900, pull 300 +
+2500) or `--limit` anchors are met, each with its positive and negative pair. One parquet shard
+per scene, written atomically; rerun the same command to resume. `--workers N` runs N local
+Ray workers, `--address` a Ray cluster (`docs/SCALING.md`: what each node needs, where data and
+results live, what happens when a node is lost); the dataset does not depend on either. A directory holding
+another collection is refused; a corrupt shard is named and only skipped (and recollected) with
+`--repair`.
+
+Every record also carries its **free-space label** (`free_label`, `free_reason`): the same
+attempt replayed with every occluder removed.
+""",
+    "stats": """\
+Counts by label, reason, pair kind, task and occluder category, the dropped anchors, and the
+dataset's occluder influence (simulated records whose free-space label differs).
+""",
+    "influence": """\
+The benchmark's premise as a number: the harness run's labelled attempts (same scenes, points,
+R and seeds; Panda at R, oracle planner) replayed with every occluder removed. Prints
+`attempts`, `influence` (fraction whose label changes, also split into success->failure and
+failure->success), `harness_failures` (attempts failing for a reason of the harness itself:
+`start_invalid`, `start_missed`, `unstable_sim`; must be 0), `success` and free-space success,
+`by_reason`, and influence by occluder count and category. `--positives` also re-simulates
+each scene's attempts with the contrastive positive's extra "uninfluential" occluder and
+reports the agreement. Per-scene results are cached under `--out` (default
+`runs/influence/<scenario>`), so an interrupted call resumes. `harness run` reports the same
+figures for its own labelled points in `results.json` (`influence`).
+""",
+    "train": """\
+Trains a learned method (Adam 1e-3, weight decay 1e-5, lr x0.9 every 5000 iterations, minority
+class oversampled, validation AP per epoch on a split of the training data), checkpointing every
+epoch and resuming an interrupted run. Profiles: `demo` (40 iterations: the shipped
+checkpoints, minutes), `cpu` (480 iterations on 14 400 samples), `paper`
+(the released schedule: 100 epochs over the whole dataset; a GPU).
+""",
+    "run": """\
+The main job. Builds the scenario's scenes, labels the evaluation points once by simulation,
+scores them with every method and runs each method's SMA proposals, all under the same seeds;
+writes metrics with 95% bootstrap intervals over scenes, tables, plots, raw predictions and the
+recording. A method without a usable checkpoint is reported missing (on the console, in
+`results.json` and under the tables, with the reason); the others still run. Scenes that cannot
+be built are counted and listed the same way ("22 of 24 scenes; 2 failed: ..."); a run where no
+scene builds exits 2. SMA proposals are distinct points (the confident ones first, then the
+best-scored others), and the SMA table says how many trials and points each value is over.
+
+An interrupted run resumes from `OUT/cache/` (ignored by git: about 0.5 MB per scene and task)
+and, where the cache is gone (a fresh checkout), from `OUT/archive/`: the same per-scene results
+written as each scene finishes, gzip'd, less the dense heatmap scores and captured replays that
+only the recording draws (those are kept, with the cloud, for the scenes the recording replays).
+The archive is small enough to commit (3 KB per scene and task on the smoke scenario, a few KB
+at 30 points), so a run of more scenes than one machine's session can finish is continued
+elsewhere, and `harness report OUT` on a
+checkout without a simulator recomputes every table from it. A damaged archive entry is refused
+before any work, with its name. A cached or archived scene is reused only if the scenario's
+contents (all but the number of scenes, so a scenario grown to more scenes keeps the scenes it
+had) and the code (a digest of the Python sources of `harness/` and `methods/` and of
+`pyproject.toml`, less the modules that only present results: the command line, `bench`, the
+tables, the leaderboard and the recording, which no scene's work imports; commits that change no
+such code keep the cache, uncommitted edits of it drop it) are the ones that made it, and a cached
+method only if its checkpoint has the same SHA-256: a
+changed checkpoint recomputes that method alone.
+`results.json` and the table headers quote each checkpoint's file and digest, and paths below the
+repository are written relative to it.
+""",
+    "freeze": """\
+Labels a scenario once: every scene's settled spec and its labelled points (label, reason,
+free-space label, robot, link, handle) for each task, one parquet shard per scene and task,
+and a manifest with the scenario itself, its digest, the seed, the world and code version,
+counts and each shard's SHA-256. Resumable (rerun the same command). A set grows: freezing a
+scenario that differs only in more scenes (and its name) into the same directory keeps every
+shard, adds the new scenes and records in the manifest (`grown_from`) what it grew from; any
+other difference, fewer scenes or another world version exits 2. `harness run
+benchmarks/NAME` then takes the scenario from the manifest, checks every shard's checksum and
+the world version (a changed shard or another world version exits 2 naming the file), reuses
+the labels and only scores and runs the SMA rollouts.
+""",
+    "report": """\
+Regenerates the tables and plots of a run directory from its saved raw data (its cache, else its
+archive); nothing is simulated.
+""",
+    "recheck": """\
+Simulates some scenes of a run again from nothing (a fresh directory: no cache, archive or
+cloud) with the run's scenario, methods, checkpoints and seeds, and compares each fresh result
+with the run's own (cache, else archive): spec, labels, scores, every SMA rollout, and the dense
+scores and replays where the run kept them; timings are not compared. Prints each scene as
+identical or the fields that differ, and exits 1 if any differs. Without `--scenes`, `--sample`
+scenes (default 4) are drawn from the scenario's seed. This is how a committed run is checked
+without rerunning it all. Clouds do not depend on the host (they are quantised before sampling);
+physics and network scores still follow the CPU's floating point, so a scene re-simulated on
+another kind of CPU can differ, and the report names both machines (docs/PROTOCOL.md section 9).
+""",
+    "leaderboard": """\
+Merges run directories of the same benchmark (scenario contents, seed and world version) into
+one table per benchmark and task: F-score, AP and SMA with intervals, each row's paired
+difference to the best other row (bootstrapped over scenes on the points and scenes both
+share; `*` when the interval excludes 0), the training budget and data of each checkpoint and
+the code version. A run of another seed or version of a scenario is refused with the reason.
+Writes Markdown (default `results/LEADERBOARD.md`), CSV and LaTeX.
+""",
+    "bench": """\
+Measures every stage (scene, interaction, collection with 1 and 2 workers, training and
+scoring on the evaluation path from before the speed-up and today's, side by side, a smoke run)
+and writes `results/BENCHMARKS.md`. `--only influence` measures the occluder influence of
+train, test and novel, push and pull, and replaces that section only. `--only agreement [--n
+300] [--out FILE] [--before FILE]` labels a fixed list of attempts (scenes of train.yaml with 1
+and with 5 occluders, push and pull) into a label file; with `--before`, a label file written
+before a change to the interaction, it compares labels, reasons and seconds per attempt, writes
+that section, and exits 1 if any label changed. `--only assets --folder PATH` measures an outside
+occluder folder: scene 0 over its first 60 shapes on first use and from the cache (against the
+procedural scene), and `assets prepare` of those and of the whole folder. The committed figures
+used the 1 000 URDFs of `pybullet_data/random_urdfs` from the pybullet 3.2.7 wheel
+(`pip download pybullet==3.2.7 --no-deps`, then unzip that folder).
+
+`--only settle [--scenario S] [--scenes 100]` settles draft 0 of each scene with the released
+code's rule (5 000 consecutive still steps) and with the current one, and counts the scenes whose
+settled poses differ by more than 1 mm or 0.01 rad. `--only world --base COMMIT [--scenes N] [--n
+M]` times N scenes (draft, build, settle) and M labelled attempts with that commit's code (from
+`git archive`, its own scenarios) and with this checkout, in one call on the same machine, and
+reports the volume agreement of the coarse occluder pieces with the fine ones per category.
+""",
+}
+"""The reference text of each subcommand (Markdown), shown by ``--help`` and in docs/CLI.md."""
+
+EXTRA: dict[str, str] = {
+    "Your own method": """\
+Anywhere a method name is accepted (`--methods`, a scenario's `methods:`, `harness train`), an
+import path `package.module:Class` works too, and installed packages can register methods under
+the entry-point group `envaware_bench.methods`. `docs/ADDING_A_METHOD.md` takes you from zero to
+a row in the tables with the example plugin in `examples/my_method/`.
+""",
+    "Figures of the world": """\
+`python -m harness.world.figures --scenario scenarios/train.yaml scenarios/test.yaml
+scenarios/novel.yaml --influence DIR...` writes `results/figures/world_views.png` (top and side
+views with the robot, its reach and the occluders) and `results/figures/influence_map.png`
+(where removing the occluders flips labels, from `influence --out` directories).
+""",
+}
+"""Sections of docs/CLI.md that belong to no single subcommand."""
+
+WIDTH = 100
+"""Columns of the generated usage blocks (fixed, so the file does not depend on the terminal)."""
+OUT = Path(__file__).resolve().parent.parent / "docs" / "CLI.md"
+
+
+def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """The subcommand parsers of ``parser``, in the order they were added."""
+    for action in parser._actions:  # argparse keeps no public list of subparsers
+        if isinstance(action, argparse._SubParsersAction):
+            return dict(action.choices)
+    return {}
+
+
+def _options(parser: argparse.ArgumentParser) -> str:
+    """``parser``'s usage and options as ``--help`` prints them, less the description."""
+    description, parser.description = parser.description, None
+    try:
+        return parser.format_help().rstrip()
+    finally:
+        parser.description = description
+
+
+def render() -> str:
+    """docs/CLI.md: every subcommand's description and its usage, then the extra sections."""
+    from harness.cli import build_parser
+
+    previous = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(WIDTH)
+    try:
+        parser = build_parser()
+        lines = [
+            "# Command reference",
+            "",
+            "Generated from the argument parser by `python -m harness.cli_docs` (a test checks that it is",
+            "current). Every command is `envaware-bench COMMAND ...`, the same as `python -m harness COMMAND",
+            "...`; bad input exits with code 2 and a message naming the file, the field and the fix.",
+            "",
+        ]
+        for name, sub in _subparsers(parser).items():
+            lines += [f"## `{name}`", "", DESCRIPTIONS[name], "", "```", _options(sub), "```", ""]
+            for child_name, child in _subparsers(sub).items():
+                lines += [f"### `{name} {child_name}`", "", "```", _options(child), "```", ""]
+        for title, body in EXTRA.items():
+            lines += [f"## {title}", "", body, ""]
+        return "\n".join(lines).rstrip() + "\n"
+    finally:
+        if previous is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = previous
+
+
+def main() -> None:
+    """Rewrite docs/CLI.md."""
+    OUT.write_text(render())
+    print(f"wrote {OUT}")
+
+
+if __name__ == "__main__":
+    main()
