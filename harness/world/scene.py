@@ -281,6 +281,21 @@ def _ready_pose_checker(world: World):
     return robot, MeshChecker(robot, components)
 
 
+def _ready_blocked(robot, checker) -> list[str]:
+    """What the ready pose collides with, with the fingers open (pull) or closed (push).
+
+    An interaction starts from the ready pose with its fingers already as they will be on the
+    approach (closed for a push); open fingers can straddle an edge or a handle that closed ones
+    cut into, so both are checked (``start_invalid`` otherwise).
+    """
+    blocked: set[str] = set()
+    for opening in (0.04, 0.0):
+        q = robot.rest.copy()
+        q[robot.finger_index] = opening
+        blocked.update(checker.blocking(q))
+    return sorted(blocked)
+
+
 def ready_pose_blocked(world: World) -> list[str]:
     """What the ready pose collides with at any of the spec's robot positions ([] when all are clear)."""
     robot, checker = _ready_pose_checker(world)
@@ -288,7 +303,7 @@ def ready_pose_blocked(world: World) -> list[str]:
     try:
         for position in world.spec.robots:
             world.place_robot(position)
-            blocked.update(checker.blocking(robot.rest))
+            blocked.update(_ready_blocked(robot, checker))
     finally:
         world.place_robot(None)
     return sorted(blocked)
@@ -297,8 +312,8 @@ def ready_pose_blocked(world: World) -> list[str]:
 def validate_robots(world: World, scenario: Scenario) -> None:
     """Make every robot position of a settled scene valid, or raise :class:`DraftDiscarded`.
 
-    Valid: the Panda standing at R in its ready pose touches nothing (the target in its settled,
-    possibly opened state, every occluder, the ground) and not itself. An invalid R is redrawn
+    Valid: the Panda standing at R in its ready pose, fingers open or closed, touches nothing (the
+    target in its settled, possibly opened state, every occluder, the ground) and not itself. An invalid R is redrawn
     (outside the occluder boxes, from its own seed stream) up to ``robot.redraw_retries`` times;
     each rejection is recorded in ``spec.discarded``. Explicit positions are never redrawn.
     """
@@ -314,7 +329,7 @@ def validate_robots(world: World, scenario: Scenario) -> None:
             rng = seeding.rng(spec.seed, "robot/redraw", spec.index, spec.draft, k)
             for _ in range(scenario.robot.redraw_retries + 1):
                 world.place_robot(position)
-                blocked = checker.blocking(robot.rest)
+                blocked = _ready_blocked(robot, checker)
                 if not blocked:
                     break
                 spec.discarded.append(
