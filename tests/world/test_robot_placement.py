@@ -37,8 +37,11 @@ def test_ready_pose_is_clear_at_every_accepted_robot_position(crowded):
             robot, checker = _ready_pose_checker(world)
             for position in spec.robots:
                 world.place_robot(position)
-                # The base itself is outside every occluder and every (opened) target part.
-                assert checker.valid(robot.rest)
+                # The base itself is outside every occluder and every (opened) target part, and
+                # the ready pose is free with the fingers open (pull) and closed (push).
+                closed = robot.rest.copy()
+                closed[robot.finger_index] = 0.0
+                assert checker.valid(robot.rest) and checker.valid(closed)
             min_x, _, _ = target_frame(spec)
             assert all(x < min_x for x, _, _ in spec.robots), "robots stand in front of the target"
             accepted += len(spec.robots)
@@ -75,8 +78,13 @@ def test_a_robot_inside_the_target_is_redrawn(crowded):
 
 
 def test_checker_sees_self_collision_and_the_ready_pose_is_free(crowded):
-    spec = draft_scene(crowded, 0, 0)
-    world = settle_draft(spec, crowded)
+    for draft in range(20):  # the first draft that places every occluder (exact counts)
+        try:
+            spec = draft_scene(crowded, 0, draft)
+            world = settle_draft(spec, crowded)
+            break
+        except DraftDiscarded:
+            continue
     try:
         robot, checker = _ready_pose_checker(world)
         world.place_robot(spec.robots[0])
@@ -88,3 +96,15 @@ def test_checker_sees_self_collision_and_the_ready_pose_is_free(crowded):
         assert np.isfinite(robot.hand_to_tcp) and abs(robot.hand_to_tcp - 0.1034) < 1e-3
     finally:
         world.close()
+
+
+def test_a_position_where_closed_fingers_cut_into_the_target_is_redrawn():
+    """test.yaml scene 13: at the first R drawn, the open fingers straddle the cabinet and the
+    closed ones (a push's approach state) cut into it; that R is redrawn, not kept."""
+    from harness.world.scene import scene_spec
+
+    spec = scene_spec(load_scenario(SCENARIOS / "test.yaml"), 13)
+    rejected = [d for d in spec.discarded if d["what"] == "robot"]
+    assert rejected and rejected[0]["reason"] == "ready_pose_collides"
+    assert rejected[0]["blocked_by"] == ["target"]
+    assert spec.robots[0] != rejected[0]["position"]
