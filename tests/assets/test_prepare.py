@@ -77,7 +77,13 @@ def test_a_decomposition_past_its_time_limit_is_cached_as_failed_and_skipped(tmp
     from harness.world.sampling import DraftDiscarded, draft_scene
 
     scenario = load_scenario(
-        smoke_variant(tmp_path, "s", f"occluders:\n  count: [1, 2]\n  source: {{directory: {root}}}\n")
+        # exact_count off: the scene keeps the usable occluders and records the skipped shape (with
+        # exact counts, the draft that drew it would be redrawn instead).
+        smoke_variant(
+            tmp_path,
+            "s",
+            f"occluders:\n  count: [1, 2]\n  exact_count: false\n  source: {{directory: {root}}}\n",
+        )
     )
     seen_unusable = False
     for draft in range(10):

@@ -61,7 +61,7 @@ def drawer_scene():
         target=TargetPlacement("cabinet", shape_id, half_open),
         occluders=[],
         robots=[robot],
-        camera=camera_spec(scenario, (lo + hi) / 2),
+        camera=camera_spec(scenario, (lo + hi) / 2, np.random.default_rng(0)),
     )
     world = settle_draft(spec, scenario)
     # Snap the point onto the drawer's front as the camera sees it: frontal, and at least 8 cm from
