@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from harness.errors import ScenarioError
-from harness.scenario import load_scenario
+from harness.scenario import OccluderConfig, load_scenario
 from tests.conftest import ROOT, SCENARIOS, smoke_variant
 
 
@@ -141,9 +141,12 @@ def test_cli_validate_exit_codes(write_yaml):
 def test_base_departs_from_the_released_world_as_documented():
     # The model's defaults are the released code's; base.yaml holds our departures (docs/PROTOCOL.md).
     base = load_scenario(SCENARIOS / "base.yaml")
-    assert base.occluders.band == (1.2, 1.8) and base.occluders.scale == (0.5, 0.7)
-    assert base.occluders.scale_range("chair") == (0.9, 1.1)
-    assert base.robot.standoff == (0.2, 0.4) and base.version == 2
+    assert base.occluders.band == (1.05, 1.5) and base.occluders.size == "reach"
+    assert base.occluders.reach == (0.9, 1.3) and base.occluders.exact_count
+    assert base.occluders.scale_range("chair") == (0.95, 1.35)
+    assert base.robot.standoff == (0.2, 0.4) and base.version == 3
+    released = OccluderConfig()
+    assert released.band == (1.01, 1.1) and released.size == "scale" and not released.exact_count
 
 
 @pytest.mark.parametrize(

@@ -27,8 +27,8 @@ def _drafts(scenario, n=12):
 
 
 def test_draft_is_deterministic_and_round_trips(test_scenario):
-    a = draft_scene(test_scenario, 3)
-    b = draft_scene(test_scenario, 3)
+    a = _drafts(test_scenario, n=12)[3]  # the 4th scene whose first draft places every occluder
+    b = draft_scene(test_scenario, a.index, a.draft)
     assert a.to_json() == b.to_json()
     again = SceneSpec.from_json(a.to_json())
     assert again == a and again.to_json() == a.to_json()
@@ -117,14 +117,16 @@ def test_a_mesh_folder_scene_decomposes_only_the_shapes_it_draws(tmp_path, monke
     from harness.world.sampling import DraftDiscarded
 
     scenario = load_scenario(path)
-    for draft in range(10):  # as scene_spec does: a draft the robots cannot stand in is redrawn
+    drawn: set[tuple[str, int]] = set()
+    for draft in range(10):  # as scene_spec does, drafts are redrawn; stop once a non-convex one is drawn
         try:
             spec = draft_scene(scenario, 0, draft)
         except DraftDiscarded:
             continue
-        break
-    drawn = {(o.category, o.shape_id) for o in spec.occluders}
-    assert drawn and all(c in ("angles", "crates") for c, _ in drawn)
+        assert all(o.parts for o in spec.occluders)
+        drawn |= {(o.category, o.shape_id) for o in spec.occluders}
+        if any(c == "angles" for c, _ in drawn):
+            break
+    assert any(c == "angles" for c, _ in drawn) and all(c in ("angles", "crates") for c, _ in drawn)
     # Decompositions only for drawn non-convex shapes (at most 2 per draft), never the folder's 30.
-    assert 1 <= len(calls) <= 2 * (draft + 1) and len(calls) < 30
-    assert all(o.parts for o in spec.occluders)
+    assert 1 <= len(calls) <= 2 * (draft + 1) and len(calls) < 30, (drawn, draft, calls)
