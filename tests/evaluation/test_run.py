@@ -298,6 +298,15 @@ def frozen(tmp_path_factory):
     return out
 
 
+def test_a_frozen_set_labels_each_point_once(frozen):
+    """No (scene, task, point) repeats in a frozen set: every shard holds distinct points."""
+    shards = sorted(frozen.glob("*/scene_*.parquet"))
+    assert len(shards) == 4
+    for shard in shards:
+        rows = pd.read_parquet(shard)
+        assert len(rows) and not rows.duplicated(["point"]).any(), shard
+
+
 def test_a_frozen_set_reproduces_the_run_that_labelled_the_same_scenes(runs, frozen, tmp_path):
     """Labels come from the set (no relabelling), and the metrics equal a plain run's."""
     manifest = json.loads((frozen / "manifest.json").read_text())
