@@ -25,12 +25,6 @@ def _scenario(scenario):
     return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
 
 
-def with_occluders(scenario_path: str, count: int):
-    """The scenario with exactly ``count`` occluders per scene (benchmark variants)."""
-    s = _scenario(scenario_path)
-    return s.model_copy(update={"occluders": s.occluders.model_copy(update={"count": count})})
-
-
 def bench_scenes(scenario_path, n: int) -> dict[str, Any]:
     """Median seconds to draw, build, settle and observe a scene, with the breakdown."""
     from harness.world.scene import scene_spec
@@ -163,7 +157,7 @@ def run(*, quick: bool = False) -> dict[str, Any]:
     report: dict[str, Any] = {"machine": machine(), "quick": quick}
     report["scene_novel"] = bench_scenes("scenarios/novel.yaml", 3 if quick else 10)
     report["interaction"] = {
-        f"{task}_{k}occ": bench_interactions(with_occluders("scenarios/train.yaml", k), task, n)
+        f"{task}_{k}occ": bench_interactions(_scenario("scenarios/train.yaml").with_occluders(k), task, n)
         for task in ("push", "pull")
         for k in (1, 5)
     }

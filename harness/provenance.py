@@ -38,21 +38,28 @@ SOURCES = ("harness", "methods")
 
 @functools.cache
 def source_digest() -> str:
-    """SHA-256 (16 hex digits) of the harness's and methods' Python sources and ``pyproject.toml``.
+    """SHA-256 (16 hex digits) of the harness's and methods' Python code and ``pyproject.toml``.
 
     What a cached result depends on, as a cache key: unlike :func:`code_version` (the commit,
     recorded as provenance) it stays the same across commits that change no code (results,
     frozen shards, docs), so a long run resumes across them, and it changes with uncommitted
-    code edits, which the commit does not see.
+    code edits, which the commit does not see. The code is each module's syntax tree without its
+    docstrings (:func:`code_text`), so an edit of a comment, a docstring or the layout keeps it.
     """
     return _digest(())
 
 
 PRESENTATION = (
     "harness/__main__.py",
-    "harness/cli.py",
+    "harness/cli/__init__.py",
+    "harness/cli/bench.py",
+    "harness/cli/commands.py",
+    "harness/cli/descriptions.py",
+    "harness/cli/docs.py",
+    "harness/cli/parser.py",
     "harness/bench.py",
     "harness/evaluation/report.py",
+    "harness/evaluation/labelled.py",
     "harness/evaluation/leaderboard.py",
     "harness/evaluation/recording.py",
     "harness/evaluation/recheck.py",
@@ -79,8 +86,35 @@ def _digest(skip: tuple[str, ...]) -> str:
     for path in sorted(files):
         name = path.relative_to(ROOT).as_posix()
         if path.is_file() and name not in skip:
-            digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
+            body = path.read_bytes() if path.suffix != ".py" else code_text(path.read_bytes())
+            digest.update(name.encode() + b"\0" + body + b"\0")
     return digest.hexdigest()[:16]
+
+
+def code_text(source: bytes) -> bytes:
+    """A module's code without comments, docstrings and layout: its syntax tree, dumped.
+
+    Every statement that is a bare string (a module, class or function docstring, or a field's
+    docstring after it) is dropped; nothing executes them. ``ast.dump`` leaves out line numbers.
+    """
+    import ast
+
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        for field in ("body", "orelse", "finalbody"):
+            body = getattr(node, field, None)
+            if isinstance(body, list) and body and isinstance(body[0], ast.stmt):
+                kept = [
+                    stmt
+                    for stmt in body
+                    if not (
+                        isinstance(stmt, ast.Expr)
+                        and isinstance(stmt.value, ast.Constant)
+                        and isinstance(stmt.value.value, str)
+                    )
+                ]
+                setattr(node, field, kept or [ast.Pass()])
+    return ast.dump(tree).encode()
 
 
 @functools.cache

@@ -227,15 +227,14 @@ def log_replay(rec, base: str, replay: dict, meshes: dict[str, tuple[np.ndarray,
 
 def save_meshes(path: Path, meshes: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
     """Body meshes to one ``.npz`` (keys ``<name>|v`` and ``<name>|f``), written atomically."""
-    import os
+    from harness.io import replacing
 
     arrays = {}
     for name, (v, f) in meshes.items():
         arrays[f"{name}|v"], arrays[f"{name}|f"] = v, f
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
-    np.savez_compressed(tmp, **arrays)
-    os.replace(tmp, path)
+    with replacing(path, ".npz") as tmp:
+        np.savez_compressed(tmp, **arrays)
 
 
 def load_meshes(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -25,7 +25,7 @@ from pydantic import (
     model_validator,
 )
 
-from harness.errors import ScenarioError, did_you_mean, unknown
+from harness.errors import HarnessError, ScenarioError, did_you_mean, unknown
 
 Task = Literal["push", "pull"]
 TASKS: tuple[Task, ...] = ("push", "pull")
@@ -470,7 +470,6 @@ class Scenario(StrictModel):
     @field_validator("methods")
     @classmethod
     def _methods(cls, value: Any) -> Any:
-        from harness.errors import HarnessError
         from methods.registry import canonical_name, is_import_path
 
         if value == "all":
@@ -506,6 +505,10 @@ class Scenario(StrictModel):
         the cached and frozen scenes it had.
         """
         return self.model_copy(update={"scenes": 1, "name": ""}).digest()
+
+    def with_occluders(self, count: int) -> Scenario:
+        """This scenario with exactly ``count`` occluders in every scene (the benchmark variants)."""
+        return self.model_copy(update={"occluders": self.occluders.model_copy(update={"count": count})})
 
     def tasks(self) -> tuple[Task, ...]:
         """The tasks as a tuple."""
@@ -631,3 +634,20 @@ def load_scenario(path: str | Path) -> Scenario:
     except Exception as exc:  # a registry or library lookup raised outside pydantic's wrapping
         raise ScenarioError(f"{path}: {exc}") from None
     return scenario.model_copy(update={"source_file": path})
+
+
+def mesh_folder_of(path: str | Path) -> Path:
+    """The occluder mesh folder a path names: the folder itself, or the one a scenario file draws from."""
+    p = Path(path)
+    if p.is_dir():
+        return p
+    if p.suffix.lower() in (".yaml", ".yml") and p.is_file():
+        scenario = load_scenario(p)
+        source = scenario.occluders.source
+        if source == "procedural":
+            raise HarnessError(
+                f"{p}: occluders.source is procedural, so there is no mesh folder to prepare; "
+                "give a scenario with `source: {directory: PATH}` or the folder itself"
+            )
+        return Path(source.directory)
+    raise HarnessError(f"{p}: neither a mesh folder nor a scenario file; give one of them")

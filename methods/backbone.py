@@ -5,7 +5,7 @@ cloud, never on the weights, so :func:`precompute_grouping` computes them once p
 CPU (fpsample for FPS with start index 0, scipy cKDTree for the neighbour queries) into a
 :class:`Grouping` of numpy arrays that can be cached as ``.npz`` next to the clouds. The network
 (:class:`PointNet2Seg`) then only gathers and runs shared MLPs, which is what makes training on
-the CPU affordable (STACK.md, "Point-cloud ops on the CPU").
+the CPU affordable (a pure-torch FPS loop and cdist ball query cost about 0.6 s per 10 000-point sample).
 
 Layer configuration (docs/PROTOCOL.md section 8, :data:`PAPER_BACKBONE`): SA (1024, r 0.1, 32,
 [32,32,64]), (256, 0.2, 32, [64,64,128]), (64, 0.4, 32, [128,128,256]), (16, 0.8, 32,

@@ -10,13 +10,13 @@ it as ``<checkpoints dir>/<method>_<task>.pt``.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 import torch
 
 from harness.errors import HarnessError
+from harness.io import replacing
 
 CHECKPOINT_FORMAT = "envaware-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -26,9 +26,8 @@ def atomic_save(obj: dict[str, Any], path: Path) -> None:
     """``torch.save`` to a temporary file, then rename: a reader never sees half a checkpoint."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        torch.save(obj, tmp)
 
 
 def read_checkpoint(path: str | Path) -> dict[str, Any]:

@@ -56,14 +56,14 @@ ROBOT_BACKBONE = BackboneConfig(
 
 def robot_surface_points(n: int = ROBOT_POINTS) -> np.ndarray:
     """``n`` points on the Panda's surface in its ready pose, robot base frame (cached on disk)."""
-    from harness.interaction.robot import panda_surface_points
+    from harness.world.robot import panda_surface_points
 
     return np.asarray(panda_surface_points(n), dtype=np.float32)
 
 
 def place_robot(surface: np.ndarray, robot_world: np.ndarray) -> np.ndarray:
     """(U, n, 3) world points of the robot surface at each base position R (facing the target)."""
-    from harness.interaction.robot import base_to_world
+    from harness.world.robot import base_to_world
 
     return np.stack([base_to_world(surface, r) for r in np.asarray(robot_world).reshape(-1, 3)]).astype(
         np.float32

@@ -40,7 +40,6 @@ from methods.checkpoints import (
     read_checkpoint,
 )
 from methods.data import TrainingData, collate, epoch_batches
-from methods.learned import LearnedMethod
 from methods.network import AffordanceNet, resolve_device
 
 
@@ -148,7 +147,10 @@ def fit_data(
 
     method_name = canonical_name(method_name)
     cls = method_class(method_name)
-    if not issubclass(cls, LearnedMethod):
+    # What the loop needs of a method is its network class (every methods.learned.LearnedMethod has
+    # one); asking for that, not the base class, keeps this module below methods.learned.
+    net_class = getattr(cls, "net_class", None)
+    if not (isinstance(net_class, type) and issubclass(net_class, AffordanceNet)):
         raise HarnessError(f"method '{method_name}' does not train")
     dev = resolve_device(device)
     out = Path(out)

@@ -14,8 +14,9 @@ import sys
 from pathlib import Path
 
 from harness.evaluation.archive import scene_result
-from harness.evaluation.report import aggregate, paired_widths
-from harness.evaluation.run import load_benchmark
+from harness.evaluation.frozen import load_benchmark
+from harness.evaluation.report import aggregate
+from harness.evaluation.tables import paired_widths
 
 
 def main(bench: str, out: Path) -> None:

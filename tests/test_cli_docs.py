@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from harness.cli import build_parser
-from harness.cli_docs import DESCRIPTIONS, OUT, _subparsers, render
+from harness.cli.descriptions import DESCRIPTIONS
+from harness.cli.docs import OUT, _subparsers, render
 
 
 def test_every_subcommand_has_a_description():
@@ -11,7 +12,7 @@ def test_every_subcommand_has_a_description():
 
 
 def test_committed_reference_is_current():
-    assert OUT.read_text() == render(), "docs/CLI.md is stale: run python -m harness.cli_docs"
+    assert OUT.read_text() == render(), "docs/CLI.md is stale: run python -m harness.cli.docs"
 
 
 def test_console_script_is_the_cli():

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from harness.assets.cache import cache_root
 from harness.assets.types import OccluderShape
 
 
@@ -203,13 +204,6 @@ def fine_occluder_shape(category: str, shape_id: int, source: str = "procedural"
     from harness.assets.occluders import occluder_shape as procedural
 
     return procedural(category, shape_id)
-
-
-def cache_root() -> Path:
-    """Root of the on-disk asset cache (``$ENVAWARE_CACHE`` or ``~/.cache/envaware``)."""
-    import os
-
-    return Path(os.environ.get("ENVAWARE_CACHE", Path.home() / ".cache" / "envaware"))
 
 
 def occluder_part_files(shape: OccluderShape) -> list[Path]:

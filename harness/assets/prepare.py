@@ -1,5 +1,7 @@
 """Mesh folders ahead of time: ``harness assets prepare SCENARIO|FOLDER`` and their state in ``assets``.
 
+The folder comes in as a path (:func:`harness.scenario.mesh_folder_of` finds a scenario's).
+
 A scene decomposes a folder shape when it first draws it; ``prepare`` decomposes the whole folder
 up front, in parallel (Ray workers, like collection), with a progress bar and a time limit per
 shape. The decomposition cache is its only state, so a killed ``prepare`` resumes where it
@@ -12,27 +14,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 from typing import Any
-
-from harness.errors import HarnessError
-
-
-def folder_of(path: str | Path) -> Path:
-    """The mesh folder a path names: the folder itself, or the occluder folder of a scenario file."""
-    p = Path(path)
-    if p.is_dir():
-        return p
-    if p.suffix.lower() in (".yaml", ".yml") and p.is_file():
-        from harness.scenario import load_scenario
-
-        scenario = load_scenario(p)
-        source = scenario.occluders.source
-        if source == "procedural":
-            raise HarnessError(
-                f"{p}: occluders.source is procedural, so there is no mesh folder to prepare; "
-                "give a scenario with `source: {directory: PATH}` or the folder itself"
-            )
-        return Path(source.directory)
-    raise HarnessError(f"{p}: neither a mesh folder nor a scenario file; give one of them")
 
 
 def _index(folder: Path) -> list[tuple[str, int, Path]]:
@@ -57,11 +38,11 @@ def shape_state(source: Path, cache: Path) -> str:
     return state
 
 
-def folder_counts(path: str | Path) -> dict[str, Any]:
+def folder_counts(folder: str | Path) -> dict[str, Any]:
     """Shapes of a mesh folder by category, its unusable files, and how many are decomposed."""
     from harness.assets.occluders import _cache_directory, check_mesh_directory
 
-    folder = folder_of(path)
+    folder = Path(folder)
     _, problems = check_mesh_directory(folder)
     index = _index(folder)
     cache = _cache_directory(None)  # once: it checks that the folder is writable
@@ -108,7 +89,7 @@ def prepare_shape(folder: str, timeout: float | None, retry_failed: bool, item: 
 
 
 def prepare(
-    path: str | Path,
+    folder: str | Path,
     *,
     workers: int = 1,
     address: str | None = None,
@@ -120,7 +101,7 @@ def prepare(
     from harness.assets.occluders import check_mesh_directory
     from harness.parallel import OrderedRunner
 
-    folder = folder_of(path)
+    folder = Path(folder)
     _, problems = check_mesh_directory(folder)
     index = _index(folder)
     t0 = time.perf_counter()

@@ -22,6 +22,7 @@ from typing import Any
 from harness import seeding
 from harness.data import dataset as ds
 from harness.errors import HarnessError
+from harness.io import write_atomic
 from harness.parallel import OrderedRunner
 from harness.provenance import code_version
 from harness.scenario import Scenario, load_scenario
@@ -268,7 +269,7 @@ def _open(out: Path, manifest: dict[str, Any], repair: bool) -> tuple[Tally, int
         if (out / ds.SHARDS).is_dir() and any((out / ds.SHARDS).iterdir()):
             raise HarnessError(f"{out}: shards without a manifest; move them away or pick another --out")
         out.mkdir(parents=True, exist_ok=True)
-        ds.write_atomic(
+        write_atomic(
             path, json.dumps({**manifest, "counts": Tally().as_dict(), "units_done": 0}, indent=1).encode()
         )
         return Tally(), 0
@@ -385,7 +386,7 @@ def collect(
             specs = {r["scene_key"]: result["specs"][r["scene_key"]] for r in kept}
             ds.write_shard(out, result["unit"], kept, specs, meta)
             unit = result["unit"] + 1
-            ds.write_atomic(
+            write_atomic(
                 out / ds.MANIFEST,
                 json.dumps({**manifest, "counts": tally.as_dict(), "units_done": unit}, indent=1).encode(),
             )

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from harness.errors import HarnessError
+from harness.io import write_atomic
 from harness.world.observation import Observation
 
 FORMAT_VERSION = 2
@@ -62,14 +62,6 @@ COLUMNS = (
 def spec_key(spec_json: str) -> str:
     """A short content key of a scene spec's canonical JSON."""
     return hashlib.sha1(spec_json.encode()).hexdigest()[:16]
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write bytes to ``path`` through a temporary file and a rename (never a half file)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 UNIT_META = b"envaware_unit"

@@ -111,7 +111,7 @@ def scene_result(out: Path, task: str, index: int) -> dict[str, Any] | None:
 
 
 def _write(path: Path, data: bytes) -> None:
-    from harness.data.dataset import write_atomic
+    from harness.io import write_atomic
 
     if path.is_file() and path.read_bytes() == data:
         return  # unchanged: the committed file is left as it is

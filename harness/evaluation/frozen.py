@@ -63,7 +63,7 @@ def write_shard(path: Path, scene: dict[str, Any]) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from harness.data.dataset import write_atomic
+    from harness.io import write_atomic
 
     rows = [
         {**row, "xyz": list(row["xyz"]), "blocked_by": json.dumps(row.get("blocked_by"))}
@@ -112,7 +112,7 @@ def freeze_scene(scenario_path: str, task: str, out: str, index: int) -> dict[st
     from harness.provenance import code_version, source_digest
 
     code_version(), source_digest()  # pinned before the labelling code is imported (write_shard)
-    from harness.evaluation.run import base_result, label_scene
+    from harness.evaluation.labelling import base_result, label_scene
     from harness.scenario import load_scenario
 
     path = shard_path(Path(out), task, index)
@@ -220,7 +220,7 @@ def freeze(
     }
     if grown_from:
         manifest["grown_from"] = grown_from
-    from harness.data.dataset import write_atomic
+    from harness.io import write_atomic
 
     write_atomic(manifest_path, json.dumps(manifest, indent=1).encode())
     return manifest
@@ -312,3 +312,12 @@ def verify(path: str | Path):
         for index in range(scenario.scenes):
             frozen_scene(path, task, index)
     return scenario, manifest
+
+
+def load_benchmark(path: str | Path):
+    """The Scenario of a scenario file or of a frozen set's directory (this module)."""
+    from harness.scenario import load_scenario
+
+    if is_frozen_set(path):
+        return load_frozen(path)[0]
+    return load_scenario(path)

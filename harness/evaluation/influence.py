@@ -36,9 +36,9 @@ def influence_scene(
     scenario_path: str, task: str, out: str, positives: bool, points: int | None, index: int
 ) -> dict[str, Any]:
     """Label scene ``index`` with and without its occluders (and with a positive's occluder)."""
-    from harness.data.dataset import write_atomic
     from harness.interaction.labels import FreeSpace, label_points
     from harness.interaction.primitives import Interactor
+    from harness.io import write_atomic
     from harness.world.scene import build_world, scene_spec
 
     cache = _cache(Path(out), task, index, positives, points)
@@ -207,7 +207,7 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
 
 def _check_cache(out: Path, scenario) -> None:
     """Refuse a cache folder made from another scenario or code (its labels would be stale)."""
-    from harness.data.dataset import write_atomic
+    from harness.io import write_atomic
     from harness.provenance import source_digest
 
     key = {"scenario": scenario.digest(), "code": source_digest()}

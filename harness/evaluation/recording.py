@@ -128,10 +128,10 @@ def _log_metric_series(rec, results: dict[str, Any], per_task, scenario: Scenari
     import rerun as rr
 
     from harness.evaluation import metrics
-    from harness.evaluation.report import _labelled, _scores
+    from harness.evaluation.labelled import labelled_points, method_scores
 
     for task, scenes in per_task.items():
-        labelled = _labelled(scenes, scenario.seed, task)
+        labelled = labelled_points(scenes, scenario.seed, task)
         balanced = labelled[labelled["balanced"]]
         for name in results["methods"]:
             if results["metrics"][name][task]["missing"]:
@@ -139,7 +139,7 @@ def _log_metric_series(rec, results: dict[str, Any], per_task, scenario: Scenari
             title = results["metrics"][name][task]["title"] or name
             for key in ("f_score", "ap", "sma"):
                 rec.log(f"metrics/{task}/{key}/{name}", rr.SeriesLines(names=title), static=True)
-            scores = _scores(name, scenes, balanced)
+            scores = method_scores(name, scenes, balanced)
             wins: list[float] = []
             for scene in scenes:
                 index = scene["scene"]

@@ -25,13 +25,14 @@ from typing import Any
 import numpy as np
 
 from harness import seeding
-from harness.data.dataset import write_atomic
 from harness.errors import HarnessError
 from harness.evaluation.archive import Archiver, read_entry, scene_result
+from harness.evaluation.frozen import frozen_scene, is_frozen_set, load_benchmark, verify
+from harness.evaluation.labelling import base_result, label_scene
 from harness.evaluation.layout import cloud_path, mesh_path, scene_cache
+from harness.io import write_atomic
 from harness.provenance import ROOT as REPO
 from harness.provenance import display_path, machine
-from harness.scenario import load_scenario
 
 CHECKPOINTS = REPO / "checkpoints"
 """The shipped checkpoints (``<method>_<task>.pt``), the embedded default of ``harness run``."""
@@ -150,7 +151,6 @@ def evaluate_scene(
     simulated second, :class:`harness.recording.TrajectoryRecorder`) for the recording.
     """
     from harness import recording
-    from harness.evaluation.frozen import frozen_scene, is_frozen_set
     from harness.interaction.points import attempt_at, proposal_candidates
     from harness.interaction.primitives import Interactor
     from harness.interaction.record import NOT_MOVED_REASONS
@@ -282,58 +282,6 @@ def evaluate_scene(
     return result
 
 
-def base_result(scenario, task: str, index: int) -> dict[str, Any]:
-    """Scene ``index``'s settled spec and occluders for ``task`` (no labels yet), or its failure."""
-    from harness.world.scene import scene_spec
-
-    try:
-        spec = scene_spec(scenario, index)
-    except HarnessError as exc:
-        return {"scene": index, "task": task, "failed": str(exc), "methods": {}}
-    return {
-        "scene": index,
-        "task": task,
-        "failed": None,
-        "spec": json.loads(spec.to_json()),
-        "occluders": len(spec.occluders),
-        "occluder_categories": [o.category for o in spec.occluders],
-        "methods": {},
-        "timings": {},
-    }
-
-
-def label_scene(scenario, result: dict[str, Any], task: str, index: int):
-    """(World, Observation) of a base result, labelling its points first if it has none.
-
-    The labels: ``points_per_scene`` points simulated with the Panda at R and the oracle
-    planner, and again without the occluders (:func:`harness.interaction.labels.label_points`).
-    """
-    from harness.interaction.labels import FreeSpace, label_points
-    from harness.interaction.primitives import Interactor
-    from harness.world.scene import build_world
-    from harness.world.spec import SceneSpec
-
-    spec = SceneSpec.from_json(json.dumps(result["spec"]))
-    world = build_world(spec)
-    obs = world.observe()
-    if "labels" not in result:
-        free = FreeSpace(spec)
-        try:
-            result["labels"] = label_points(scenario, spec, obs, Interactor(world), task, index, free=free)
-        finally:
-            free.close()
-    return world, obs
-
-
-def load_benchmark(path: str | Path):
-    """The Scenario of a scenario file or of a frozen set's directory (:mod:`harness.evaluation.frozen`)."""
-    from harness.evaluation.frozen import is_frozen_set, load_frozen
-
-    if is_frozen_set(path):
-        return load_frozen(path)[0]
-    return load_scenario(path)
-
-
 def _save(path: Path, result: dict[str, Any]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, json.dumps(result).encode())
@@ -359,7 +307,6 @@ def run(
     import sys
 
     from harness.evaluation import report
-    from harness.evaluation.frozen import is_frozen_set, verify
     from harness.parallel import OrderedRunner
     from methods.registry import plugin_targets, resolve_methods
 

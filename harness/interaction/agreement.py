@@ -35,13 +35,13 @@ def _case_units(n: int) -> list[tuple[str, int, int]]:
 
 def label_case(task: str, occluders: int, count: int, root: str | Path = ".") -> dict[str, Any]:
     """Label the first ``count`` attempts of one case; returns rows and the scenes skipped."""
-    from harness.bench import with_occluders
     from harness.errors import HarnessError
     from harness.interaction.points import DistinctPoints, attempt_at
     from harness.interaction.primitives import Interactor
+    from harness.scenario import load_scenario
     from harness.world.scene import build_world, scene_spec
 
-    scenario = with_occluders(str(Path(root) / SCENARIO), occluders)
+    scenario = load_scenario(Path(root) / SCENARIO).with_occluders(occluders)
     rows: list[dict[str, Any]] = []
     skipped: list[int] = []
     for index in range(MAX_SCENES):

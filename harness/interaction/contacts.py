@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.interaction.robot import HAND_LINKS
+from harness.world.robot import HAND_LINKS
 
 IMPULSE_THRESHOLD = 1e-4
 REASON_RANK = {"occluder_collision": 0, "ground_collision": 1, "arm_collision": 2}

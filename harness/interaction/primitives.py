@@ -28,8 +28,9 @@ import torch
 from harness.interaction import planning
 from harness.interaction.contacts import ContactMonitor
 from harness.interaction.record import Attempt, Record
-from harness.interaction.robot import RobotModel, look_rotation, pose_from
+from harness.world import collision
 from harness.world.env import CONTROL_FREQ, SIM_FREQ
+from harness.world.robot import FINGERS_CLOSED, FINGERS_OPEN, RobotModel, look_rotation, pose_from
 
 START_OFFSET = 0.15
 """Distance of the start pose's hand frame (``panda_hand``) from p along n (m)."""
@@ -80,8 +81,8 @@ class Interactor:
         self.sim_per_control = SIM_FREQ // CONTROL_FREQ
         self.observers: list = []
         """Callables run after every control step with the simulated time (recording)."""
-        self._oracle: planning.MeshChecker | None = None
-        self._cloud: tuple[int, planning.CloudChecker] | None = None
+        self._oracle: collision.MeshChecker | None = None
+        self._cloud: tuple[int, collision.CloudChecker] | None = None
         self.sim_steps = 0
         """Physics steps simulated by the current (or last) attempt."""
 
@@ -145,7 +146,7 @@ class Interactor:
         """Current robot joint positions."""
         return self.env.agent.robot.get_qpos().numpy().ravel().astype(float)
 
-    def oracle_checker(self) -> planning.MeshChecker:
+    def oracle_checker(self) -> collision.MeshChecker:
         """The mesh checker of this scene (built once, at the spec state)."""
         if self._oracle is None:
             env = self.env
@@ -153,14 +154,14 @@ class Interactor:
                 "target": [link._objs[0] for link in env.target.get_links()],
                 "occluder": [actor._objs[0].find_component_by_type(_rigid()) for actor in env.occluders],
             }
-            self._oracle = planning.MeshChecker(self.robot, comps)
+            self._oracle = collision.MeshChecker(self.robot, comps)
         return self._oracle
 
-    def cloud_checker(self, cloud_xyz: np.ndarray) -> planning.CloudChecker:
+    def cloud_checker(self, cloud_xyz: np.ndarray) -> collision.CloudChecker:
         """The point-cloud checker of an observed cloud (kept while the same cloud is used)."""
         key = hash(np.asarray(cloud_xyz).tobytes())
         if self._cloud is None or self._cloud[0] != key:
-            self._cloud = (key, planning.CloudChecker(self.robot, cloud_xyz))
+            self._cloud = (key, collision.CloudChecker(self.robot, cloud_xyz))
         return self._cloud[1]
 
     # -- one interaction -------------------------------------------------------------------------
@@ -187,7 +188,8 @@ class Interactor:
             )
 
         grip = GRIP_CLOSED if attempt.task == "push" else GRIP_OPEN
-        fingers = np.full(len(self.robot.finger_index), 0.0 if attempt.task == "push" else 0.04)
+        opening = FINGERS_CLOSED if grip == GRIP_CLOSED else FINGERS_OPEN
+        fingers = np.full(len(self.robot.finger_index), opening)
         # The fingers start as they will be all along the approach (closed for a push): the planner
         # checks the path with them so, and fingers closing on the way would sweep space unchecked.
         ready = self.robot.rest.copy()
@@ -312,7 +314,7 @@ class Interactor:
         """Move the TCP along the segment a->b with per-step IK; stops at a violation or IK failure."""
         steps = max(1, int(np.ceil(np.linalg.norm(b - a) / CARTESIAN_STEP)))
         q = self.qpos()
-        q[self.robot.finger_index] = 0.0 if grip == GRIP_CLOSED else 0.04
+        q[self.robot.finger_index] = FINGERS_CLOSED if grip == GRIP_CLOSED else FINGERS_OPEN
         waypoints = []
         for k in range(1, steps + 1):
             result = self.robot.ik(pose_from(a + (b - a) * (k / steps), rotation), q, None)

@@ -1,6 +1,6 @@
 """A depth camera without a renderer: ray casting of the scene's collision meshes.
 
-SAPIEN's camera needs a Vulkan device these machines lack (STACK.md), so each pixel's ray is
+SAPIEN's camera needs a Vulkan device, which a CPU-only machine lacks, so each pixel's ray is
 cast with trimesh + embree against the very convex pieces the physics uses, at their current
 poses. The first hit per pixel is what a depth camera sees; its triangle gives the body, the
 movable/handle flags and the surface normal. Back-projected hits are furthest-point sampled.

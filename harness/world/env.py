@@ -142,7 +142,7 @@ class EnvAwareEnv(BaseEnv):
         parsed = loader.parse(str(model.urdf))
         builder = parsed["articulation_builders"][0]
         for link_builder in builder.link_builders:
-            link_builder.visual_records = []  # no render device here (STACK.md)
+            link_builder.visual_records = []  # no render device on a CPU-only machine
         builder.initial_pose = sapien.Pose(p=[0.0, 0.0, float(model.base_height)])
         self.target = builder.build(name="target")
         # SAPIEN 3.0.3 reads URDF <dynamics friction> but never applies it; without friction a

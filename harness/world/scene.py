@@ -267,8 +267,8 @@ def settle_draft(spec: SceneSpec, scenario: Scenario, *, rest_steps: int | None 
 
 def _ready_pose_checker(world: World):
     """(RobotModel, MeshChecker) of the Panda against the world's target, occluders and ground."""
-    from harness.interaction.planning import MeshChecker
-    from harness.interaction.robot import RobotModel
+    from harness.world.collision import MeshChecker
+    from harness.world.robot import RobotModel
 
     robot = RobotModel(world.env.agent, gripper=False)
     components = {
@@ -288,8 +288,10 @@ def _ready_blocked(robot, checker) -> list[str]:
     approach (closed for a push); open fingers can straddle an edge or a handle that closed ones
     cut into, so both are checked (``start_invalid`` otherwise).
     """
+    from harness.world.robot import FINGERS_CLOSED, FINGERS_OPEN
+
     blocked: set[str] = set()
-    for opening in (0.04, 0.0):
+    for opening in (FINGERS_OPEN, FINGERS_CLOSED):
         q = robot.rest.copy()
         q[robot.finger_index] = opening
         blocked.update(checker.blocking(q))
@@ -313,9 +315,10 @@ def validate_robots(world: World, scenario: Scenario) -> None:
     """Make every robot position of a settled scene valid, or raise :class:`DraftDiscarded`.
 
     Valid: the Panda standing at R in its ready pose, fingers open or closed, touches nothing (the
-    target in its settled, possibly opened state, every occluder, the ground) and not itself. An invalid R is redrawn
-    (outside the occluder boxes, from its own seed stream) up to ``robot.redraw_retries`` times;
-    each rejection is recorded in ``spec.discarded``. Explicit positions are never redrawn.
+    target in its settled, possibly opened state, every occluder, the ground) and not itself. An
+    invalid R is redrawn (outside the occluder boxes, from its own seed stream) up to
+    ``robot.redraw_retries`` times; each rejection is recorded in ``spec.discarded``. Explicit
+    positions are never redrawn.
     """
     from harness import seeding
     from harness.world.sampling import draw_robot_position, occluder_box, target_frame

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from harness.evaluation import report
+from harness.evaluation import report, tables
 from harness.scenario import load_scenario
 from tests.conftest import ROOT, SCENARIOS, labelled_scene, smoke_variant
 
@@ -40,7 +40,7 @@ def results():
 
 def test_failed_scenes_and_missing_methods_are_in_the_footer(results, tmp_path):
     assert results["scene_failures"]["push"] == [{"scene": 1, "reason": "no valid scene in 20 draws"}]
-    report.write_tables(results, tmp_path)
+    tables.write_tables(results, tmp_path)
     text = (tmp_path / "sma.md").read_text()
     assert "push: 2 of 3 scenes; 1 failed: scene 1: no valid scene in 20 draws" in text
     assert "Ours (push) missing: checkpoints/ours_push.pt: truncated file" in text
@@ -56,8 +56,8 @@ def test_a_report_of_an_unfinished_run_says_how_many_scenes_it_has(tmp_path):
     assert results["scenes_reported"] == {"push": 1, "pull": 0}
     preds = report.predictions(("random",), per_task, scenario)
     assert set(preds["task"]) == {"push"} and preds["label"].dtype.kind == "i"
-    report.write_tables(results, tmp_path)
-    report.write_plots(results, preds, tmp_path)
+    tables.write_tables(results, tmp_path)
+    tables.write_plots(results, preds, tmp_path)
     text = (tmp_path / "sma.md").read_text()
     assert "push: 1 of 3 scenes; 2 not evaluated yet" in text
     assert "pull: 0 of 3 scenes; 3 not evaluated yet" in text
@@ -67,13 +67,13 @@ def test_a_report_of_an_unfinished_run_says_how_many_scenes_it_has(tmp_path):
 def test_sma_table_says_trials_and_distinct_points(results):
     m = results["metrics"]["random"]["push"]
     assert m["n_sma"] == 8 and m["n_sma_points"] == 8
-    sma = report.tables(results)["sma"]
+    sma = tables.tables(results)["sma"]
     assert list(sma.columns) == ["method", "push", "push trials"]
     assert sma.loc[sma["method"] == "Random", "push trials"].item() == "8 (8 points)"
 
 
 def test_headers_carry_no_absolute_path(results, tmp_path):
-    report.write_tables(results, tmp_path)
+    tables.write_tables(results, tmp_path)
     header = (tmp_path / "affordance.md").read_text().split("\n\n")[0]
     assert str(ROOT) not in header and "Checkpoints: checkpoints" in header
     assert results["scenario"]["file"] == "scenarios/smoke.yaml"
@@ -124,11 +124,11 @@ def test_difference_table_shows_intervals_and_the_widest_half_width():
         },
         "reference_differences": {"a": {"push": {"ap": d(-0.02, -0.06, 0.01, "b")}}, "b": {"push": {}}},
     }
-    assert report.half_widths(results) == pytest.approx({"push": 0.035})
-    assert report.resolution(results) == "push ±3.50"
+    assert tables.half_widths(results) == pytest.approx({"push": 0.035})
+    assert tables.resolution(results) == "push ±3.50"
     narrow = {**results, "reference_differences": {"a": {"push": {"ap": d(-0.02, -0.0504, 0.0104, "b")}}}}
-    assert report.resolution(narrow) == "push ±3.04"  # not ±3.0: the sets are sized to ±3
-    table = report.difference_table(results).set_index("method")
+    assert tables.resolution(narrow) == "push ±3.04"  # not ±3.0: the sets are sized to ±3
+    table = tables.difference_table(results).set_index("method")
     assert table.loc["A", "push AP − B"] == "-2.00 [-6.0, +1.0] (±3.5)"
     assert table.loc["B", "push AP − best other"] == "+2.00 [+1.0, +3.0] (±1.0) * vs A"
     assert table.loc["B", "push AP − B"] == "–"
@@ -161,7 +161,7 @@ def test_paired_widths_lists_every_pair_widest_first_and_half_widths_takes_the_f
         },
         "reference_differences": {"a": {"pull": {"ap": {"delta": 0.0, "ci": [-0.02, 0.02], "vs": "ours"}}}},
     }
-    widths = report.paired_widths(results)
+    widths = tables.paired_widths(results)
     assert widths["push"] == [(pytest.approx(0.05), "b", "a"), (pytest.approx(0.03), "a", "b")]
     assert widths["pull"] == [(pytest.approx(0.02), "a", "ours")]
-    assert report.half_widths(results) == {"push": pytest.approx(0.05), "pull": pytest.approx(0.02)}
+    assert tables.half_widths(results) == {"push": pytest.approx(0.05), "pull": pytest.approx(0.02)}

@@ -157,7 +157,7 @@ def test_box_on_the_approach_blocks_the_push_and_free_space_does_not(drawer_scen
 def test_planned_path_is_free_of_self_collision(drawer_scene):
     """A plan to a start pose far to the side: every waypoint clears the scene and the arm itself."""
     from harness.interaction import planning
-    from harness.interaction.robot import look_rotation, pose_from
+    from harness.world.robot import look_rotation, pose_from
 
     world, spec, link, point, _ = drawer_scene
     interactor = Interactor(world)

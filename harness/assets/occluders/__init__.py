@@ -29,6 +29,7 @@ import numpy as np
 import trimesh
 
 from harness.assets.types import OccluderShape
+from harness.io import write_atomic
 
 SPLITS: tuple[str, ...] = ("train", "test", "novel")
 """Split names: train categories have ``train`` and ``test`` shapes, novel ones only ``novel``."""
@@ -553,7 +554,7 @@ def _cache_directory(cache_dir: str | os.PathLike[str] | None) -> Path:
     The default lives in the user's cache directory, never in the mesh folder: a user's folder
     may be read-only, shared or under version control.
     """
-    from harness.assets.library import cache_root
+    from harness.assets.cache import cache_root
 
     out = Path(cache_dir) if cache_dir is not None else cache_root() / "coacd"
     try:
@@ -609,7 +610,7 @@ def _decompose_cached(
     try:
         hulls = _decompose(mesh, limit)
     except ShapeUnusable as err:
-        _write_atomic(failed_file, json.dumps({"reason": str(err), "limit_s": limit}).encode())
+        write_atomic(failed_file, json.dumps({"reason": str(err), "limit_s": limit}).encode())
         raise ShapeUnusable(f"{what}: {err}") from None
     arrays: dict[str, np.ndarray] = {"count": np.array(len(hulls))}
     for i, p in enumerate(hulls):
@@ -617,15 +618,8 @@ def _decompose_cached(
         arrays[f"f{i}"] = np.asarray(p.faces, dtype=np.int64)
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
-    _write_atomic(cache_file, buffer.getvalue())
+    write_atomic(cache_file, buffer.getvalue())
     return hulls, True
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    # Write then rename, so a concurrent reader (another worker) never sees half a file.
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 def _decompose(mesh: trimesh.Trimesh, limit: float) -> list[trimesh.Trimesh]:

@@ -1,7 +1,7 @@
-"""The command line: each subcommand parses its arguments, calls one function, and prints.
+"""What each subcommand does: parse nothing, call one function of the library, print (``bench`` aside).
 
-Heavy imports (torch, SAPIEN, ManiSkill) happen inside the subcommands that need them, so
-``validate`` and ``methods`` start fast.
+Heavy imports (torch, SAPIEN, ManiSkill) happen inside the commands that need them, so
+``validate`` and ``methods`` start fast. The arguments are defined in :mod:`harness.cli.parser`.
 """
 
 from __future__ import annotations
@@ -9,11 +9,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable, Sequence
 
 from harness.errors import HarnessError
-
-Command = Callable[[argparse.Namespace], int]
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -91,12 +88,13 @@ def cmd_assets(args: argparse.Namespace) -> int:
     from harness.assets.occluders import CATEGORIES, SPLITS
     from harness.assets.prepare import folder_counts
     from harness.assets.targets import SPLIT_COUNTS, TARGET_SPLITS
+    from harness.scenario import mesh_folder_of
 
     if getattr(args, "assets_action", None) == "prepare":
         return _assets_prepare(args)
     occluders = {name: dict(info.counts) for name, info in CATEGORIES.items()}
     targets = {name: dict(counts) for name, counts in SPLIT_COUNTS.items()}
-    folders = [folder_counts(f) for f in args.folder or []]
+    folders = [folder_counts(mesh_folder_of(f)) for f in args.folder or []]
     if args.json:
         print(json.dumps({"occluders": occluders, "targets": targets, "folders": folders}))
         return 0
@@ -135,9 +133,10 @@ def cmd_assets(args: argparse.Namespace) -> int:
 
 def _assets_prepare(args: argparse.Namespace) -> int:
     from harness.assets.prepare import prepare
+    from harness.scenario import mesh_folder_of
 
     summary = prepare(
-        args.path,
+        mesh_folder_of(args.path),
         workers=args.workers,
         address=args.address,
         timeout=args.timeout,
@@ -166,8 +165,7 @@ def _benchmark_scene(path: str, index: int):
     A frozen set's scene is its stored, checksummed spec (built, not sampled and settled again;
     the world is None and is built by the caller); a scenario's is sampled and settled here.
     """
-    from harness.evaluation.frozen import frozen_scene, is_frozen_set
-    from harness.evaluation.run import load_benchmark
+    from harness.evaluation.frozen import frozen_scene, is_frozen_set, load_benchmark
     from harness.world.scene import scene_spec
     from harness.world.spec import SceneSpec
 
@@ -457,7 +455,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         replays=args.replays,
     )
     out = args.out or f"results/{results['scenario']['name']}"
-    from harness.evaluation.report import footer, tables
+    from harness.evaluation.tables import footer, tables
 
     for name, frame in tables(results).items():
         print(f"\n{name}:\n{frame.to_string(index=False)}")
@@ -492,7 +490,8 @@ def cmd_recheck(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Regenerate tables and plots of a run directory from its saved raw data."""
-    from harness.evaluation.report import regenerate, tables
+    from harness.evaluation.report import regenerate
+    from harness.evaluation.tables import tables
 
     results = regenerate(args.dir, replays=args.replays)
     for name, frame in tables(results).items():
@@ -525,318 +524,3 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     summary = leaderboard(args.dirs, args.out)
     print(open(summary["out"]).read())
     return 0
-
-
-def cmd_bench(args: argparse.Namespace) -> int:
-    """Measure every stage and write results/BENCHMARKS.md (and print JSON with --json)."""
-    from pathlib import Path
-
-    from harness import bench
-
-    if args.only == "influence":
-        summaries = bench.bench_influence(workers=args.workers, quick=args.quick)
-        command = f"python -m harness bench --only influence --workers {args.workers}"
-        section = bench.influence_markdown(summaries, command + (" --quick" if args.quick else ""))
-        if not args.quick:
-            _splice_benchmarks("influence", section)
-        print(json.dumps(summaries, default=str) if args.json else section)
-        return 0
-    if args.only == "agreement":
-        return _bench_agreement(args)
-    if args.only in ("settle", "world"):
-        from harness import bench_world
-
-        if args.only == "settle":
-            result = bench_world.bench_settle(args.scenario, args.scenes)
-            command = (
-                f"python -m harness bench --only settle --scenario {args.scenario} --scenes {args.scenes}"
-            )
-            section = bench_world.settle_markdown(result, command)
-        else:
-            result = bench_world.bench_world(
-                args.base, scenario=args.scenario, scenes=args.scenes, attempts=args.n
-            )
-            command = (
-                f"python -m harness bench --only world --base {args.base} --scenario {args.scenario} "
-                f"--scenes {args.scenes} --n {args.n}"
-            )
-            section = bench_world.world_markdown(result, command)
-        if not args.quick:
-            _splice_benchmarks(args.only, section)
-        print(json.dumps(result, default=str) if args.json else section)
-        return 0
-    if args.only == "assets":
-        if not args.folder:
-            raise HarnessError("--only assets needs --folder PATH (an outside mesh folder)")
-        result = bench.bench_assets(args.folder, workers=args.workers)
-        command = f"python -m harness bench --only assets --folder {args.folder} --workers {args.workers}"
-        section = bench.assets_markdown(result, command)
-        _splice_benchmarks("assets", section)
-        print(json.dumps(result, default=str) if args.json else section)
-        return 0
-    report = bench.run(quick=args.quick)
-    command = "python -m harness bench" + (" --quick" if args.quick else "")
-    text = bench.markdown(report, command)
-    if not args.quick:
-        Path("results").mkdir(exist_ok=True)
-        target = Path("results/BENCHMARKS.md")
-        target.write_text(bench.kept_sections(target.read_text() if target.is_file() else "", text))
-    print(json.dumps(report, default=str) if args.json else text)
-    return 0
-
-
-def _splice_benchmarks(name: str, section: str) -> None:
-    from pathlib import Path
-
-    from harness import bench
-
-    target = Path("results/BENCHMARKS.md")
-    target.parent.mkdir(exist_ok=True)
-    target.write_text(bench.splice(target.read_text() if target.is_file() else "", name, section))
-
-
-def _bench_agreement(args: argparse.Namespace) -> int:
-    """Label the fixed attempt list; with --before, compare labels and times and write the section."""
-    from pathlib import Path
-
-    from harness import bench
-    from harness.interaction.agreement import compare, label_attempts
-
-    before = None
-    if args.before:
-        path = Path(args.before)
-        try:
-            before = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise HarnessError(
-                f"--before {path}: cannot read a label file ({exc}); write one with --out"
-            ) from exc
-    after = label_attempts(args.n, workers=args.workers)
-    out = Path(args.out or f"results/agreement/labels-{args.n}-{after['code'][:12]}.json")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(after, indent=1))
-    print(f"labels of {len(after['rows'])} attempts written to {out} ({after['seconds']} s)")
-    if before is None:
-        return 0
-    result = compare(before, after)
-    command = (
-        f"python -m harness bench --only agreement --n {args.n} --workers {args.workers} "
-        f"--before {args.before}"
-    )
-    section = bench.agreement_markdown(before, after, command)
-    if not args.quick:
-        _splice_benchmarks("agreement", section)
-    print(json.dumps(result, default=str) if args.json else section)
-    return 0 if not result["label_differences"] else 1
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
-        prog="python -m harness",
-        description="envaware-bench: environment-aware affordance under occlusion",
-    )
-    sub = parser.add_subparsers(dest="command", required=True)
-
-    p = sub.add_parser("validate", help="check scenario files and frozen sets")
-    p.add_argument("files", nargs="+", help="scenario YAML files or frozen sets' directories")
-    p.set_defaults(func=cmd_validate)
-
-    p = sub.add_parser("methods", help="list the registered methods")
-    p.add_argument("--json", action="store_true", help="print a JSON list")
-    p.set_defaults(func=cmd_methods)
-
-    p = sub.add_parser(
-        "assets", help="the asset library's categories and shape counts; prepare a mesh folder"
-    )
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument(
-        "--folder",
-        action="append",
-        help="also count the shapes of this mesh folder (or of the folder a scenario uses); repeatable",
-    )
-    p.set_defaults(func=cmd_assets)
-    asub = p.add_subparsers(dest="assets_action")
-    q = asub.add_parser("prepare", help="decompose every shape of a mesh folder ahead of time (resumable)")
-    q.add_argument("path", help="a mesh folder, or a scenario whose occluders come from one")
-    q.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
-    q.add_argument("--address", help="Ray cluster address")
-    q.add_argument(
-        "--timeout",
-        type=float,
-        help="seconds one decomposition may take before its shape is skipped (default 300, or "
-        "ENVAWARE_DECOMPOSE_TIMEOUT)",
-    )
-    q.add_argument("--retry-failed", action="store_true", help="try the shapes that failed before again")
-    q.add_argument("--json", action="store_true", help="print the summary as JSON")
-    q.add_argument("--quiet", action="store_true", help="no progress bar")
-    q.set_defaults(func=cmd_assets)
-
-    p = sub.add_parser("scene", help="build, settle and observe one scene")
-    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory")
-    p.add_argument("--index", type=int, default=0, help="scene index")
-    p.add_argument("--save", metavar="DIR", help="write DIR/scene.json and DIR/cloud.npz")
-    p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
-    p.set_defaults(func=cmd_scene)
-
-    p = sub.add_parser("interact", help="simulate interactions at random target points of a scene")
-    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory")
-    p.add_argument("--index", type=int, default=0, help="scene index")
-    p.add_argument("--task", choices=["push", "pull"], required=True)
-    p.add_argument("--n", type=int, default=5, help="number of interactions")
-    p.add_argument("--gripper", action="store_true", help="Where2Act's flying gripper instead of the Panda")
-    p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
-    p.add_argument("--json", action="store_true", help="one JSON object per line")
-    p.set_defaults(func=cmd_interact)
-
-    p = sub.add_parser("collect", help="collect a dataset of interactions with contrastive pairs")
-    p.add_argument("scenario", help="scenario YAML file")
-    p.add_argument("--task", choices=["push", "pull"], required=True)
-    p.add_argument("--out", required=True, help="dataset directory (created, or resumed)")
-    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: run inline)")
-    p.add_argument("--address", help="Ray cluster address")
-    p.add_argument("--limit", type=int, help="stop after this many accepted anchors")
-    p.add_argument("--gripper", action="store_true", help="Where2Act's flying gripper (W2A's data)")
-    p.add_argument("--repair", action="store_true", help="drop a corrupt shard and collect its unit again")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_collect)
-
-    p = sub.add_parser("influence", help="occluder influence: labels replayed with the occluders removed")
-    p.add_argument("scenario", help="scenario YAML file")
-    p.add_argument("--task", choices=["push", "pull"], required=True)
-    p.add_argument("--scenes", type=int, help="first N scenes (default: the scenario's scenes)")
-    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: run inline)")
-    p.add_argument("--address", help="Ray cluster address")
-    p.add_argument("--out", help="cache directory (default runs/influence/<scenario>; resumes)")
-    p.add_argument(
-        "--positives", action="store_true", help="also re-simulate with the positive pair's occluder"
-    )
-    p.add_argument("--points", type=int, help="first K labelled points per scene (default: the scenario's)")
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_influence)
-
-    p = sub.add_parser("stats", help="counts of a dataset")
-    p.add_argument("dir", help="dataset directory")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument("--repair", action="store_true", help="skip corrupt shards (named in the output)")
-    p.set_defaults(func=cmd_stats)
-
-    p = sub.add_parser("train", help="train a learned method on datasets")
-    p.add_argument(
-        "method", help="registry name, installed plugin or import path package.module:Class (see `methods`)"
-    )
-    p.add_argument("--task", choices=["push", "pull"], required=True)
-    p.add_argument("--data", action="append", required=True, help="dataset directory (repeatable)")
-    p.add_argument("--out", required=True, help="checkpoint file")
-    p.add_argument(
-        "--profile",
-        choices=["cpu", "paper", "demo"],
-        default="cpu",
-        help="training scale (methods.training.PROFILES)",
-    )
-    p.add_argument("--seed", type=int, default=0, help="seed of initialisation, split and batch order")
-    p.add_argument("--epochs", type=int, help="epochs (default: the profile's)")
-    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_train)
-
-    p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")
-    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory (harness freeze)")
-    p.add_argument(
-        "--methods",
-        help="comma-separated method names, installed plugins or import paths (default: the scenario's)",
-    )
-    p.add_argument("--checkpoints", help="checkpoint directory (default: the shipped checkpoints/)")
-    p.add_argument("--out", help="output directory (default: results/<scenario name>/)")
-    p.add_argument("--rerun", metavar="FILE.rrd", help="recording path (default: OUT/recording.rrd)")
-    p.add_argument("--no-rerun", action="store_true", help="write no recording")
-    p.add_argument(
-        "--replays",
-        type=int,
-        default=1,
-        help="rollouts per method and scene whose trajectory is kept, and per method in the recording",
-    )
-    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
-    p.add_argument("--address", help="Ray cluster address")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_run)
-
-    p = sub.add_parser("freeze", help="label a scenario once into a frozen benchmark set (resumable)")
-    p.add_argument("scenario", help="scenario YAML")
-    p.add_argument(
-        "--out", required=True, help="the set's directory (e.g. benchmarks/novel); resumed if present"
-    )
-    p.add_argument("--workers", type=int, default=1, help="local Ray workers")
-    p.add_argument("--address", help="Ray cluster address")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_freeze)
-
-    p = sub.add_parser("leaderboard", help="merge run directories of one benchmark into one table per task")
-    p.add_argument("dirs", nargs="+", help="run directories (harness run --out)")
-    p.add_argument("--out", default="results/LEADERBOARD.md", help="Markdown file (CSV and LaTeX beside it)")
-    p.set_defaults(func=cmd_leaderboard)
-
-    p = sub.add_parser("recheck", help="simulate some scenes of a run again and compare with its results")
-    p.add_argument("dir", help="run output directory (its cache or committed archive is compared)")
-    p.add_argument("--scenes", help="comma-separated scene indices (default: --sample of them, seeded)")
-    p.add_argument("--sample", type=int, default=4, help="scenes drawn from the scenario's seed")
-    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
-    p.add_argument("--address", help="Ray cluster address")
-    p.set_defaults(func=cmd_recheck)
-
-    p = sub.add_parser("report", help="regenerate tables, plots and the recording of a run directory")
-    p.add_argument("dir", help="run output directory")
-    p.add_argument("--replays", type=int, default=1, help="captured rollouts per method in the recording")
-    p.set_defaults(func=cmd_report)
-
-    p = sub.add_parser("bench", help="measure every stage; writes results/BENCHMARKS.md")
-    p.add_argument("--json", action="store_true", help="print the figures as JSON")
-    p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
-    p.add_argument(
-        "--only",
-        choices=["influence", "agreement", "assets", "settle", "world"],
-        help="only one section, spliced into the file: influence (train, test, novel x push, pull), "
-        "agreement (the fixed attempt list, labelled; compared with --before), assets (an outside "
-        "mesh folder, --folder), settle (the settling rule against the released 5 000 steps) or world "
-        "(scene and attempt cost of commit --base against this checkout)",
-    )
-    p.add_argument(
-        "--scenario", default="scenarios/train_multi.yaml", help="--only settle/world: the scenario measured"
-    )
-    p.add_argument("--scenes", type=int, default=100, help="--only settle/world: scenes measured")
-    p.add_argument("--base", help="--only world: the commit whose world is compared (git archive)")
-    p.add_argument("--folder", help="--only assets: the outside mesh folder to measure")
-    p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")
-    p.add_argument(
-        "--n",
-        type=int,
-        default=300,
-        help="--only agreement: attempts in the fixed list; --only world: attempts",
-    )
-    p.add_argument("--out", help="--only agreement: the label file to write (default results/agreement/)")
-    p.add_argument(
-        "--before",
-        help="--only agreement: a label file written before a change; labels must agree (exit 1 if not)",
-    )
-    p.set_defaults(func=cmd_bench)
-
-    from harness.cli_docs import DESCRIPTIONS
-
-    for name, command in sub.choices.items():
-        command.description = DESCRIPTIONS[name]
-        command.formatter_class = argparse.RawDescriptionHelpFormatter
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the process exit code (2 for bad input)."""
-    args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except HarnessError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130

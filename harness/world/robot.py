@@ -28,6 +28,10 @@ HAND_LINKS = frozenset(
 )
 """Links that may touch the target link (docs/PROTOCOL.md section 3); every other robot link is 'arm'."""
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
+FINGERS_OPEN = 0.04
+"""Finger joint position (m) of an open gripper: the ready pose and a pull's approach."""
+FINGERS_CLOSED = 0.0
+"""Finger joint position (m) of a closed gripper: a push's approach and a grasp."""
 READY_ARM_QPOS = (0.0, -1.5, 0.0, -2.9, 0.0, 1.5, 0.785)
 """The Panda's start configuration: folded up over its own base (TCP 0.16 m forward, 0.38 m up).
 
@@ -93,7 +97,7 @@ class RobotModel:
         self.rest = np.zeros(len(self.joint_names))
         if not gripper:
             self.rest[self.arm_index] = READY_ARM_QPOS
-        self.rest[self.finger_index] = 0.04
+        self.rest[self.finger_index] = FINGERS_OPEN
 
         poses = self.link_poses(self.rest) if TCP_LINK in self.link_names else None
         self.hand_to_tcp = (
@@ -146,7 +150,7 @@ class RobotModel:
     ) -> IKResult:
         """TCP inverse kinematics within joint limits: from ``seed``, then from perturbed seeds.
 
-        SAPIEN's Pinocchio IK ignores joint limits (STACK.md), so each solution is checked and a
+        SAPIEN's Pinocchio IK ignores joint limits, so each solution is checked and a
         failure retried from a random seed drawn by ``rng``.
         """
         local = self.root_pose().inv() * target
@@ -226,7 +230,7 @@ def panda_surface_points(n: int = 1000) -> np.ndarray:
     O2O-Afford's second object is the robot: its surface at R in the rest pose (docs/PROTOCOL.md section 8).
     Computed once with a bare physics scene (no World needed) and cached on disk.
     """
-    from harness.assets.library import cache_root
+    from harness.assets.cache import cache_root
 
     path = cache_root() / "robot" / f"panda_ready_{n}.npy"
     if path.is_file():
@@ -246,7 +250,7 @@ def panda_surface_points(n: int = 1000) -> np.ndarray:
     robot = builders[0].build()
     qpos = np.zeros(robot.dof)
     qpos[:7] = READY_ARM_QPOS
-    qpos[7:] = 0.04
+    qpos[7:] = FINGERS_OPEN
     robot.set_qpos(qpos)
     meshes = []
     for link in robot.get_links():

@@ -1,0 +1,111 @@
+"""``bench``: measure a stage and splice its section into results/BENCHMARKS.md."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from harness.errors import HarnessError
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Measure every stage and write results/BENCHMARKS.md (and print JSON with --json)."""
+    from pathlib import Path
+
+    from harness import bench
+
+    if args.only == "influence":
+        summaries = bench.bench_influence(workers=args.workers, quick=args.quick)
+        command = f"python -m harness bench --only influence --workers {args.workers}"
+        section = bench.influence_markdown(summaries, command + (" --quick" if args.quick else ""))
+        if not args.quick:
+            _splice_benchmarks("influence", section)
+        print(json.dumps(summaries, default=str) if args.json else section)
+        return 0
+    if args.only == "agreement":
+        return _bench_agreement(args)
+    if args.only in ("settle", "world"):
+        from harness import bench_world
+
+        if args.only == "settle":
+            result = bench_world.bench_settle(args.scenario, args.scenes)
+            command = (
+                f"python -m harness bench --only settle --scenario {args.scenario} --scenes {args.scenes}"
+            )
+            section = bench_world.settle_markdown(result, command)
+        else:
+            result = bench_world.bench_world(
+                args.base, scenario=args.scenario, scenes=args.scenes, attempts=args.n
+            )
+            command = (
+                f"python -m harness bench --only world --base {args.base} --scenario {args.scenario} "
+                f"--scenes {args.scenes} --n {args.n}"
+            )
+            section = bench_world.world_markdown(result, command)
+        if not args.quick:
+            _splice_benchmarks(args.only, section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
+    if args.only == "assets":
+        if not args.folder:
+            raise HarnessError("--only assets needs --folder PATH (an outside mesh folder)")
+        result = bench.bench_assets(args.folder, workers=args.workers)
+        command = f"python -m harness bench --only assets --folder {args.folder} --workers {args.workers}"
+        section = bench.assets_markdown(result, command)
+        _splice_benchmarks("assets", section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
+    report = bench.run(quick=args.quick)
+    command = "python -m harness bench" + (" --quick" if args.quick else "")
+    text = bench.markdown(report, command)
+    if not args.quick:
+        Path("results").mkdir(exist_ok=True)
+        target = Path("results/BENCHMARKS.md")
+        target.write_text(bench.kept_sections(target.read_text() if target.is_file() else "", text))
+    print(json.dumps(report, default=str) if args.json else text)
+    return 0
+
+
+def _splice_benchmarks(name: str, section: str) -> None:
+    from pathlib import Path
+
+    from harness import bench
+
+    target = Path("results/BENCHMARKS.md")
+    target.parent.mkdir(exist_ok=True)
+    target.write_text(bench.splice(target.read_text() if target.is_file() else "", name, section))
+
+
+def _bench_agreement(args: argparse.Namespace) -> int:
+    """Label the fixed attempt list; with --before, compare labels and times and write the section."""
+    from pathlib import Path
+
+    from harness import bench
+    from harness.interaction.agreement import compare, label_attempts
+
+    before = None
+    if args.before:
+        path = Path(args.before)
+        try:
+            before = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise HarnessError(
+                f"--before {path}: cannot read a label file ({exc}); write one with --out"
+            ) from exc
+    after = label_attempts(args.n, workers=args.workers)
+    out = Path(args.out or f"results/agreement/labels-{args.n}-{after['code'][:12]}.json")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(after, indent=1))
+    print(f"labels of {len(after['rows'])} attempts written to {out} ({after['seconds']} s)")
+    if before is None:
+        return 0
+    result = compare(before, after)
+    command = (
+        f"python -m harness bench --only agreement --n {args.n} --workers {args.workers} "
+        f"--before {args.before}"
+    )
+    section = bench.agreement_markdown(before, after, command)
+    if not args.quick:
+        _splice_benchmarks("agreement", section)
+    print(json.dumps(result, default=str) if args.json else section)
+    return 0 if not result["label_differences"] else 1

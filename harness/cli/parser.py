@@ -1,0 +1,225 @@
+"""The argument parser: every subcommand, its options, and the function it calls.
+
+Each subcommand's long text (its ``--help`` description and its section of docs/CLI.md) is in
+:mod:`harness.cli.descriptions`.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from harness.cli.bench import cmd_bench
+from harness.cli.commands import (
+    cmd_assets,
+    cmd_collect,
+    cmd_freeze,
+    cmd_influence,
+    cmd_interact,
+    cmd_leaderboard,
+    cmd_methods,
+    cmd_recheck,
+    cmd_report,
+    cmd_run,
+    cmd_scene,
+    cmd_stats,
+    cmd_train,
+    cmd_validate,
+)
+from harness.cli.descriptions import DESCRIPTIONS
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="python -m harness",
+        description="envaware-bench: environment-aware affordance under occlusion",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("validate", help="check scenario files and frozen sets")
+    p.add_argument("files", nargs="+", help="scenario YAML files or frozen sets' directories")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("methods", help="list the registered methods")
+    p.add_argument("--json", action="store_true", help="print a JSON list")
+    p.set_defaults(func=cmd_methods)
+
+    p = sub.add_parser(
+        "assets", help="the asset library's categories and shape counts; prepare a mesh folder"
+    )
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--folder",
+        action="append",
+        help="also count the shapes of this mesh folder (or of the folder a scenario uses); repeatable",
+    )
+    p.set_defaults(func=cmd_assets)
+    asub = p.add_subparsers(dest="assets_action")
+    q = asub.add_parser("prepare", help="decompose every shape of a mesh folder ahead of time (resumable)")
+    q.add_argument("path", help="a mesh folder, or a scenario whose occluders come from one")
+    q.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
+    q.add_argument("--address", help="Ray cluster address")
+    q.add_argument(
+        "--timeout",
+        type=float,
+        help="seconds one decomposition may take before its shape is skipped (default 300, or "
+        "ENVAWARE_DECOMPOSE_TIMEOUT)",
+    )
+    q.add_argument("--retry-failed", action="store_true", help="try the shapes that failed before again")
+    q.add_argument("--json", action="store_true", help="print the summary as JSON")
+    q.add_argument("--quiet", action="store_true", help="no progress bar")
+    q.set_defaults(func=cmd_assets)
+
+    p = sub.add_parser("scene", help="build, settle and observe one scene")
+    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory")
+    p.add_argument("--index", type=int, default=0, help="scene index")
+    p.add_argument("--save", metavar="DIR", help="write DIR/scene.json and DIR/cloud.npz")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
+    p.set_defaults(func=cmd_scene)
+
+    p = sub.add_parser("interact", help="simulate interactions at random target points of a scene")
+    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory")
+    p.add_argument("--index", type=int, default=0, help="scene index")
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--n", type=int, default=5, help="number of interactions")
+    p.add_argument("--gripper", action="store_true", help="Where2Act's flying gripper instead of the Panda")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
+    p.add_argument("--json", action="store_true", help="one JSON object per line")
+    p.set_defaults(func=cmd_interact)
+
+    p = sub.add_parser("collect", help="collect a dataset of interactions with contrastive pairs")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--out", required=True, help="dataset directory (created, or resumed)")
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: run inline)")
+    p.add_argument("--address", help="Ray cluster address")
+    p.add_argument("--limit", type=int, help="stop after this many accepted anchors")
+    p.add_argument("--gripper", action="store_true", help="Where2Act's flying gripper (W2A's data)")
+    p.add_argument("--repair", action="store_true", help="drop a corrupt shard and collect its unit again")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_collect)
+
+    p = sub.add_parser("influence", help="occluder influence: labels replayed with the occluders removed")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--scenes", type=int, help="first N scenes (default: the scenario's scenes)")
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: run inline)")
+    p.add_argument("--address", help="Ray cluster address")
+    p.add_argument("--out", help="cache directory (default runs/influence/<scenario>; resumes)")
+    p.add_argument(
+        "--positives", action="store_true", help="also re-simulate with the positive pair's occluder"
+    )
+    p.add_argument("--points", type=int, help="first K labelled points per scene (default: the scenario's)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_influence)
+
+    p = sub.add_parser("stats", help="counts of a dataset")
+    p.add_argument("dir", help="dataset directory")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--repair", action="store_true", help="skip corrupt shards (named in the output)")
+    p.set_defaults(func=cmd_stats)
+
+    p = sub.add_parser("train", help="train a learned method on datasets")
+    p.add_argument(
+        "method", help="registry name, installed plugin or import path package.module:Class (see `methods`)"
+    )
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--data", action="append", required=True, help="dataset directory (repeatable)")
+    p.add_argument("--out", required=True, help="checkpoint file")
+    p.add_argument(
+        "--profile",
+        choices=["cpu", "paper", "demo"],
+        default="cpu",
+        help="training scale (methods.training.PROFILES)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of initialisation, split and batch order")
+    p.add_argument("--epochs", type=int, help="epochs (default: the profile's)")
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")
+    p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory (harness freeze)")
+    p.add_argument(
+        "--methods",
+        help="comma-separated method names, installed plugins or import paths (default: the scenario's)",
+    )
+    p.add_argument("--checkpoints", help="checkpoint directory (default: the shipped checkpoints/)")
+    p.add_argument("--out", help="output directory (default: results/<scenario name>/)")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="recording path (default: OUT/recording.rrd)")
+    p.add_argument("--no-rerun", action="store_true", help="write no recording")
+    p.add_argument(
+        "--replays",
+        type=int,
+        default=1,
+        help="rollouts per method and scene whose trajectory is kept, and per method in the recording",
+    )
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
+    p.add_argument("--address", help="Ray cluster address")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("freeze", help="label a scenario once into a frozen benchmark set (resumable)")
+    p.add_argument("scenario", help="scenario YAML")
+    p.add_argument(
+        "--out", required=True, help="the set's directory (e.g. benchmarks/novel); resumed if present"
+    )
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers")
+    p.add_argument("--address", help="Ray cluster address")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_freeze)
+
+    p = sub.add_parser("leaderboard", help="merge run directories of one benchmark into one table per task")
+    p.add_argument("dirs", nargs="+", help="run directories (harness run --out)")
+    p.add_argument("--out", default="results/LEADERBOARD.md", help="Markdown file (CSV and LaTeX beside it)")
+    p.set_defaults(func=cmd_leaderboard)
+
+    p = sub.add_parser("recheck", help="simulate some scenes of a run again and compare with its results")
+    p.add_argument("dir", help="run output directory (its cache or committed archive is compared)")
+    p.add_argument("--scenes", help="comma-separated scene indices (default: --sample of them, seeded)")
+    p.add_argument("--sample", type=int, default=4, help="scenes drawn from the scenario's seed")
+    p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
+    p.add_argument("--address", help="Ray cluster address")
+    p.set_defaults(func=cmd_recheck)
+
+    p = sub.add_parser("report", help="regenerate tables, plots and the recording of a run directory")
+    p.add_argument("dir", help="run output directory")
+    p.add_argument("--replays", type=int, default=1, help="captured rollouts per method in the recording")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("bench", help="measure every stage; writes results/BENCHMARKS.md")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
+    p.add_argument(
+        "--only",
+        choices=["influence", "agreement", "assets", "settle", "world"],
+        help="only one section, spliced into the file: influence (train, test, novel x push, pull), "
+        "agreement (the fixed attempt list, labelled; compared with --before), assets (an outside "
+        "mesh folder, --folder), settle (the settling rule against the released 5 000 steps) or world "
+        "(scene and attempt cost of commit --base against this checkout)",
+    )
+    p.add_argument(
+        "--scenario", default="scenarios/train_multi.yaml", help="--only settle/world: the scenario measured"
+    )
+    p.add_argument("--scenes", type=int, default=100, help="--only settle/world: scenes measured")
+    p.add_argument("--base", help="--only world: the commit whose world is compared (git archive)")
+    p.add_argument("--folder", help="--only assets: the outside mesh folder to measure")
+    p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")
+    p.add_argument(
+        "--n",
+        type=int,
+        default=300,
+        help="--only agreement: attempts in the fixed list; --only world: attempts",
+    )
+    p.add_argument("--out", help="--only agreement: the label file to write (default results/agreement/)")
+    p.add_argument(
+        "--before",
+        help="--only agreement: a label file written before a change; labels must agree (exit 1 if not)",
+    )
+    p.set_defaults(func=cmd_bench)
+
+    for name, command in sub.choices.items():
+        command.description = DESCRIPTIONS[name]
+        command.formatter_class = argparse.RawDescriptionHelpFormatter
+    return parser

@@ -1,0 +1,55 @@
+"""A scene's base result (its settled spec) and its labels: the work a run and a freeze share.
+
+:mod:`harness.evaluation.run` labels and scores a scene; :mod:`harness.evaluation.frozen`
+labels it once and stores the labels. Both call these, so they live below both.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from harness.errors import HarnessError
+
+
+def base_result(scenario, task: str, index: int) -> dict[str, Any]:
+    """Scene ``index``'s settled spec and occluders for ``task`` (no labels yet), or its failure."""
+    from harness.world.scene import scene_spec
+
+    try:
+        spec = scene_spec(scenario, index)
+    except HarnessError as exc:
+        return {"scene": index, "task": task, "failed": str(exc), "methods": {}}
+    return {
+        "scene": index,
+        "task": task,
+        "failed": None,
+        "spec": json.loads(spec.to_json()),
+        "occluders": len(spec.occluders),
+        "occluder_categories": [o.category for o in spec.occluders],
+        "methods": {},
+        "timings": {},
+    }
+
+
+def label_scene(scenario, result: dict[str, Any], task: str, index: int):
+    """(World, Observation) of a base result, labelling its points first if it has none.
+
+    The labels: ``points_per_scene`` points simulated with the Panda at R and the oracle
+    planner, and again without the occluders (:func:`harness.interaction.labels.label_points`).
+    """
+    from harness.interaction.labels import FreeSpace, label_points
+    from harness.interaction.primitives import Interactor
+    from harness.world.scene import build_world
+    from harness.world.spec import SceneSpec
+
+    spec = SceneSpec.from_json(json.dumps(result["spec"]))
+    world = build_world(spec)
+    obs = world.observe()
+    if "labels" not in result:
+        free = FreeSpace(spec)
+        try:
+            result["labels"] = label_points(scenario, spec, obs, Interactor(world), task, index, free=free)
+        finally:
+            free.close()
+    return world, obs

@@ -1,0 +1,305 @@
+"""The tables and plots of a run, from its results: generated here and only here, never by hand.
+
+``affordance`` (the paper's Table 2 layout: F-score / AP per method and task) and ``sma``
+(Table 1 layout), the paired differences and the breakdown by occluder count and category, each
+as Markdown, CSV and LaTeX, with a header that says which scenario, seed, commit, command and
+checkpoints made them; the precision-recall curves and the SMA bars as PNG.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+
+def _pct(value: float | None, ci: list[float] | None = None) -> str:
+    if value is None:
+        return "–"
+    text = f"{100 * value:.2f}"
+    if ci:
+        text += f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
+    return text
+
+
+def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
+    """The affordance (F-score / AP) and SMA tables as DataFrames (rows: methods).
+
+    The SMA table has a ``<task> trials`` column per task: how many rollouts the value is over
+    and how many distinct (scene, point) pairs they tried.
+    """
+    tasks = sorted({t for m in results["metrics"].values() for t in m}, key=["push", "pull"].index)
+    diffs = results.get("differences", {})
+
+    def lead(name: str, task: str, key: str) -> str:
+        """``†`` when the method leads every other on ``key`` and the paired interval excludes 0."""
+        d = diffs.get(name, {}).get(task, {}).get(key)
+        return " †" if d and d["significant"] and d["delta"] > 0 else ""
+
+    aff_rows, sma_rows = [], []
+    for name in results["methods"]:
+        per = results["metrics"][name]
+        title = next(iter(per.values()))["title"]
+        a = {"method": title}
+        s = {"method": title}
+        for task in tasks:
+            r = per[task]
+            if r["missing"]:
+                a[task] = s[task] = "missing"
+                s[f"{task} trials"] = "0"
+                continue
+            a[task] = (
+                f"{_pct(r['f_score'], r['f_score_ci'])}{lead(name, task, 'f_score')} / "
+                f"{_pct(r['ap'], r['ap_ci'])}{lead(name, task, 'ap')}"
+                if r["f_score"] is not None
+                else "– (no scores)"
+            )
+            s[task] = _pct(r["sma"], r["sma_ci"]) + lead(name, task, "sma")
+            s[f"{task} trials"] = f"{r.get('n_sma', 0)} ({r.get('n_sma_points', 0)} points)"
+        aff_rows.append(a)
+        sma_rows.append(s)
+    order = ["method", *tasks, *(f"{t} trials" for t in tasks)]
+    sma = pd.DataFrame(sma_rows)
+    return {"affordance": pd.DataFrame(aff_rows), "sma": sma[[c for c in order if c in sma]]}
+
+
+def _header(results: dict[str, Any], what: str) -> str:
+    sc = results["scenario"]
+    ck = results["checkpoints"]
+    trained = []
+    for name, per in ck.items():
+        if name == "directory":
+            continue
+        for task, meta in per.items():
+            info = meta.get("data_info") or {}
+            digest = f" sha256 {meta['sha256'][:12]}" if meta.get("sha256") else ""
+            trained.append(
+                f"{name}/{task}: {Path(meta.get('checkpoint', '?')).name}{digest}, profile "
+                f"{meta.get('profile', '?')}, {meta.get('iterations', '?')} iterations on "
+                f"{info.get('n_train', '?')} training samples"
+            )
+    occ = sc.get("occluders")
+    lines = [
+        f"{what} — scenario `{sc['name']}` v{sc['version']} ({sc['file']}), seed {sc['seed']}, "
+        f"{sc['scenes']} scenes, git {results['git'][:12]}",
+        f"Command: `{results['command']}`; generated {results['created']} by harness.evaluation.report.",
+        "Values in %, 95% bootstrap intervals over scenes in brackets; F-score / AP on the "
+        "class-balanced labelled set (docs/PROTOCOL.md). † marks a method ahead of every other with a "
+        "paired 95% interval (bootstrap over scenes) that excludes 0 (results.json `differences`).",
+        f"Checkpoints: {ck['directory']}" + (f" ({'; '.join(trained)})" if trained else ""),
+    ]
+    if occ:
+        lines.append(f"Occluders: {occ}")
+    return "\n".join(f"> {line}" for line in lines)
+
+
+def footer(results: dict[str, Any]) -> list[str]:
+    """What the tables do not show but must say: failed scenes and missing methods, with reasons."""
+    lines = []
+    total = results["scenario"]["scenes"]
+    for task, failed in results.get("scene_failures", {}).items():
+        failed = [f if isinstance(f, dict) else {"scene": f, "reason": "?"} for f in failed]
+        # A report of an unfinished run (``harness report`` on a part of a run's cache or archive)
+        # has fewer scene results than the scenario has scenes; results from before this key had all.
+        reported = results.get("scenes_reported", {}).get(task, total)
+        line = f"{task}: {reported - len(failed)} of {total} scenes"
+        if failed:
+            listed = "; ".join(f"scene {f['scene']}: {f['reason']}" for f in failed)
+            line += f"; {len(failed)} failed: {listed}"
+        if reported < total:
+            line += f"; {total - reported} not evaluated yet (neither in the run's cache nor in its archive)"
+        lines.append(line)
+    for name in results["methods"]:
+        for task, r in results["metrics"][name].items():
+            if r.get("missing"):
+                lines.append(f"{r['title'] or name} ({task}) missing: {r['missing']}")
+    for spec, why in results.get("method_errors", {}).items():
+        lines.append(f"{spec} left out: {why}")
+    return lines
+
+
+def breakdown_tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
+    """AP / SMA per method by occluder count and by occluder category (a scene counts for each of its
+    categories), one table per task and grouping: where the premise predicts methods separate most."""
+    out = {}
+    for key, label in (("breakdown", "occluders"), ("breakdown_category", "category")):
+        per_method = results.get(key, {})
+        tasks = sorted({t for per in per_method.values() for t in per}, key=["push", "pull"].index)
+        for task in tasks:
+            rows = []
+            for name in results["methods"]:
+                groups = per_method.get(name, {}).get(task, {})
+                if not groups or results["metrics"][name][task]["missing"]:
+                    continue
+                row = {"method": results["metrics"][name][task]["title"] or name}
+                for group, m in groups.items():
+                    column = (
+                        f"{group} occluder{'s' if group != '1' else ''}" if label == "occluders" else group
+                    )
+                    row[column] = f"{_pct(m['ap'])} / {_pct(m['sma'])} (n={m['n_balanced']}, {m['n_sma']})"
+                rows.append(row)
+            out[f"{task} by {label}"] = pd.DataFrame(rows)
+    return out
+
+
+def _delta(d: dict[str, Any] | None) -> str:
+    """A paired difference in points: ``+1.23 [-0.5, 2.9] (±1.7) *``, ``*`` when its interval excludes 0."""
+    if not d or d.get("delta") is None:
+        return "–"
+    text = f"{100 * d['delta']:+.2f}"
+    if d.get("ci"):
+        lo, hi = d["ci"]
+        text += f" [{100 * lo:+.1f}, {100 * hi:+.1f}] (±{50 * (hi - lo):.1f})"
+    return text + (" *" if d.get("significant") else "")
+
+
+def paired_widths(results: dict[str, Any], metric: str = "ap") -> dict[str, list[tuple[float, str, str]]]:
+    """Every reported paired ``metric`` difference's 95% half-width (fraction) per task, widest first,
+    as ``(half-width, method, vs)`` (every method to the best other method and to the reference)."""
+    widths: dict[str, list[tuple[float, str, str]]] = {}
+    for key in ("differences", "reference_differences"):
+        for method, per_task in results.get(key, {}).items():
+            for task, per_metric in per_task.items():
+                d = per_metric.get(metric) or {}
+                if d.get("ci"):
+                    half = (d["ci"][1] - d["ci"][0]) / 2
+                    widths.setdefault(task, []).append((half, method, str(d.get("vs"))))
+    return {task: sorted(found, reverse=True) for task, found in widths.items()}
+
+
+def half_widths(results: dict[str, Any], metric: str = "ap") -> dict[str, float]:
+    """The widest 95% half-width (fraction) per task among the paired ``metric`` differences reported
+    (every method to the best other method and to the reference): the benchmark's resolution."""
+    return {task: found[0][0] for task, found in paired_widths(results, metric).items()}
+
+
+def difference_table(results: dict[str, Any]) -> pd.DataFrame:
+    """Paired differences (points) of every method to the reference and to the best other method,
+    for F-score, AP and SMA per task (rows: methods; ``vs`` names the other method)."""
+    tasks = sorted({t for m in results["metrics"].values() for t in m}, key=["push", "pull"].index)
+    ref = results.get("reference", "ours")
+    titles = {n: next(iter(per.values()))["title"] or n for n, per in results["metrics"].items()}
+    rows = []
+    for name in results["methods"]:
+        row = {"method": titles[name]}
+        for task in tasks:
+            to_ref = results.get("reference_differences", {}).get(name, {}).get(task, {})
+            to_best = results.get("differences", {}).get(name, {}).get(task, {})
+            for metric, label in (("ap", "AP"), ("f_score", "F"), ("sma", "SMA")):
+                row[f"{task} {label} − {titles.get(ref, ref)}"] = _delta(to_ref.get(metric))
+                best = to_best.get(metric)
+                row[f"{task} {label} − best other"] = (
+                    f"{_delta(best)} vs {titles.get(best['vs'], best['vs'])}" if best else "–"
+                )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def resolution(results: dict[str, Any]) -> str:
+    """Each task's widest paired AP half-width in points, e.g. ``push ±2.87, pull ±3.04``.
+
+    Two decimals, not the cells' one: a set is sized until every width is within ±3, and ±3.04
+    printed as ±3.0 would hide that it is not.
+    """
+    return ", ".join(f"{task} ±{100 * w:.2f}" for task, w in half_widths(results).items()) or "–"
+
+
+def write_tables(results: dict[str, Any], out: Path) -> None:
+    """affordance.{md,csv,tex} and sma.{md,csv,tex}; the Markdown ends with :func:`footer`."""
+    notes = "".join(f"\n- {line}" for line in footer(results))
+    widest = resolution(results)
+    pointer = f"\n- paired differences with intervals: differences.md (widest AP half-width: {widest})"
+    for name, frame in tables(results).items():
+        title = "F-score / AP" if name == "affordance" else "Sample Manipulation Accuracy"
+        md = _header(results, title) + "\n\n" + frame.to_markdown(index=False) + "\n" + notes + pointer + "\n"
+        (out / f"{name}.md").write_text(md)
+        frame.to_csv(out / f"{name}.csv", index=False)
+        (out / f"{name}.tex").write_text(frame.to_latex(index=False, escape=True))
+    diff = difference_table(results)
+    (out / "differences.md").write_text(
+        _header(results, "Paired differences")
+        + "\n"
+        + "> Cells: method minus the other method, in points, with the paired 95% bootstrap interval over "
+        "scenes and its half-width; * where the interval excludes 0. Widest AP half-width among these "
+        f"pairs: {widest}.\n\n" + diff.to_markdown(index=False) + "\n" + notes + "\n"
+    )
+    diff.to_csv(out / "differences.csv", index=False)
+    (out / "differences.tex").write_text(diff.to_latex(index=False, escape=True))
+    parts = [
+        _header(results, "Breakdown: AP / SMA by occluder count and category"),
+        "",
+        "> Cells: AP / SMA in %, then (balanced labelled points, SMA trials) of that group; no intervals.",
+    ]
+    frames = []
+    for title, frame in breakdown_tables(results).items():
+        if frame.empty:
+            continue
+        parts += ["", f"## {title}", "", frame.to_markdown(index=False)]
+        frames.append(frame.assign(table=title))
+    (out / "breakdown.md").write_text("\n".join(parts) + "\n")
+    merged = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    merged.to_csv(out / "breakdown.csv", index=False)
+    (out / "breakdown.tex").write_text(merged.to_latex(index=False, escape=True) if len(merged) else "")
+
+
+def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None:
+    """Precision-recall curves per task and SMA bars with intervals (same axes in every panel)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from sklearn.metrics import precision_recall_curve
+
+    tasks = list(next(iter(results["metrics"].values())).keys()) if results["metrics"] else []
+    panels = max(1, len(tasks))
+    fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 5.5), squeeze=False, sharex=True, sharey=True)
+    for ax, task in zip(axes[0], tasks, strict=False):
+        for name in results["methods"]:
+            sel = preds[(preds["method"] == name) & (preds["task"] == task) & preds["balanced"]]
+            if sel.empty or sel["label"].nunique() < 2:
+                continue
+            p, r, _ = precision_recall_curve(sel["label"], sel["score"])
+            ap = results["metrics"][name][task]["ap"]
+            ax.plot(r, p, label=f"{results['metrics'][name][task]['title']} (AP {100 * ap:.1f})")
+        ax.set_title(f"{task}: precision-recall")
+        ax.set_xlabel("recall")
+        ax.set_ylabel("precision")
+        ax.set_xlim(0.0, 1.0)
+        ax.set_ylim(0.0, 1.02)
+        if ax.get_legend_handles_labels()[0]:
+            # Below the axes, so no curve end hides behind it.
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
+    fig.tight_layout()
+    fig.savefig(out / "pr_curves.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 4.5), squeeze=False, sharey=True)
+    for ax, task in zip(axes[0], tasks, strict=False):
+        names = list(results["methods"])
+        rows = [results["metrics"][n][task] for n in names]
+        vals = [100 * r["sma"] if r["sma"] is not None else 0.0 for r in rows]
+        lo = [100 * r["sma_ci"][0] if r.get("sma_ci") else v for r, v in zip(rows, vals, strict=True)]
+        hi = [100 * r["sma_ci"][1] if r.get("sma_ci") else v for r, v in zip(rows, vals, strict=True)]
+        err = np.array(
+            [[v - a for v, a in zip(vals, lo, strict=True)], [b - v for v, b in zip(vals, hi, strict=True)]]
+        )
+        ax.bar(range(len(names)), vals, yerr=err if names else None, capsize=3, color="tab:blue")
+        for x, (r, v, top) in enumerate(zip(rows, vals, hi, strict=True)):
+            # A value label on every bar: a 0 bar is invisible, a missing method has none at all.
+            text = "missing" if r["missing"] else ("–" if r["sma"] is None else f"{v:.0f}")
+            ax.text(x, top + 1.5, text, ha="center", va="bottom", fontsize=7)
+        ax.set_xticks(
+            range(len(names)),
+            [r["title"] or n for r, n in zip(rows, names, strict=True)],
+            rotation=45,
+            ha="right",
+            fontsize=8,
+        )
+        ax.set_ylim(0.0, 105.0)
+        ax.set_ylabel("SMA (%)")
+        ax.set_title(f"{task}: sample manipulation accuracy")
+    fig.tight_layout()
+    fig.savefig(out / "sma.png", dpi=120)
+    plt.close(fig)

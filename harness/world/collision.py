@@ -1,0 +1,343 @@
+"""The planner's two collision checkers: is the Panda, in a joint configuration, clear of the scene?
+
+- :class:`MeshChecker`: the robot's PhysX collision shapes against every collision shape of the
+  scene the simulator knows (target links, occluders, the ground), with python-fcl. This is what
+  data collection plans with (docs/PROTOCOL.md section 10: the released code meant this but
+  avoided only the last occluder through an API misuse; we avoid all). The world uses it too,
+  to check that the ready pose at each robot position touches nothing.
+- :class:`CloudChecker`: points sampled on the robot's collision shapes against a KD-tree of the
+  observed point cloud: what a real robot would know (the RRT-CA baseline).
+
+Both also reject self-collision: every pair of robot links that the Panda's SRDF (shipped with
+ManiSkill) does not exempt as adjacent or never-colliding is checked with fcl. Without it, plans
+drove panda_link5 into panda_link1 and the arm jammed on its way to the start pose.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+import sapien
+from scipy.spatial import cKDTree
+
+from harness.world.robot import RobotModel
+
+PLAN_CLEARANCE = 0.03
+"""The oracle planner keeps the robot this far from occluders and the ground (m): its shapes are grown.
+
+Shortcut paths graze obstacles, and the heavily damped arm tracks a fast path a few centimetres
+off; with occluders as tall as the target's parts, 2 cm let the fingers catch on an occluder's top
+on the way to a start pose just above it (``start_missed``)."""
+TARGET_CLEARANCE = 0.005
+"""The (smaller) clearance from the target: the start pose is a few centimetres from its surface,
+where the arm moves slowly and tracks closely; 2 cm there blocked one start pose in four."""
+CLOUD_CLEARANCE = 0.015
+"""A robot surface sample closer than this to an observed point is a collision (metres)."""
+BASE_LINK = "panda_link0"
+"""The fixed base: it stands on the ground by design, so it is checked against everything else."""
+SRDF = "robots/panda/panda_v2.srdf"
+"""The Panda's SRDF inside ManiSkill's assets: its ``disable_collisions`` pairs are exempt."""
+
+
+def _fcl_geometry(shape, margin: float = 0.0) -> fcl.CollisionGeometry | None:
+    """fcl geometry of one PhysX collision shape grown by ``margin`` (None for planes: the ground is apart).
+
+    A mesh is grown by moving the vertices of its convex hull ``margin`` along their normals (the
+    robot's links are convex pieces, so this is a close outer bound of the Minkowski sum).
+    """
+    physx = sapien.physx
+    if isinstance(shape, physx.PhysxCollisionShapeConvexMesh | physx.PhysxCollisionShapeTriangleMesh):
+        verts = np.asarray(shape.get_vertices(), float) * np.asarray(shape.get_scale(), float)
+        tris = np.asarray(shape.get_triangles(), np.int32)
+        if margin > 0:
+            import trimesh
+
+            hull = trimesh.Trimesh(verts, tris, process=True).convex_hull
+            grown = trimesh.Trimesh(hull.vertices + margin * hull.vertex_normals, process=True).convex_hull
+            verts, tris = np.asarray(grown.vertices, float), np.asarray(grown.faces, np.int32)
+        model = fcl.BVHModel()
+        model.beginModel(len(verts), len(tris))
+        model.addSubModel(verts, tris)
+        model.endModel()
+        return model
+    if isinstance(shape, physx.PhysxCollisionShapeBox):
+        return fcl.Box(*(2.0 * (np.asarray(shape.half_size, float) + margin)))
+    if isinstance(shape, physx.PhysxCollisionShapeSphere):
+        return fcl.Sphere(float(shape.radius) + margin)
+    if isinstance(shape, physx.PhysxCollisionShapeCapsule):
+        return fcl.Capsule(float(shape.radius) + margin, 2.0 * float(shape.half_length))
+    if isinstance(shape, physx.PhysxCollisionShapeCylinder):
+        return fcl.Cylinder(float(shape.radius) + margin, 2.0 * (float(shape.half_length) + margin))
+    return None
+
+
+def _transform(matrix: np.ndarray) -> fcl.Transform:
+    return fcl.Transform(matrix[:3, :3], matrix[:3, 3])
+
+
+def body_objects(component, margin: float = 0.0) -> list[tuple[fcl.CollisionObject, np.ndarray]]:
+    """fcl objects of a rigid body's shapes (grown by ``margin``), each with its local pose in the body."""
+    out = []
+    for shape in component.get_collision_shapes():
+        geometry = _fcl_geometry(shape, margin)
+        if geometry is not None:
+            out.append((fcl.CollisionObject(geometry), shape.local_pose.to_transformation_matrix()))
+    return out
+
+
+@dataclass
+class CheckStats:
+    """Counters of a checker (the planner's hot path)."""
+
+    checks: int = 0
+    seconds: float = 0.0
+
+
+def srdf_exempt_pairs() -> frozenset[frozenset[str]]:
+    """Link pairs the Panda's SRDF exempts from self-collision (adjacent or never in contact)."""
+    import xml.etree.ElementTree as ET
+
+    from mani_skill import PACKAGE_ASSET_DIR
+
+    root = ET.parse(f"{PACKAGE_ASSET_DIR}/{SRDF}").getroot()
+    return frozenset(frozenset((e.get("link1"), e.get("link2"))) for e in root.iter("disable_collisions"))
+
+
+class _RobotShapes:
+    """The robot's collision shapes, posed by forward kinematics, and its self-collision pairs.
+
+    Against the scene the shapes are grown by ``margin`` (the planner's clearance); the
+    self-collision pairs use the exact shapes.
+    """
+
+    def __init__(self, robot: RobotModel, margin: float = 0.0):
+        self.robot = robot
+        self.margin = margin
+        self._unposed: list[np.ndarray] | None = None
+        """Link poses the exact shapes still have to be moved to (see :meth:`posed`)."""
+        self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
+        self.exact: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
+        for index, link in enumerate(robot.articulation.get_links()):
+            objects = body_objects(link, margin)
+            if objects:
+                self.links.append((index, objects))
+                self.exact.append((index, body_objects(link) if margin > 0 else objects))
+        names = robot.link_names
+        self.base = [obj for index, objects in self.links if names[index] == BASE_LINK for obj, _ in objects]
+        self.moving = [
+            obj for index, objects in self.links if names[index] != BASE_LINK for obj, _ in objects
+        ]
+        exempt = srdf_exempt_pairs() if not robot.gripper else frozenset()
+        self.self_pairs: list[tuple[str, str, fcl.CollisionObject, fcl.CollisionObject]] = []
+        if not robot.gripper:  # the flying gripper's hand and fingers are all adjacent
+            for a, (ia, objs_a) in enumerate(self.exact):
+                for ib, objs_b in self.exact[a + 1 :]:
+                    if frozenset((names[ia], names[ib])) in exempt:
+                        continue
+                    for oa, _ in objs_a:
+                        for ob_, _ in objs_b:
+                            self.self_pairs.append((names[ia], names[ib], oa, ob_))
+
+    def posed(self, qpos: np.ndarray, poses: list[np.ndarray] | None = None) -> list[fcl.CollisionObject]:
+        """Every robot object, moved to its pose at ``qpos`` (``poses``: its link poses, if known).
+
+        The exact shapes of a grown set are posed only when :meth:`self_collisions` needs them:
+        most checks end at a scene contact first, and posing objects is the planner's hot path.
+        """
+        poses = self.robot.link_poses(qpos) if poses is None else poses
+        objs = []
+        for index, objects in self.links:
+            for obj, local in objects:
+                obj.setTransform(_transform(poses[index] @ local))
+                objs.append(obj)
+        self._unposed = poses if self.margin > 0 else None
+        return objs
+
+    def _pose_exact(self) -> None:
+        poses, self._unposed = self._unposed, None
+        if poses is not None:
+            for index, objects in self.exact:
+                for obj, local in objects:
+                    obj.setTransform(_transform(poses[index] @ local))
+
+    def self_collisions(self, *, first: bool = True) -> list[tuple[str, str]]:
+        """Colliding non-exempt link pairs at the last posed configuration (the first only, by default)."""
+        self._pose_exact()
+        hits = []
+        request = fcl.CollisionRequest()
+        for name_a, name_b, oa, ob_ in self.self_pairs:
+            if fcl.collide(oa, ob_, request, fcl.CollisionResult()):
+                hits.append((name_a, name_b))
+                if first:
+                    break
+        return hits
+
+
+def _manager(objects: list[fcl.CollisionObject]) -> fcl.DynamicAABBTreeCollisionManager:
+    manager = fcl.DynamicAABBTreeCollisionManager()
+    manager.registerObjects(objects)
+    manager.setup()
+    return manager
+
+
+def _collide(a: fcl.DynamicAABBTreeCollisionManager, b: fcl.DynamicAABBTreeCollisionManager) -> bool:
+    data = fcl.CollisionData()
+    a.collide(b, data, fcl.defaultCollisionCallback)
+    return bool(data.result.is_collision)
+
+
+class MeshChecker:
+    """Robot (grown by ``margin``; ``target_margin`` near the target) vs. every collision shape of the
+    scene (oracle geometry) and itself.
+
+    ``scene_components`` maps a group name (``target``, ``occluder``) to its rigid components, so
+    :meth:`blocking` can say what a configuration collides with.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        scene_components: dict[str, list] | list,
+        *,
+        ground: bool = True,
+        margin: float = PLAN_CLEARANCE,
+        target_margin: float = TARGET_CLEARANCE,
+    ):
+        if not isinstance(scene_components, dict):
+            scene_components = {"scene": list(scene_components)}
+        self.robot = robot
+        self.robot_shapes = _RobotShapes(robot, margin)
+        self.near_shapes = (
+            _RobotShapes(robot, target_margin) if target_margin != margin else self.robot_shapes
+        )
+        self.groups: dict[str, fcl.DynamicAABBTreeCollisionManager] = {}
+        self.scene_objects = []
+        for group, components in scene_components.items():
+            objects = []
+            for component in components:
+                pose = component.entity_pose.to_transformation_matrix()
+                for obj, local in body_objects(component):
+                    obj.setTransform(_transform(pose @ local))
+                    objects.append(obj)
+            if objects:
+                self.groups[group] = _manager(objects)
+                self.scene_objects.extend(objects)
+        self.ground = None
+        if ground:
+            # The ground's top face lies 1 mm below z = 0, where the fixed base stands.
+            self.ground = fcl.CollisionObject(fcl.Box(50.0, 50.0, 1.0))
+            self.ground.setTransform(fcl.Transform(np.eye(3), np.array([0.0, 0.0, -0.501])))
+        self.robot_shapes.posed(robot.rest)
+        self.robot_manager = _manager(self.robot_shapes.base + self.robot_shapes.moving)
+        self.moving_manager = _manager(self.robot_shapes.moving)
+        self.near_manager = self.robot_manager
+        if self.near_shapes is not self.robot_shapes:
+            self.near_shapes.posed(robot.rest)
+            self.near_manager = _manager(self.near_shapes.base + self.near_shapes.moving)
+        self.stats = CheckStats()
+
+    def _pose(self, qpos: np.ndarray) -> None:
+        poses = self.robot.link_poses(qpos)  # once for both shape sets
+        self.robot_shapes.posed(qpos, poses)
+        self.robot_manager.update()
+        self.moving_manager.update()
+        if self.near_manager is not self.robot_manager:
+            self.near_shapes.posed(qpos, poses)
+            self.near_manager.update()
+
+    def _hits(self, group: str) -> bool:
+        manager = self.near_manager if group == "target" else self.robot_manager
+        return _collide(manager, self.groups[group])
+
+    def _hits_ground(self) -> bool:
+        if self.ground is None:
+            return False
+        data = fcl.CollisionData()
+        self.moving_manager.collide(self.ground, data, fcl.defaultCollisionCallback)
+        return bool(data.result.is_collision)
+
+    def valid(self, qpos: np.ndarray) -> bool:
+        """Whether the robot at ``qpos`` touches no scene shape, the ground, nor itself."""
+        t0 = time.perf_counter()
+        self._pose(qpos)
+        ok = not any(self._hits(group) for group in self.groups)
+        ok = ok and not self._hits_ground() and not self.robot_shapes.self_collisions()
+        self.stats.checks += 1
+        self.stats.seconds += time.perf_counter() - t0
+        return ok
+
+    def blocking(self, qpos: np.ndarray) -> list[str]:
+        """What the robot at ``qpos`` collides with: group names, ``ground`` and/or ``self``."""
+        self._pose(qpos)
+        out = [group for group in self.groups if self._hits(group)]
+        if self._hits_ground():
+            out.append("ground")
+        if self.robot_shapes.self_collisions():
+            out.append("self")
+        return out
+
+
+class CloudChecker:
+    """Robot surface samples vs. a KD-tree of the observed cloud (what a real robot knows)."""
+
+    def __init__(
+        self, robot: RobotModel, cloud_xyz: np.ndarray, *, spacing: float = 0.02, ground: bool = True
+    ):
+        self.robot = robot
+        self.tree = cKDTree(np.asarray(cloud_xyz, float))
+        self.ground = ground
+        self.robot_shapes = _RobotShapes(robot)
+        self.samples: list[tuple[int, np.ndarray]] = []
+        for index, link in enumerate(robot.articulation.get_links()):
+            if robot.link_names[index] == BASE_LINK:
+                continue
+            pts = []
+            for shape in link.get_collision_shapes():
+                pts.append(_surface_samples(shape, spacing))
+            pts = [p for p in pts if len(p)]
+            if pts:
+                self.samples.append((index, np.concatenate(pts)))
+        self.stats = CheckStats()
+
+    def valid(self, qpos: np.ndarray) -> bool:
+        """Whether every robot sample keeps CLOUD_CLEARANCE from cloud and ground; no self-collision."""
+        t0 = time.perf_counter()
+        poses = self.robot.link_poses(qpos)
+        world = np.concatenate([(poses[i][:3, :3] @ p.T).T + poses[i][:3, 3] for i, p in self.samples])
+        ok = not (self.ground and world[:, 2].min() < 0.0)
+        if ok:
+            dist, _ = self.tree.query(world, k=1, distance_upper_bound=CLOUD_CLEARANCE)
+            ok = bool(np.all(np.isinf(dist)))
+        if ok:
+            self.robot_shapes.posed(qpos, poses)
+            ok = not self.robot_shapes.self_collisions()
+        self.stats.checks += 1
+        self.stats.seconds += time.perf_counter() - t0
+        return ok
+
+
+def _surface_samples(shape, spacing: float) -> np.ndarray:
+    """Points on a collision shape's surface about ``spacing`` apart, in the body frame."""
+    import trimesh
+
+    from harness.world.shapes import shape_mesh
+
+    mesh = shape_mesh(shape)
+    if mesh is None:
+        return np.zeros((0, 3))
+    count = max(8, int(mesh.area / spacing**2))
+    # Even sampling, seeded: the checker (and so every plan) is deterministic. It may return a few
+    # points short of ``count`` (the mesh vertices are added anyway), which trimesh logs as a
+    # warning on every call: silenced, it says nothing a user can act on.
+    log = logging.getLogger("trimesh")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        pts, _ = trimesh.sample.sample_surface_even(mesh, count, seed=0)
+    finally:
+        log.setLevel(level)
+    return np.concatenate([pts, mesh.vertices])
