@@ -14,16 +14,21 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	# torch first, pinned: a bare resolve would fetch a multi-GB CUDA build.
-	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m pip install --quiet --no-compile torch==2.13.0
+	$(PY) -m pip install --quiet --no-compile -e '.[dev]'
+	# pip compiles bytecode one file at a time; this does it on every core in half the time. A
+	# file that does not compile (some packages ship templates) only costs its import time: ignored.
+	-$(PY) -m compileall -q -j 0 $$($(PY) -c "import sysconfig; print(sysconfig.get_paths()['purelib'])") > /dev/null 2>&1
 	touch $(STAMP)
 
 # The demo writes under runs/ (ignored by git), so it never rewrites the committed results/novel/.
 demo: $(STAMP)
 	$(PY) -m harness run scenarios/demo.yaml --workers 2 --out runs/demo
 
+# The suite runs on every core (at most 4 workers); a test file stays on one worker, and the files
+# that share a session run name one group (tests/conftest.py), so nothing is simulated twice.
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -15,7 +15,7 @@ camera:
   height: 256
   points: 2000
 evaluation:
-  points_per_scene: 8
+  points_per_scene: 4
   sma_proposals_per_scene: 2
   bootstrap: 100
 collection:

@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
+import shutil
+import signal
+import socket
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
-COLLECT_LIMIT = 6
+COLLECT_LIMIT = 4
 """Units (anchors with their pairs) of the small push collection the collection tests share."""
+SMOKE_METHODS = "random,rrt_ca,ours"
+"""The methods of the shared smoke runs: two without a checkpoint, and Ours with none (missing)."""
 
 
 def smoke_variant(directory: Path, name: str, overrides: str) -> Path:
@@ -61,6 +68,152 @@ def collect_command(scenario: Path, out: Path, *extra: str) -> list[str]:
     ]  # fmt: skip
 
 
+SHARED = {
+    "tests/evaluation/test_run.py": "smoke",
+    "tests/test_plugins.py": "smoke",
+    "tests/test_cluster_run.py": "smoke",
+    "tests/data/test_collect.py": "collect",
+    "tests/test_cluster_collect.py": "collect",
+}
+"""Test files that share a session fixture (``smoke_runs``, ``straight``): each group runs on one
+pytest-xdist worker, so the fixture is made once. Any other file is a group of its own."""
+FIRST = ("smoke", "collect", "tests/methods/test_methods.py", "tests/interaction/test_agreement.py")
+"""The longest groups, started first so that they do not end the run alone."""
+
+
+def _group(nodeid: str) -> str:
+    path = nodeid.split("::")[0]
+    return SHARED.get(path, path)
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """The longest groups first, each group's files together (stable: files and tests keep their order)."""
+    rank = {group: k for k, group in enumerate(FIRST)}
+    items.sort(key=lambda item: rank.get(_group(item.nodeid), len(FIRST)))
+
+
+try:
+    from xdist.scheduler import LoadScopeScheduling
+except ImportError:  # the suite also runs without pytest-xdist, on one process
+    LoadScopeScheduling = None
+
+if LoadScopeScheduling is not None:
+
+    class _GroupScheduling(LoadScopeScheduling):
+        """pytest-xdist's scope scheduling with :data:`SHARED`'s groups as the scopes (files otherwise).
+
+        (xdist's own ``--dist loadgroup`` reads ``xdist_group`` marks into node ids, which
+        pytest 9 no longer lets a plugin rewrite, so its groups fall apart into single tests.)
+        """
+
+        def _split_scope(self, nodeid: str) -> str:
+            return _group(nodeid)
+
+    def pytest_xdist_make_scheduler(config, log):
+        """Our groups under ``--dist loadgroup``; the collection's order, which runs the longest first."""
+        if config.getvalue("dist") != "loadgroup":
+            return None
+        config.option.loadscopereorder = False
+        return _GroupScheduling(config, log)
+
+
+def harness_run(scenario: str | Path, out: Path, checkpoints: Path, methods: str, *extra: str, env=None):
+    """``harness run SCENARIO --methods M --checkpoints C --out OUT --quiet ...`` in a subprocess."""
+    args = ["--methods", methods, "--checkpoints", str(checkpoints), "--out", str(out), "--quiet", *extra]
+    return subprocess.run(
+        [sys.executable, "-m", "harness", "run", str(scenario), *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+
+
+@pytest.fixture(scope="session")
+def smoke_runs(tmp_path_factory) -> list[Path]:
+    """Two runs of scenarios/smoke.yaml with SMOKE_METHODS: inline, and on two Ray workers.
+
+    Scheduling must not matter, so the two are compared. Session-scoped: the run, plugin and
+    cluster tests read the same runs (their files are one group of :data:`SHARED`), and a test that
+    needs a run directory of its own copies one. Ours has no checkpoint in either run (the empty
+    folder is shared, so the missing reasons name the same path).
+    """
+    outs = []
+    empty = tmp_path_factory.mktemp("no_checkpoints")
+    for k, workers in enumerate(("1", "2")):
+        out = tmp_path_factory.mktemp(f"run{k}")
+        proc = harness_run("scenarios/smoke.yaml", out, empty, SMOKE_METHODS, "--workers", workers)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        outs.append(out)
+    return outs
+
+
+RAY = Path(sys.executable).parent / "ray"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="session")
+def ray_head():
+    """A Ray head on loopback for this session (one per xdist worker that asks), stopped afterwards.
+
+    It is started with ``ray start --head --block`` in a temporary folder and stopped by ending
+    exactly that process (which ends the processes it launched); ``ray stop`` is never called,
+    since it would stop every Ray process on the machine.
+    """
+    if not RAY.exists():
+        pytest.skip(f"no ray command next to {sys.executable}")
+    port = _free_port()
+    temp = tempfile.mkdtemp(prefix="rayh", dir="/tmp")  # short: Ray's socket paths have a length limit
+    head = subprocess.Popen(
+        [
+            str(RAY),
+            "start",
+            "--head",
+            "--block",
+            f"--port={port}",
+            "--node-ip-address=127.0.0.1",
+            "--num-cpus=2",
+            "--include-dashboard=false",
+            "--disable-usage-stats",
+            f"--temp-dir={temp}",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    address = f"127.0.0.1:{port}"
+    try:
+        deadline = time.time() + 120
+        while True:
+            if head.poll() is not None:
+                pytest.fail(f"ray start exited {head.returncode}: {head.stderr.read()[-2000:]}")
+            ok = subprocess.run(
+                [str(RAY), "status", f"--address={address}"], capture_output=True, text=True, timeout=60
+            )
+            if ok.returncode == 0:
+                break
+            if time.time() > deadline:
+                pytest.fail(f"the Ray head at {address} did not come up: {ok.stderr[-1000:]}")
+            time.sleep(1.0)
+        yield address
+    finally:
+        head.send_signal(signal.SIGTERM)
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            head.kill()
+            head.wait()
+        shutil.rmtree(temp, ignore_errors=True)
+
+
 @pytest.fixture(scope="session")
 def tiny(tmp_path_factory) -> Path:
     """A scenario like smoke.yaml with two anchors per scene (more, faster units)."""
@@ -73,8 +226,8 @@ def tiny(tmp_path_factory) -> Path:
 def straight(tiny, tmp_path_factory) -> Path:
     """One inline collection of ``tiny``, the reference the resumed, 2-worker and cluster ones must equal.
 
-    Session-scoped: tests/data and tests/test_cluster.py compare against the same one instead of
-    simulating it twice. Tests only read it.
+    Session-scoped: tests/data and tests/test_cluster_collect.py compare against the same one
+    instead of simulating it twice (both are one group of :data:`SHARED`). Tests only read it.
     """
     out = tmp_path_factory.mktemp("straight") / "ds"
     proc = subprocess.run(collect_command(tiny, out), cwd=ROOT, capture_output=True, text=True, timeout=600)

@@ -2,7 +2,8 @@
 
 The example (examples/my_method) is pip-installed into a temporary folder put on PYTHONPATH (a
 real install: its entry point is found through its dist-info, as in any venv), trained on the
-committed datasets for a few seconds, and run on the smoke scenario next to a built-in.
+committed datasets for a few seconds, and run on the smoke scenario next to a built-in (in a
+copy of the session's smoke run, whose labels it reuses: labels are the same for every method).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def test_methods_lists_the_installed_plugin(plugin_env):
     assert rows["ours"]["source"] == "built-in"
 
 
-def test_train_and_run_a_plugin_beside_a_builtin(plugin_env, tmp_path):
+def test_train_and_run_a_plugin_beside_a_builtin(plugin_env, smoke_runs, tmp_path):
     ck = tmp_path / "checkpoints"
     for task in ("push", "pull"):
         proc = _harness(
@@ -70,6 +71,7 @@ def test_train_and_run_a_plugin_beside_a_builtin(plugin_env, tmp_path):
         assert proc.returncode == 0, proc.stderr[-2000:]
         assert json.loads(proc.stdout.splitlines()[-1])["samples"] > 0
     out = tmp_path / "run"
+    shutil.copytree(smoke_runs[0], out)
     proc = _harness(
         plugin_env, "run", "scenarios/smoke.yaml", "--methods", "my_method,random",
         "--checkpoints", str(ck), "--out", str(out), "--quiet", "--no-rerun",
@@ -83,6 +85,9 @@ def test_train_and_run_a_plugin_beside_a_builtin(plugin_env, tmp_path):
         assert results["checkpoints"]["my_method"][task]["checkpoint"].endswith(f"my_method_{task}.pt")
     assert "Reach+Occluder LR" in (out / "affordance.md").read_text()
     assert "Reach+Occluder LR" in (out / "sma.csv").read_text()
+    scene = json.loads((out / "cache" / "push" / "scene_0000.json").read_text())
+    before = json.loads((smoke_runs[0] / "cache" / "push" / "scene_0000.json").read_text())
+    assert "rebuild" in scene["timings"] and scene["labels"] == before["labels"]  # labels reused
 
 
 def test_a_broken_plugin_is_named_and_the_others_still_run(plugin_env, tmp_path):

@@ -99,6 +99,17 @@ class EnvAwareEnv(BaseEnv):
         self.step_hooks: list[Callable[[], None]] = []
         super().__init__(*args, robot_uids=robot_uids, **kwargs)
 
+    def _clear(self) -> None:
+        # BaseEnv._clear ends with gc.collect() to release GPU memory at once. On the CPU backend it
+        # frees nothing sooner than Python's own collector and costs about 0.2 s a call (a World
+        # is built and closed per scene, free-space twin and attempt batch: 11% of a smoke run).
+        self._close_viewer()
+        self.agent = None
+        self._sensors = dict()
+        self._human_render_cameras = dict()
+        self.scene = None
+        self._hidden_objects = []
+
     @property
     def _default_sim_config(self) -> SimConfig:
         return SimConfig(

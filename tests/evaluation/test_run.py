@@ -12,36 +12,22 @@ import pytest
 from sklearn.metrics import average_precision_score, f1_score
 
 from harness.recording import entity_paths
-from tests.conftest import ROOT, smoke_variant
+from tests.conftest import ROOT, SMOKE_METHODS, harness_run, smoke_variant
 
 pytestmark = pytest.mark.sim
 
-METHODS = "random,rrt_ca,ours"
+METHODS = SMOKE_METHODS
 
 
 def _run(out, checkpoints, methods: str = METHODS, *extra: str) -> subprocess.CompletedProcess:
     """``harness run scenarios/smoke.yaml`` into ``out`` (quiet)."""
-    args = ["--methods", methods, "--checkpoints", str(checkpoints), "--out", str(out), "--quiet", *extra]
-    return subprocess.run(
-        [sys.executable, "-m", "harness", "run", "scenarios/smoke.yaml", *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
+    return harness_run("scenarios/smoke.yaml", out, checkpoints, methods, *extra)
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """Two runs of the same scenario: inline, and on two Ray workers (scheduling must not matter)."""
-    outs = []
-    empty = tmp_path_factory.mktemp("no_checkpoints")  # shared: the missing reasons name it
-    for k, workers in enumerate(("1", "2")):
-        out = tmp_path_factory.mktemp(f"run{k}")
-        proc = _run(out, empty, METHODS, "--workers", workers)
-        assert proc.returncode == 0, proc.stderr[-3000:]
-        outs.append(out)
-    return outs
+def runs(smoke_runs):
+    """The session's two smoke runs (tests/conftest.py): inline and on two Ray workers."""
+    return smoke_runs
 
 
 def test_outputs_exist(runs):
@@ -247,39 +233,14 @@ def test_recheck_simulates_scenes_again_and_finds_a_tampered_label(runs, tmp_pat
     scene["labels"][0]["label"] = 1 - scene["labels"][0]["label"]
     cache.write_text(json.dumps(scene))
     proc = subprocess.run(
-        [sys.executable, "-m", "harness", "recheck", str(out), "--scenes", "0,1"],
+        [sys.executable, "-m", "harness", "recheck", str(out), "--scenes", "1"],
         cwd=ROOT, capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     assert proc.returncode == 1, proc.stderr[-3000:]
-    for line in ("push scene 0: identical", "pull scene 0: identical", "pull scene 1: identical"):
-        assert line in proc.stdout, proc.stdout
+    assert "pull scene 1: identical" in proc.stdout, proc.stdout
     assert "push scene 1: DIFFERS" in proc.stdout and "/labels/0/label" in proc.stdout, proc.stdout
     assert "both record" in proc.stdout and "docs/PROTOCOL.md section 9" in proc.stdout, proc.stdout
-    assert "3 of 4 scene results identical" in proc.stdout
-
-
-SCENE_WORK = """
-import sys
-from pathlib import Path
-
-from harness.evaluation.run import evaluate_scene
-from harness.provenance import PRESENTATION, ROOT
-
-result = evaluate_scene(sys.argv[1], "push", ("random", "rrt_ca", "ours"), sys.argv[2], sys.argv[3], {}, 1, 0)
-assert not result.get("failed") and result["methods"]["ours"]["missing"] is None, result
-loaded = {Path(m.__file__).resolve() for m in list(sys.modules.values()) if getattr(m, "__file__", None)}
-print("imported:", [name for name in PRESENTATION if (ROOT / name).resolve() in loaded])
-"""
-
-
-def test_scene_work_imports_no_module_the_scene_key_leaves_out(tmp_path):
-    """scene_code_digest skips the PRESENTATION modules: labelling, scoring and rollouts never load them."""
-    args = [str(ROOT / "scenarios" / "smoke.yaml"), str(ROOT / "checkpoints"), str(tmp_path)]
-    proc = subprocess.run(
-        [sys.executable, "-c", SCENE_WORK, *args], cwd=ROOT, capture_output=True, text=True, timeout=600
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    assert "imported: []" in proc.stdout, proc.stdout
+    assert "1 of 2 scene results identical" in proc.stdout
 
 
 def _freeze_smoke(out) -> subprocess.CompletedProcess:

@@ -54,10 +54,24 @@ from harness.assets.targets.catalog import (
 )
 from harness.assets.targets.folder import _folder_version, write_target
 from harness.assets.targets.furniture import _MAKERS
-from harness.assets.targets.parts import Part, Piece, TargetSpec, _clamp_ranges, parts_collide
+from harness.assets.targets.parts import (
+    FLIP_DOOR_FRICTION,
+    HANDLE_DENSITY,
+    JOINT_DAMPING,
+    WOOD_DENSITY,
+    Part,
+    Piece,
+    TargetSpec,
+    _clamp_ranges,
+    parts_collide,
+)
 
 __all__ = [
+    "FLIP_DOOR_FRICTION",
     "GENERATOR_VERSION",
+    "HANDLE_DENSITY",
+    "JOINT_DAMPING",
+    "WOOD_DENSITY",
     "SPLIT_COUNTS",
     "TARGET_CATEGORIES",
     "TARGET_SPLITS",
