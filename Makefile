@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --no-compile -e '.[dev]'
 	# pip compiles bytecode one file at a time; this does it on every core in half the time. A
 	# file that does not compile (some packages ship templates) only costs its import time: ignored.
-	-$(PY) -m compileall -q -j 0 $$($(PY) -c "import sysconfig; print(sysconfig.get_paths()['purelib'])") > /dev/null 2>&1
+	$(PY) -m compileall -q -j 0 $$($(PY) -c "import sysconfig; print(sysconfig.get_paths()['purelib'])") > /dev/null 2>&1 || true
 	touch $(STAMP)
 
 # The demo writes under runs/ (ignored by git), so it never rewrites the committed results/novel/.

@@ -195,6 +195,13 @@ def ray_head():
         while True:
             if head.poll() is not None:
                 pytest.fail(f"ray start exited {head.returncode}: {head.stderr.read()[-2000:]}")
+            try:  # a closed port costs nothing to try; `ray status` (a Python process) asks once it opens
+                socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
+            except OSError:
+                if time.time() > deadline:
+                    pytest.fail(f"the Ray head at {address} did not open its port")
+                time.sleep(0.5)
+                continue
             ok = subprocess.run(
                 [str(RAY), "status", f"--address={address}"], capture_output=True, text=True, timeout=60
             )

@@ -18,7 +18,7 @@ from methods.training import TrainConfig, average_precision, fit_data, predict_r
 
 LEARNED = ("w2a", "w2a_r", "o2o", "o2o_m", "ours_no_of", "ours_no_cl", "ours")
 ROOT = Path(__file__).resolve().parents[2]
-FIT = TrainConfig(num_points=224, batch_triplets=4, epochs=1, iterations_per_epoch=250, lr=3e-3)
+FIT = TrainConfig(num_points=224, batch_triplets=4, epochs=1, iterations_per_epoch=150, lr=3e-3)
 
 
 @pytest.fixture(scope="module")
