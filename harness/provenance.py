@@ -60,13 +60,14 @@ PRESENTATION = (
     "harness/bench.py",
     "harness/evaluation/report.py",
     "harness/evaluation/labelled.py",
+    "harness/evaluation/tables.py",
     "harness/evaluation/leaderboard.py",
     "harness/evaluation/recording.py",
     "harness/evaluation/recheck.py",
 )
 """Modules that present or drive results and compute none: the command line, benchmarks,
 tables, leaderboard, the Rerun recording and rechecks. No per-scene work imports them
-(``tests/evaluation/test_run.py`` checks it in a process that evaluates a scene), so
+(``tests/evaluation/test_scene_work.py`` checks it in a process that evaluates a scene), so
 :func:`scene_code_digest` leaves them out."""
 
 
