@@ -18,7 +18,7 @@ SCENARIOS = ROOT / "scenarios"
 COLLECT_LIMIT = 4
 """Units (anchors with their pairs) of the small push collection the collection tests share."""
 SMOKE_METHODS = "random,rrt_ca,ours"
-"""The methods of the shared smoke runs: two without a checkpoint, and Ours with none (missing)."""
+"""The methods of the shared smoke runs: two that need no checkpoint, and Ours without one (missing)."""
 
 
 def smoke_variant(directory: Path, name: str, overrides: str) -> Path:
