@@ -440,7 +440,9 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     """The main job: evaluate methods on a scenario and write results, tables, plots, recording."""
     from harness.evaluation.run import run
+    from harness.provenance import code_version
 
+    code_version()  # read now (it is cached): a commit made while the run works is not the code it loaded
     methods = args.methods.split(",") if args.methods else None
     rerun = False if args.no_rerun else args.rerun
     results = run(
