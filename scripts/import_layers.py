@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import ast
 import sys
-from collections import defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,13 +71,12 @@ def _targets(name: str, path: Path, node: ast.Import | ast.ImportFrom, known: di
 def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
     """Module -> the harness/methods modules it imports anywhere in its body."""
     known = modules(root)
-    graph: dict[str, set[str]] = defaultdict(set)
+    graph: dict[str, set[str]] = {name: set() for name in known}
     for name, path in known.items():
-        graph[name]
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import | ast.ImportFrom):
                 graph[name].update(_targets(name, path, node, known))
-    return dict(graph)
+    return graph
 
 
 def circles(graph: dict[str, set[str]]) -> list[list[str]]:

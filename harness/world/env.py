@@ -100,9 +100,10 @@ class EnvAwareEnv(BaseEnv):
         super().__init__(*args, robot_uids=robot_uids, **kwargs)
 
     def _clear(self) -> None:
-        # BaseEnv._clear ends with gc.collect() to release GPU memory at once. On the CPU backend it
-        # frees nothing sooner than Python's own collector and costs about 0.2 s a call (a World
-        # is built and closed per scene, free-space twin and attempt batch: 11% of a smoke run).
+        # ManiSkill 3.0.1's BaseEnv._clear (pinned; copied less its last line) ends with gc.collect()
+        # to release GPU memory at once. On the CPU backend that frees nothing sooner than Python's own
+        # collector and costs about 0.2 s a call; a World is built and closed per scene, free-space
+        # twin and attempt batch (a smoke run: 61.6 s with it, 43.0 s without, identical outputs).
         self._close_viewer()
         self.agent = None
         self._sensors = dict()
