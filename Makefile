@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint venv
+.PHONY: demo test lint venv reference-data
 
 venv: $(STAMP)
 
@@ -29,6 +29,11 @@ demo: $(STAMP)
 # that share a session run name one group (tests/conftest.py), so nothing is simulated twice.
 test: $(STAMP)
 	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
+
+# The long pole of the reference results: collects whatever is missing of the six reference
+# datasets under data/reference/, resuming from the committed shards (hours; see its README).
+reference-data: $(STAMP)
+	$(PY) -m harness reference-data
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

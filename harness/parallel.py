@@ -16,15 +16,27 @@ MAX_TRIES = 3
 
 
 class OrderedRunner:
-    """Runs ``fn(*args, item)`` for items in order; ``results`` yields ``(item, result, failures)``.
+    """Runs ``fn(*args, item, *extra(item))`` for items in order; ``results`` yields ``(item, result,
+    failures)``.
 
     ``result`` is None when every try failed (then ``failures`` == MAX_TRIES and the last error
-    is in ``self.errors[item]``).
+    is in ``self.errors[item]``). ``extra``, when given, is called as the item is handed out (so
+    it may read what the results consumed so far have changed): its arguments must never change
+    what ``fn`` returns for the parts the caller keeps.
     """
 
-    def __init__(self, fn: Callable[..., Any], args: tuple, *, workers: int = 1, address: str | None = None):
+    def __init__(
+        self,
+        fn: Callable[..., Any],
+        args: tuple,
+        *,
+        workers: int = 1,
+        address: str | None = None,
+        extra: Callable[[int], tuple] | None = None,
+    ):
         self.fn = fn
         self.args = args
+        self.extra = extra or (lambda item: ())
         self.workers = max(1, workers)
         self.errors: dict[int, str] = {}
         self.ray = None
@@ -59,7 +71,7 @@ class OrderedRunner:
             failures = 0
             while True:
                 try:
-                    result = self.fn(*self.args, item)
+                    result = self.fn(*self.args, item, *self.extra(item))
                     break
                 except HarnessError:
                     raise
@@ -82,7 +94,7 @@ class OrderedRunner:
         while cursor < len(order):
             while queue and len(pending) + len(done) < 2 * self.workers:
                 item = queue.pop(0)
-                pending[item] = self.remote.remote(*self.args, item)
+                pending[item] = self.remote.remote(*self.args, item, *self.extra(item))
             ready, _ = ray.wait(list(pending.values()), num_returns=1)
             for item, ref in list(pending.items()):
                 if ref not in ready:
@@ -96,7 +108,7 @@ class OrderedRunner:
                     if tries[item] >= MAX_TRIES:
                         done[item] = (None, tries[item])
                     else:
-                        pending[item] = self.remote.remote(*self.args, item)
+                        pending[item] = self.remote.remote(*self.args, item, *self.extra(item))
             while cursor < len(order) and order[cursor] in done:
                 item = order[cursor]
                 result, failures = done.pop(item)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from harness.errors import HarnessError
@@ -384,6 +385,67 @@ def cmd_influence(args: argparse.Namespace) -> int:
     if "positive_agreement" in summary:
         print(f"  positive pair agreement {summary['positive_agreement']}")
     return 0
+
+
+def cmd_reference_data(args: argparse.Namespace) -> int:
+    """Collect what is missing of the reference datasets, or print where they stand."""
+    from pathlib import Path
+
+    from harness.data import reference
+
+    root, scenarios = Path(args.root), Path(args.scenarios)
+    address = args.address or os.environ.get("RAY_ADDRESS") or None
+    workers = args.workers
+    if workers is None:
+        workers = _cluster_cpus(address) if address else 2
+    entries = reference.selected(args.only)
+    if args.pilot:
+        pilots = reference.collect_pilots(
+            root=root,
+            scenarios=scenarios,
+            only=args.only,
+            workers=workers,
+            address=address,
+            progress=not args.quiet,
+        )
+        for p in pilots:
+            print(
+                f"{p['name']}: {p['records']} records in {p['units']} units, {p['wall_s']} s wall "
+                f"({p['records_per_s']} records/s on {workers} workers); records equal data/{p['name']}: "
+                f"{p['same_as_demo_data']}"
+            )
+        reference.write_readme(root, scenarios=scenarios, workers=workers)
+        return 0 if all(p["same_as_demo_data"] is not False for p in pilots) else 1
+    if args.status:
+        rows = [reference.status(e, root=root, scenarios=scenarios) for e in entries]
+        if (root / "README.md").is_file() or root.is_dir():
+            reference.write_readme(root, scenarios=scenarios)
+        if args.json:
+            print(json.dumps(rows, indent=1))
+        else:
+            print(reference.status_table(rows))
+        return 0
+    rows = reference.collect_reference(
+        root=root,
+        scenarios=scenarios,
+        only=args.only,
+        workers=workers,
+        address=address,
+        progress=not args.quiet,
+    )
+    print(reference.status_table(rows))
+    return 0
+
+
+def _cluster_cpus(address: str) -> int:
+    """The CPUs of the Ray cluster at ``address`` (the pieces to keep in flight)."""
+    import ray
+
+    ray.init(address=address, log_to_driver=False)
+    try:
+        return max(1, int(ray.cluster_resources().get("CPU", 1)))
+    finally:
+        ray.shutdown()
 
 
 def cmd_stats(args: argparse.Namespace) -> int:

@@ -75,6 +75,27 @@ another collection is refused; a corrupt shard is named and only skipped (and re
 Every record also carries its **free-space label** (`free_label`, `free_reason`): the same
 attempt replayed with every occluder removed.
 """,
+    "reference-data": """\
+Collects whatever is missing of the six reference datasets the reference checkpoints train on
+(`train_push`, `train_pull` with the Panda at R on scenarios/train.yaml; the same with
+Where2Act's flying gripper; `train_multi_push`, `train_multi_pull` on
+scenarios/train_multi.yaml), in that order, at the paper's quotas (push 900 successes + 900
+failures, pull 300 + 2 500 anchors, each with its positive and negative pair). Each dataset
+resumes from its shards, so on a fresh clone it continues from what was committed; interrupted at
+any moment, nothing written is lost and nothing is counted twice. A progress bar shows the quotas
+filled, records, records/s and the time left; each dataset appends a line per unit to its
+`collect.log`. After each dataset (and when stopped) the status table of
+`data/reference/README.md` is rewritten from the shards: counts, wall hours spent (each shard
+records its own), hours left, code versions. With `RAY_ADDRESS` (or `--address`) set it runs on
+that cluster, keeping as many units in flight as the cluster has CPUs. `--status` only prints
+the table (and rewrites it).
+
+```
+make reference-data                  # python -m harness reference-data, both cores
+python -m harness reference-data --status
+RAY_ADDRESS=head:6379 python -m harness reference-data --only train_multi_pull
+```
+""",
     "stats": """\
 Counts by label, reason, pair kind, task and occluder category, the dropped anchors, and the
 dataset's occluder influence (simulated records whose free-space label differs).

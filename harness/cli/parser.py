@@ -18,6 +18,7 @@ from harness.cli.commands import (
     cmd_leaderboard,
     cmd_methods,
     cmd_recheck,
+    cmd_reference_data,
     cmd_report,
     cmd_run,
     cmd_scene,
@@ -113,6 +114,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_influence)
+
+    p = sub.add_parser(
+        "reference-data", help="collect what is missing of the six reference datasets (resumable)"
+    )
+    p.add_argument("--root", default="data/reference", help="where the six datasets live")
+    p.add_argument("--scenarios", default="scenarios", help="the folder of train.yaml and train_multi.yaml")
+    p.add_argument("--only", action="append", help="only this dataset (repeatable); default all six in order")
+    p.add_argument("--workers", type=int, help="Ray workers (default 2; with an address, the cluster's CPUs)")
+    p.add_argument("--address", help="Ray cluster address (default $RAY_ADDRESS)")
+    p.add_argument("--status", action="store_true", help="only print the status and rewrite the README table")
+    p.add_argument(
+        "--pilot",
+        action="store_true",
+        help="collect each dataset's first 60 anchors under ROOT/pilot/ (the rates the estimates use)",
+    )
+    p.add_argument("--json", action="store_true", help="with --status: print JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_reference_data)
 
     p = sub.add_parser("stats", help="counts of a dataset")
     p.add_argument("dir", help="dataset directory")

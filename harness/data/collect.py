@@ -48,8 +48,17 @@ def settle_positive(spec, scenario: Scenario):
     return world
 
 
-def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dict[str, Any]:
-    """Simulate work unit ``unit``: its anchors and their pairs. Returns rows and the specs they name."""
+def collect_unit(
+    scenario_path: str, task: str, unit: int, gripper: bool, closed: tuple[int, ...] = ()
+) -> dict[str, Any]:
+    """Simulate work unit ``unit``: its anchors and their pairs. Returns rows and the specs they name.
+
+    ``closed`` names the anchor labels whose quota was already full when the unit was handed out:
+    such an anchor is simulated (its label decides) but not its pairs, and it comes back as a
+    skipped row, which :func:`accept` counts as over quota exactly as it would the full triplet.
+    Quotas only ever close, so what a unit returns for the rows that enter the dataset does not
+    depend on when it was handed out.
+    """
 
     from harness.interaction.labels import FreeSpace
     from harness.interaction.points import DistinctPoints, attempt_at
@@ -104,34 +113,36 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
         if index < 0:
             continue
         robot = None if gripper else spec.robots[j % len(spec.robots)]
+        # Negative: same scene and R, a point on a different movable link. Both points are drawn
+        # before anything is simulated (the draws never depend on an outcome), so an anchor that
+        # cannot be complete, or whose label's quota is already full, costs no simulation.
+        neg_index = drawer.draw(rng, among=obs.movable & (obs.link != obs.link[index]))
+        if neg_index < 0 or positive_key is None:
+            rows.append(_skipped(unit, item, complete=False))
+            continue
         anchor = interactor.run(
             attempt_at(
                 obs, index, task=task, robot=robot, seed=seeding.int_seed(seed, f"attempt/{task}", unit, j)
             )
         )
-        # Negative: same scene and R, a point on a different movable link (simulated).
-        neg_index = drawer.draw(rng, among=obs.movable & (obs.link != obs.link[index]))
-        negative = None
-        if neg_index >= 0:
-            negative = interactor.run(
-                attempt_at(
-                    obs,
-                    neg_index,
-                    task=task,
-                    robot=robot,
-                    seed=seeding.int_seed(seed, f"negative/{task}", unit, j),
-                )
+        if int(anchor.label) in closed:
+            rows.append(_skipped(unit, item, complete=True, label=int(anchor.label)))
+            continue
+        negative = interactor.run(
+            attempt_at(
+                obs,
+                neg_index,
+                task=task,
+                robot=robot,
+                seed=seeding.int_seed(seed, f"negative/{task}", unit, j),
             )
-        complete = negative is not None and positive_key is not None
+        )
         anchor_free = free_label(anchor)
-        rows.append(_row(unit, item, "anchor", complete, key, anchor, gripper, free=anchor_free))
-        if complete:
-            rows.append(
-                _row(
-                    unit, item, "positive", True, positive_key, anchor, gripper, copied=True, free=anchor_free
-                )
-            )
-            rows.append(_row(unit, item, "negative", True, key, negative, gripper, free=free_label(negative)))
+        rows.append(_row(unit, item, "anchor", True, key, anchor, gripper, free=anchor_free))
+        rows.append(
+            _row(unit, item, "positive", True, positive_key, anchor, gripper, copied=True, free=anchor_free)
+        )
+        rows.append(_row(unit, item, "negative", True, key, negative, gripper, free=free_label(negative)))
     world.close()
     free.close()
     return {
@@ -140,6 +151,18 @@ def collect_unit(scenario_path: str, task: str, unit: int, gripper: bool) -> dic
         "specs": specs,
         "scene_failed": None,
         "seconds": time.perf_counter() - t0,
+    }
+
+
+def _skipped(unit: int, item: int, *, complete: bool, label: int | None = None) -> dict[str, Any]:
+    """The anchor row of an anchor that was not simulated in full: incomplete, or over quota."""
+    return {
+        "unit": unit,
+        "item": item,
+        "pair": "anchor",
+        "complete": complete,
+        "label": label,
+        "skipped": True,
     }
 
 
@@ -231,6 +254,11 @@ def accept(
         if anchor["label"] == 0 and tally.failures >= failures:
             tally.over_quota += 1
             continue
+        if anchor.get("skipped"):
+            raise RuntimeError(
+                f"unit {result['unit']} item {item}: an anchor skipped as over quota is within its quota "
+                "(quotas must only close while a collection runs)"
+            )
         tally.successes += anchor["label"] == 1
         tally.failures += anchor["label"] == 0
         for row in rows:
@@ -317,6 +345,70 @@ def _replay(frame, tally: Tally) -> None:
     tally.reasons.update(data["reason"].tolist())
 
 
+class Pace:
+    """What a sitting of a collection has done so far: its rates and the time left to the quotas.
+
+    The time left is the larger of the two quotas' shortfalls over the rate at which complete
+    anchors of that label appear per unit (over quota or not), times the wall time per unit;
+    before a sitting has seen a few units it uses the dataset's committed yields.
+    """
+
+    def __init__(self, quotas, prior: tuple[int, int, int]):
+        self.quotas = quotas
+        self.t0 = time.perf_counter()
+        self.last = self.t0
+        self.units = 0
+        self.records = 0
+        self.anchors = Counter()
+        self.prior = prior
+        """(units, complete failure anchors, complete success anchors) of the committed shards."""
+
+    def unit(self, result: dict[str, Any], kept: int) -> float:
+        """Count one committed unit; returns the wall seconds since the previous one."""
+        now = time.perf_counter()
+        wall, self.last = now - self.last, now
+        self.units += 1
+        self.records += kept
+        for row in result["rows"]:
+            if row["pair"] == "anchor" and row["complete"]:
+                self.anchors[int(row["label"])] += 1
+        return wall
+
+    def eta_seconds(self, tally: Tally) -> float | None:
+        """Wall seconds until both quotas are met at this sitting's pace (None: no estimate yet)."""
+        units, fails, oks = self.prior
+        if self.units >= 5 or units == 0:
+            units, fails, oks = self.units, self.anchors[0], self.anchors[1]
+        if self.units == 0 or units == 0:
+            return None
+        per_unit = (self.last - self.t0) / self.units
+        need = []
+        for have, want, seen in (
+            (tally.failures, self.quotas.failures, fails),
+            (tally.successes, self.quotas.successes, oks),
+        ):
+            if have < want:
+                if seen == 0:
+                    return None
+                need.append((want - have) * units / seen)
+        return max(need, default=0.0) * per_unit
+
+    def postfix(self, tally: Tally) -> str:
+        """The progress bar's text: quotas filled, records, records/s and the time left."""
+        elapsed = max(self.last - self.t0, 1e-9)
+        eta = self.eta_seconds(tally)
+        left = "?" if eta is None else _hours(eta)
+        return (
+            f"ok {tally.successes}/{self.quotas.successes} fail {tally.failures}/{self.quotas.failures} "
+            f"records {tally.records} ({self.records / elapsed:.2f}/s) dropped {tally.dropped} "
+            f"over {tally.over_quota} left {left}"
+        )
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.0f} min"
+
+
 def collect(
     scenario_path: str | Path,
     *,
@@ -328,31 +420,58 @@ def collect(
     gripper: bool = False,
     repair: bool = False,
     progress: bool = True,
+    log: str | Path | None = None,
 ) -> dict[str, Any]:
-    """Collect a dataset into ``out`` until the quotas (or ``limit`` anchors) are met; resumable."""
+    """Collect a dataset into ``out`` until the quotas (or ``limit`` anchors) are met; resumable.
+
+    ``log``, when given, gets one line per committed unit (time, unit, counts, wall seconds) and
+    one per start and stop of a sitting; appended, never rewritten.
+    """
     scenario = load_scenario(scenario_path)
     out = Path(out)
     q = scenario.collection.quota(task)
     manifest = _manifest(scenario, task, gripper, limit)
     tally, next_unit = _open(out, manifest, repair)
     target = (q.successes + q.failures) if limit is None else min(limit, q.successes + q.failures)
+    version = manifest["code_version"]
 
     def full() -> bool:
         return tally.successes + tally.failures >= target or (
             tally.successes >= q.successes and tally.failures >= q.failures
         )
 
+    def closed(unit: int) -> tuple[int, ...]:
+        """Anchor labels whose quota is full now (all of them once the anchor limit is reached)."""
+        if limit is not None and tally.successes + tally.failures >= limit:
+            return (0, 1)
+        return tuple(
+            label
+            for label, have, want in ((0, tally.failures, q.failures), (1, tally.successes, q.successes))
+            if have >= want
+        )
+
+    logfile = open(log, "a", buffering=1) if log else None  # noqa: SIM115 (closed in the finally)
+
+    def note(text: str) -> None:
+        if logfile is not None:
+            logfile.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {text}\n")
+
+    pace = Pace(q, committed_yields(out))
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=target, initial=tally.successes + tally.failures, unit="anchor", dynamic_ncols=True)
+    note(f"start {out} at unit {next_unit}, workers {workers}, code {version}, counts {tally.as_dict()}")
     runner = OrderedRunner(
-        _unit_task, (str(Path(scenario_path).resolve()), task, gripper), workers=workers, address=address
+        _unit_task,
+        (str(Path(scenario_path).resolve()), task, gripper),
+        workers=workers,
+        address=address,
+        extra=lambda unit: (closed(unit),),
     )
-    t0 = time.perf_counter()
+    unit = next_unit
     try:
-        unit = next_unit
         scenes = scenario.collection.scenes or scenario.scenes
         for unit_index, result, failures in runner.results(list(range(next_unit, scenes)), stop=full):
             if result is None:
@@ -375,6 +494,10 @@ def collect(
                     strict=True,
                 )
             ]
+            wall = pace.unit(result, len(kept))
+            complete = Counter(
+                int(r["label"]) for r in result["rows"] if r["pair"] == "anchor" and r["complete"]
+            )
             meta = {
                 "dropped": delta[0],
                 "over_quota": delta[1],
@@ -382,6 +505,13 @@ def collect(
                 "worker_failures": delta[3],
                 "seconds": result["seconds"],
                 "scene_error": result["scene_failed"],
+                # How the unit was made, for the dataset's hours and code versions (never read
+                # back into the counts): driver wall time since the previous commit, the code
+                # version and workers of the sitting, and its complete anchors by label.
+                "wall": round(wall, 3),
+                "code_version": version,
+                "workers": workers,
+                "complete_anchors": {"0": complete[0], "1": complete[1]},
             }
             specs = {r["scene_key"]: result["specs"][r["scene_key"]] for r in kept}
             ds.write_shard(out, result["unit"], kept, specs, meta)
@@ -390,12 +520,14 @@ def collect(
                 out / ds.MANIFEST,
                 json.dumps({**manifest, "counts": tally.as_dict(), "units_done": unit}, indent=1).encode(),
             )
+            note(
+                f"unit {result['unit']} kept {len(kept)} ok {tally.successes} fail {tally.failures} "
+                f"dropped {tally.dropped} over {tally.over_quota} wall {wall:.1f}s "
+                f"worker {result['seconds']:.1f}s"
+            )
             if bar is not None:
                 bar.n = tally.successes + tally.failures
-                bar.set_postfix_str(
-                    f"ok {tally.successes}/{q.successes} fail {tally.failures}/{q.failures} "
-                    f"dropped {tally.dropped} top {tally.reasons.most_common(3)}"
-                )
+                bar.set_postfix_str(pace.postfix(tally))
                 bar.refresh()
             if full():
                 break
@@ -403,14 +535,36 @@ def collect(
         runner.close()
         if bar is not None:
             bar.close()
+        note(f"stop {out} at unit {unit} after {time.perf_counter() - pace.t0:.0f}s, complete {full()}")
+        if logfile is not None:
+            logfile.close()
     return {
         "out": str(out),
         "counts": tally.as_dict(),
         "units_done": unit,
-        "seconds": time.perf_counter() - t0,
+        "seconds": time.perf_counter() - pace.t0,
         "complete": full(),
     }
 
 
-def _unit_task(scenario_path: str, task: str, gripper: bool, unit: int) -> dict[str, Any]:
-    return collect_unit(scenario_path, task, unit, gripper)
+def committed_yields(out: Path) -> tuple[int, int, int]:
+    """(units, complete failure anchors, complete success anchors) of ``out``'s committed shards.
+
+    Shards written before the counts were recorded count their accepted anchors only.
+    """
+    import pyarrow.parquet as pq
+
+    units = fails = oks = 0
+    for shard in sorted((Path(out) / ds.SHARDS).glob("shard-*.parquet")):
+        meta = json.loads((pq.read_schema(shard).metadata or {}).get(ds.UNIT_META, b"{}"))
+        units += 1
+        if "complete_anchors" in meta:
+            fails += meta["complete_anchors"]["0"]
+            oks += meta["complete_anchors"]["1"]
+    return units, fails, oks
+
+
+def _unit_task(
+    scenario_path: str, task: str, gripper: bool, unit: int, closed: tuple[int, ...] = ()
+) -> dict[str, Any]:
+    return collect_unit(scenario_path, task, unit, gripper, closed)
