@@ -525,7 +525,9 @@ def _read_yaml(path: Path) -> dict[str, Any]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
+        from harness.shipped import unknown_scenario_hint
+
+        raise ScenarioError(f"{path}: no such scenario file{unknown_scenario_hint(path)}") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -568,9 +570,16 @@ def _resolve(path: Path, stack: tuple[Path, ...]) -> dict[str, Any]:
         return data
     if not isinstance(parent, str):
         raise ScenarioError(f"{path}: include: must be a file path, got {parent!r}")
+    from harness.shipped import find_scenario, unknown_scenario_hint
+
     parent_path = path.parent / parent
     if not parent_path.is_file():
-        raise ScenarioError(f"{path}: include: '{parent}' not found (looked at {parent_path})")
+        parent_path = find_scenario(parent) or parent_path
+    if not parent_path.is_file():
+        raise ScenarioError(
+            f"{path}: include: '{parent}' not found (looked at {path.parent / parent}, and among the "
+            f"shipped scenarios){unknown_scenario_hint(parent)}"
+        )
     return _merge(_resolve(parent_path, (*stack, path)), data)
 
 
@@ -624,8 +633,16 @@ def _expected(err: Any) -> list[str]:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read, resolve ``include:`` and validate one scenario file; raises :class:`ScenarioError`."""
+    """Read, resolve ``include:`` and validate one scenario file; raises :class:`ScenarioError`.
+
+    ``path`` may also be the name of a shipped scenario (``novel``, ``smoke.yaml``) when no file
+    of that name is here: :mod:`harness.shipped`.
+    """
+    from harness.shipped import find_scenario
+
     path = Path(path)
+    if not path.exists():
+        path = find_scenario(path) or path
     data = _resolve(path, ())
     try:
         scenario = Scenario.model_validate(data)

@@ -16,7 +16,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("harness.errors", "harness.seeding", "harness.io", "harness.provenance", "harness.parallel"),
+    (
+        "harness.errors",
+        "harness.seeding",
+        "harness.io",
+        "harness.provenance",
+        "harness.parallel",
+        "harness.shipped",
+    ),
     ("harness.assets",),
     ("harness.scenario", "methods.registry"),
     ("harness.world",),

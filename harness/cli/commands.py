@@ -14,6 +14,35 @@ import sys
 from harness.errors import HarnessError
 
 
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    """List the shipped scenarios: name, scenes, tasks, occluders and the first line of the description."""
+    from harness.scenario import load_scenario
+    from harness.shipped import scenario_names, shipped_dir
+
+    rows = []
+    for name in scenario_names():
+        scenario = load_scenario(shipped_dir("scenarios") / f"{name}.yaml")
+        rows.append(
+            {
+                "name": name,
+                "scenes": scenario.scenes,
+                "task": scenario.task,
+                "occluders": scenario.occluders.describe(),
+                "description": " ".join(scenario.description.split()),
+            }
+        )
+    if args.json:
+        print(json.dumps(rows, indent=1))
+        return 0
+    print(
+        f"shipped scenarios (in {shipped_dir('scenarios')}); name one wherever a scenario file is asked for:"
+    )
+    for r in rows:
+        text = r["description"] if len(r["description"]) <= 90 else r["description"][:87] + "..."
+        print(f"  {r['name']:<12} {r['scenes']:>5} scenes  {r['task']:<4}  {text}")
+    return 0
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     """Validate scenario files and frozen sets (every shard checked); print one line per file."""
     from harness.evaluation.frozen import is_frozen_set, verify
@@ -452,6 +481,10 @@ def cmd_stats(args: argparse.Namespace) -> int:
     """Print the counts of a dataset."""
     from harness.data.stats import dataset_stats
 
+    if args.check_positives:
+        from harness.data.positives import check_positives
+
+        check_positives(args.dir, sample=args.check_positives, workers=args.workers, address=args.address)
     stats = dataset_stats(args.dir, repair=args.repair)
     if args.json:
         print(json.dumps(stats))
@@ -462,7 +495,22 @@ def cmd_stats(args: argparse.Namespace) -> int:
         f"occluder influence {stats['influence']} (simulated records whose free-space label differs)"
     )
     for name in ("anchors_by_label", "by_label", "by_pair", "by_reason", "by_occluder_category"):
-        print(f"  {name:<22} " + ", ".join(f"{k}: {v}" for k, v in stats[name].items()))
+        print(f"  {name:<28} " + ", ".join(f"{k}: {v}" for k, v in stats[name].items()))
+    for name in ("influence_by_target", "influence_by_occluder_count"):
+        print(
+            f"  {name:<28} "
+            + ", ".join(f"{k}: {v['influence']} of {v['records']}" for k, v in stats[name].items())
+        )
+    print(f"  {'harness_failures':<28} {stats['harness_failures']} (with and without the occluders)")
+    agreement = stats["positive_agreement"]
+    if agreement is None:
+        print(f"  {'positive_agreement':<28} not checked (--check-positives N simulates N positives)")
+    else:
+        print(
+            f"  {'positive_agreement':<28} {agreement['agreement']} ({agreement['agree']} of "
+            f"{agreement['checked']} sampled positives keep their anchor's label; "
+            f"code {agreement['code_version'][:7]})"
+        )
     if stats["skipped_shards"]:
         print("  skipped (corrupt)       " + ", ".join(stats["skipped_shards"]))
     return 0

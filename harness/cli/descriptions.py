@@ -36,6 +36,19 @@ real one.
 python -m harness validate scenarios/*.yaml
 ```
 """,
+    "scenarios": """\
+Lists the scenarios that ship with the package (the checkout's `scenarios/`, or the installed
+wheel's copy of it): name, scenes, tasks and description. A shipped scenario's name (`novel`,
+`smoke.yaml`) works wherever a scenario file is asked for, when no file of that name is in the
+current folder, and in `include:` (a file beside the including one comes first), so your own
+scenario can start from one:
+
+```
+python -m harness scenarios
+envaware-bench run novel --workers 2
+printf 'include: novel\nname: mine\nscenes: 4\n' > mine.yaml && envaware-bench validate mine.yaml
+```
+""",
     "methods": """\
 Lists the registered methods: the title the tables use, the short name flags take, whether it
 needs training, its data, and what the method is in the paper's words.
@@ -134,7 +147,7 @@ and, where the cache is gone (a fresh checkout), from `OUT/archive/`: the same p
 written as each scene finishes, gzip'd, less the dense heatmap scores and captured replays that
 only the recording draws (those are kept, with the cloud, for the scenes the recording replays).
 The archive is small enough to commit (3 KB per scene and task on the smoke scenario, a few KB
-at 30 points), so a run of more scenes than one machine's session can finish is continued
+at 30 points), so a run of more scenes than one machine can finish in one go is continued
 elsewhere, and `harness report OUT` on a
 checkout without a simulator recomputes every table from it. A damaged archive entry is refused
 before any work, with its name. A cached or archived scene is reused only if the scenario's

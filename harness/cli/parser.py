@@ -21,6 +21,7 @@ from harness.cli.commands import (
     cmd_reference_data,
     cmd_report,
     cmd_run,
+    cmd_scenarios,
     cmd_scene,
     cmd_stats,
     cmd_train,
@@ -29,17 +30,22 @@ from harness.cli.commands import (
 from harness.cli.descriptions import DESCRIPTIONS
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
+def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
+    """The argument parser with every subcommand; ``prog`` is how usage lines name the program."""
     parser = argparse.ArgumentParser(
-        prog="python -m harness",
+        prog=prog,
         description="envaware-bench: environment-aware affordance under occlusion",
     )
+    parser.add_argument("--version", action="version", version=f"envaware-bench {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("validate", help="check scenario files and frozen sets")
     p.add_argument("files", nargs="+", help="scenario YAML files or frozen sets' directories")
     p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("scenarios", help="list the shipped scenarios (a name works wherever a file does)")
+    p.add_argument("--json", action="store_true", help="print a JSON list")
+    p.set_defaults(func=cmd_scenarios)
 
     p = sub.add_parser("methods", help="list the registered methods")
     p.add_argument("--json", action="store_true", help="print a JSON list")
@@ -137,6 +143,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", help="dataset directory")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--repair", action="store_true", help="skip corrupt shards (named in the output)")
+    p.add_argument(
+        "--check-positives",
+        type=int,
+        metavar="N",
+        help="simulate N seeded positives (the anchor's attempt in its positive's scene) and keep the "
+        "agreement in DIR/positive_check.json",
+    )
+    p.add_argument("--workers", type=int, default=1, help="--check-positives: local Ray workers")
+    p.add_argument("--address", help="--check-positives: Ray cluster address")
     p.set_defaults(func=cmd_stats)
 
     p = sub.add_parser("train", help="train a learned method on datasets")
@@ -242,3 +257,13 @@ def build_parser() -> argparse.ArgumentParser:
         command.description = DESCRIPTIONS[name]
         command.formatter_class = argparse.RawDescriptionHelpFormatter
     return parser
+
+
+def _version() -> str:
+    """The installed distribution's version (``unknown`` when run from an uninstalled tree)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("envaware-bench")
+    except metadata.PackageNotFoundError:
+        return "unknown"

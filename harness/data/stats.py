@@ -8,6 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from harness.data.dataset import Dataset
+from harness.data.positives import read_check
+from harness.interaction.record import HARNESS_REASONS
 
 
 def dataset_stats(directory: str | Path, *, repair: bool = False) -> dict[str, Any]:
@@ -23,8 +25,22 @@ def dataset_stats(directory: str | Path, *, repair: bool = False) -> dict[str, A
     counts = data.manifest.get("counts", {})
     simulated = records[records["pair"] != "positive"]  # positives copy their anchor's labels
     changed = int((simulated["label"] != simulated["free_label"]).sum())
+    specs = {key: json.loads(spec) for key, spec in data.specs.items()}
+    target = simulated["scene_key"].map(lambda k: specs[k]["target"]["category"])
+    occluders = simulated["scene_key"].map(lambda k: len(specs[k]["occluders"]))
+    kind = target + simulated["handle"].map(lambda h: " handle" if h else "")
+    check = read_check(directory)
     return {
         "influence": round(changed / len(simulated), 4) if len(simulated) else None,
+        "influence_by_target": _influence_by(simulated, kind),
+        "influence_by_occluder_count": _influence_by(simulated, occluders.astype(str)),
+        "harness_failures": int(
+            simulated["reason"].isin(HARNESS_REASONS).sum()
+            + simulated["free_reason"].isin(HARNESS_REASONS).sum()
+        ),
+        "positive_agreement": None
+        if check is None
+        else {k: check[k] for k in ("checked", "agree", "agreement", "triplets", "code_version")},
         "free_by_label": {
             str(k): int(v) for k, v in simulated["free_label"].value_counts().sort_index().items()
         },
@@ -47,3 +63,15 @@ def dataset_stats(directory: str | Path, *, repair: bool = False) -> dict[str, A
         "quotas": data.manifest["quotas"],
         "skipped_shards": [str(p.path) for p in data.problems],
     }
+
+
+def _influence_by(simulated, keys) -> dict[str, dict[str, Any]]:
+    """Records and influence (share whose free-space label differs) per value of ``keys``."""
+    out = {}
+    for key in sorted(set(keys)):
+        rows = simulated[keys == key]
+        out[str(key)] = {
+            "records": int(len(rows)),
+            "influence": round(float((rows["label"] != rows["free_label"]).mean()), 4),
+        }
+    return out

@@ -31,11 +31,12 @@ from harness.evaluation.frozen import frozen_scene, is_frozen_set, load_benchmar
 from harness.evaluation.labelling import base_result, label_scene
 from harness.evaluation.layout import cloud_path, mesh_path, scene_cache
 from harness.io import write_atomic
-from harness.provenance import ROOT as REPO
 from harness.provenance import display_path, machine
+from harness.shipped import default_checkpoints
 
-CHECKPOINTS = REPO / "checkpoints"
-"""The shipped checkpoints (``<method>_<task>.pt``), the embedded default of ``harness run``."""
+CHECKPOINTS = default_checkpoints()
+"""The checkpoints ``harness run`` loads by default (``<method>_<task>.pt``): ``$ENVAWARE_CHECKPOINTS``,
+else the shipped ones (the checkout's checkpoints/, or the wheel's copy)."""
 
 
 def checkpoint_path(directory: Path, method: str, task: str) -> Path:
@@ -103,6 +104,15 @@ def _load_method(
     if not row.needs_training:
         return cls(), {}, None
     path = checkpoint_path(Path(checkpoints), name, task)
+    if stamp is None and not Path(checkpoints).is_dir():
+        return (
+            None,
+            {},
+            (
+                f"no checkpoints folder at {display_path(checkpoints)}; pass --checkpoints DIR or set "
+                "ENVAWARE_CHECKPOINTS to a folder of <method>_<task>.pt files (the repository's checkpoints/)"
+            ),
+        )
     if stamp is None:
         return (
             None,

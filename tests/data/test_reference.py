@@ -140,3 +140,22 @@ def test_unknown_dataset_names_the_six():
     with pytest.raises(HarnessError, match="train_push_gripper"):
         selected(["train_push_griper"])
     assert [d.name for d in REFERENCE][:2] == ["train_push", "train_pull"]
+
+
+def test_positive_check_and_stats(uninterrupted, tmp_path):
+    """``stats --check-positives`` simulates positives; stats then prints agreement and influence."""
+    copy = tmp_path / "copy"
+    shutil.copytree(uninterrupted / "train_push", copy)
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness", "stats", str(copy), "--check-positives", "2", "--json"],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    stats = json.loads(proc.stdout)
+    check = json.loads((copy / "positive_check.json").read_text())
+    assert check["checked"] == 2 and stats["positive_agreement"]["checked"] == 2
+    assert 0.0 <= stats["positive_agreement"]["agreement"] <= 1.0
+    assert stats["harness_failures"] == 0
+    simulated = stats["records"] - stats["by_pair"]["positive"]
+    assert sum(v["records"] for v in stats["influence_by_occluder_count"].values()) == simulated
+    assert sum(v["records"] for v in stats["influence_by_target"].values()) == simulated
