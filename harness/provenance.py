@@ -64,6 +64,8 @@ PRESENTATION = (
     "harness/evaluation/leaderboard.py",
     "harness/evaluation/recording.py",
     "harness/evaluation/recheck.py",
+    "harness/evaluation/gallery.py",
+    "harness/evaluation/page.py",
 )
 """Modules that present or drive results and compute none: the command line, benchmarks,
 tables, leaderboard, the Rerun recording and rechecks. No per-scene work imports them

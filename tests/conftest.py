@@ -70,6 +70,7 @@ def collect_command(scenario: Path, out: Path, *extra: str) -> list[str]:
 
 SHARED = {
     "tests/evaluation/test_run.py": "smoke",
+    "tests/evaluation/test_page.py": "smoke",
     "tests/test_plugins.py": "smoke",
     "tests/test_cluster_run.py": "smoke",
     "tests/data/test_collect.py": "collect",

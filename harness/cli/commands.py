@@ -565,6 +565,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         address=args.address,
         progress=not args.quiet,
         replays=args.replays,
+        gallery=args.gallery,
     )
     out = args.out or f"results/{results['scenario']['name']}"
     from harness.evaluation.tables import footer, tables
@@ -605,7 +606,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from harness.evaluation.report import regenerate
     from harness.evaluation.tables import tables
 
-    results = regenerate(args.dir, replays=args.replays)
+    results = regenerate(args.dir, replays=args.replays, gallery=args.gallery)
     for name, frame in tables(results).items():
         print(f"\n{name}:\n{frame.to_string(index=False)}")
     return 0

@@ -189,6 +189,12 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
         default=1,
         help="rollouts per method and scene whose trajectory is kept, and per method in the recording",
     )
+    p.add_argument(
+        "--gallery",
+        type=int,
+        default=4,
+        help="scenes drawn in index.html's gallery (chosen by the seed; 0: none)",
+    )
     p.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
     p.add_argument("--address", help="Ray cluster address")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -217,9 +223,13 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--address", help="Ray cluster address")
     p.set_defaults(func=cmd_recheck)
 
-    p = sub.add_parser("report", help="regenerate tables, plots and the recording of a run directory")
+    p = sub.add_parser(
+        "report",
+        help="regenerate tables, plots, index.html, the gallery and the recording of a run directory",
+    )
     p.add_argument("dir", help="run output directory")
     p.add_argument("--replays", type=int, default=1, help="captured rollouts per method in the recording")
+    p.add_argument("--gallery", type=int, help="scenes in the gallery (default: the run's)")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="measure every stage; writes results/BENCHMARKS.md")

@@ -16,7 +16,8 @@ OUT/archive/meshes/scene_0007.npz
 An entry is the cached result less two things only the recording draws: the dense heatmap
 scores and the captured replays. Those are kept (with the cloud and meshes) for the *detailed*
 scenes: the ones holding a rollout the recording replays (each method's first ``replays``
-captured rollouts, :func:`harness.evaluation.recording.captured_rollouts`). Everything the
+captured rollouts, :func:`harness.evaluation.recording.captured_rollouts`), and the first
+``gallery`` scenes of :func:`gallery_order`, which the results page draws. Everything the
 metrics, tables, predictions and rollouts read is in every entry, so ``harness report`` from
 the archive reproduces them exactly; its recording shows the detailed scenes' clouds.
 
@@ -44,6 +45,13 @@ from harness.evaluation.layout import (
 
 DETAIL_KEYS = ("dense",)
 """Per-method fields kept in the detailed scenes' entries only (the recording's heatmap)."""
+
+
+def gallery_order(seed: int, scenes: int) -> list[int]:
+    """The scenes in the order the gallery takes them: a permutation drawn from the scenario's seed."""
+    from harness import seeding
+
+    return [int(i) for i in seeding.rng(seed, "gallery/scenes").permutation(scenes)]
 
 
 def _first_file(*paths: Path) -> Path | None:
@@ -126,10 +134,14 @@ class Archiver:
     does, so a scene is detailed exactly when the recording replays one of its rollouts.
     """
 
-    def __init__(self, out: Path, methods: tuple[str, ...], replays: int):
+    def __init__(
+        self, out: Path, methods: tuple[str, ...], replays: int, gallery: frozenset[int] = frozenset()
+    ):
         self.out = Path(out)
         self.methods = methods
         self.replays = replays
+        self.gallery = gallery
+        """Scenes kept in detail for the results page's gallery."""
         self._captured: dict[str, dict[str, int]] = {}
 
     def add(self, task: str, result: dict[str, Any]) -> bool:
@@ -138,7 +150,7 @@ class Archiver:
         if "inputs" not in result:
             return False  # a worker that failed: nothing the next run could reuse
         counts = self._captured.setdefault(task, dict.fromkeys(self.methods, 0))
-        detailed = False
+        detailed = index in self.gallery and not result.get("failed")
         if not result.get("failed"):
             for name in self.methods:
                 for rollout in result.get("methods", {}).get(name, {}).get("sma") or []:

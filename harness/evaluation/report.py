@@ -352,8 +352,12 @@ def write_all(
     rerun: str | Path | None,
     scenario: Scenario,
     replays: int = 1,
+    gallery: int = 4,
 ) -> None:
-    """results.json, predictions and rollouts (parquet), tables, plots and (unless disabled) the recording."""
+    """results.json, predictions and rollouts (parquet), tables, plots, the gallery and index.html,
+    and (unless disabled) the recording."""
+    from harness.evaluation.gallery import write_gallery
+    from harness.evaluation.page import write_page
     from harness.evaluation.tables import write_plots, write_tables
     from harness.io import write_atomic
 
@@ -364,11 +368,13 @@ def write_all(
     write_atomic(out / "results.json", json.dumps(results, indent=1).encode())
     write_tables(results, out)
     write_plots(results, preds, out)
+    drawn = write_gallery(out, results, per_task, scenario, gallery) if gallery else None
     if rerun is not False:
         from harness.evaluation.recording import write_recording
 
         path = Path(rerun) if rerun else out / "recording.rrd"
         write_recording(path, results, per_task, scenario, out, replays=replays)
+    write_page(out, results, drawn)
 
 
 def open_run(directory: str | Path) -> tuple[dict[str, Any], Path, Scenario]:
@@ -392,7 +398,7 @@ def open_run(directory: str | Path) -> tuple[dict[str, Any], Path, Scenario]:
     return results, benchmark, load_benchmark(benchmark)
 
 
-def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
+def regenerate(directory: str | Path, *, replays: int = 1, gallery: int | None = None) -> dict[str, Any]:
     """``harness report DIR``: metrics, tables, plots and the recording again, from the saved raw data.
 
     Each scene's result is read from the run's cache, else from its archive
@@ -422,5 +428,14 @@ def regenerate(directory: str | Path, *, replays: int = 1) -> dict[str, Any]:
     results["method_errors"] = old.get("method_errors", {})
     results["plugins"] = old.get("plugins", {})
     results["replays"] = old.get("replays", replays)
-    write_all(results, per_task, out, rerun=out / "recording.rrd", scenario=scenario, replays=replays)
+    results["gallery"] = old.get("gallery", 4) if gallery is None else gallery
+    write_all(
+        results,
+        per_task,
+        out,
+        rerun=out / "recording.rrd",
+        scenario=scenario,
+        replays=replays,
+        gallery=results["gallery"],
+    )
     return results

@@ -15,8 +15,6 @@ over scenes, and the outputs (see :mod:`harness.evaluation.report`).
 
 from __future__ import annotations
 
-import functools
-import hashlib
 import json
 import time
 from pathlib import Path
@@ -26,107 +24,16 @@ import numpy as np
 
 from harness import seeding
 from harness.errors import HarnessError
-from harness.evaluation.archive import Archiver, read_entry, scene_result
+from harness.evaluation.archive import Archiver, gallery_order, read_entry, scene_result
 from harness.evaluation.frozen import frozen_scene, is_frozen_set, load_benchmark, verify
 from harness.evaluation.labelling import base_result, label_scene
 from harness.evaluation.layout import cloud_path, mesh_path, scene_cache
+from harness.evaluation.loading import CHECKPOINTS, load_method, method_inputs
 from harness.io import write_atomic
-from harness.provenance import display_path, machine
-from harness.shipped import default_checkpoints
+from harness.provenance import machine
 
-CHECKPOINTS = default_checkpoints()
-"""The checkpoints ``harness run`` loads by default (``<method>_<task>.pt``): ``$ENVAWARE_CHECKPOINTS``,
-else the shipped ones (the checkout's checkpoints/, or the wheel's copy)."""
-
-
-def checkpoint_path(directory: Path, method: str, task: str) -> Path:
-    """Where the checkpoint of ``method`` for ``task`` lives in a checkpoints directory."""
-    return Path(directory) / f"{method}_{task}.pt"
-
-
-def _file_stamp(path: Path) -> tuple[int, int] | None:
-    """(size, mtime_ns) of a file, or None when it is absent: the part of a cache key that sees edits."""
-    try:
-        st = path.stat()
-    except OSError:
-        return None
-    return st.st_size, st.st_mtime_ns
-
-
-@functools.lru_cache(maxsize=64)
-def _sha256(path: str, stamp: tuple[int, int]) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def method_inputs(name: str, task: str, checkpoints: str) -> dict[str, Any]:
-    """What a method's cached scores depend on besides the scene: its checkpoint file and digest.
-
-    A changed (restored, retrained, other ``--checkpoints``) checkpoint has another digest, so
-    the method is recomputed; a method that needs no checkpoint depends on none.
-    """
-    from methods.registry import entry
-
-    if not entry(name).needs_training:
-        return {"checkpoint": None, "sha256": None}
-    path = checkpoint_path(Path(checkpoints), name, task)
-    stamp = _file_stamp(path)
-    return {
-        "checkpoint": display_path(path),
-        "sha256": _sha256(str(path), stamp) if stamp is not None else None,
-    }
-
-
-def load_method(name: str, task: str, checkpoints: str) -> tuple[Any, dict[str, Any], str | None]:
-    """(method or None, checkpoint metadata, reason it is missing or None).
-
-    Loaded methods are memoised per checkpoint file *state* (size and mtime), so a file replaced
-    while a worker lives is read again.
-    """
-    path = checkpoint_path(Path(checkpoints), name, task)
-    return _load_method(name, task, checkpoints, _file_stamp(path))
-
-
-@functools.lru_cache(maxsize=64)
-def _load_method(
-    name: str, task: str, checkpoints: str, stamp: tuple[int, int] | None
-) -> tuple[Any, dict[str, Any], str | None]:
-    from methods.registry import entry, method_class
-
-    row = entry(name)
-    try:
-        cls = method_class(name)
-    except ImportError as exc:
-        return None, {}, f"implementation not importable: {exc}"
-    if not row.needs_training:
-        return cls(), {}, None
-    path = checkpoint_path(Path(checkpoints), name, task)
-    if stamp is None and not Path(checkpoints).is_dir():
-        return (
-            None,
-            {},
-            (
-                f"no checkpoints folder at {display_path(checkpoints)}; pass --checkpoints DIR or set "
-                "ENVAWARE_CHECKPOINTS to a folder of <method>_<task>.pt files (the repository's checkpoints/)"
-            ),
-        )
-    if stamp is None:
-        return (
-            None,
-            {},
-            (
-                f"no checkpoint at {display_path(path)}; train one with `python -m harness train {name} "
-                f"--task {task} --data DIR --out {display_path(path)}`"
-            ),
-        )
-    try:
-        method = cls.load(path)
-    except Exception as exc:  # a mismatched or damaged checkpoint: the method is reported missing
-        return None, {}, f"{display_path(path)}: {exc}"
-    return method, dict(getattr(method, "checkpoint_meta", {}) or {}), None
+GALLERY_SCENES = 4
+"""Scenes the results page's gallery draws by default (``--gallery N``)."""
 
 
 def scene_inputs(scenario) -> dict[str, str]:
@@ -308,11 +215,13 @@ def run(
     address: str | None = None,
     progress: bool = True,
     replays: int = 1,
+    gallery: int = GALLERY_SCENES,
 ) -> dict[str, Any]:
-    """Evaluate the scenario's methods on its scenes; write results, tables, plots and the recording.
+    """Evaluate the scenario's methods on its scenes; write results, tables, plots, the page, the recording.
 
     ``replays``: rollouts per method and scene whose trajectory is kept for the recording (the
-    recording shows each method's first; ``harness report`` never simulates).
+    recording shows each method's first; ``harness report`` never simulates). ``gallery``: scenes
+    drawn in the results page's gallery (their clouds and dense scores are archived).
     """
     import sys
 
@@ -336,7 +245,9 @@ def run(
     for task in scenario.tasks():
         for index in range(scenario.scenes):
             read_entry(out, task, index)  # a damaged archive entry is refused before any work
-    archiver = Archiver(out, names, replays)
+    archiver = Archiver(
+        out, names, replays, frozenset(gallery_order(scenario.seed, scenario.scenes)[:gallery])
+    )
     t0 = time.perf_counter()
     per_task: dict[str, list[dict[str, Any]]] = {}
     runner = None
@@ -387,8 +298,9 @@ def run(
     )
     results["method_errors"] = broken
     results["replays"] = replays
+    results["gallery"] = gallery
     results["plugins"] = {name: list(value) for name, value in plugins.items()}
-    report.write_all(results, per_task, out, rerun=rerun, scenario=scenario, replays=replays)
+    report.write_all(results, per_task, out, rerun=rerun, scenario=scenario, replays=replays, gallery=gallery)
     built = [s for scenes in per_task.values() for s in scenes if not s.get("failed")]
     if not built:
         reasons = sorted({s["failed"] for scenes in per_task.values() for s in scenes})

@@ -68,18 +68,29 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
 def _header(results: dict[str, Any], what: str) -> str:
     sc = results["scenario"]
     ck = results["checkpoints"]
-    trained = []
+    groups: dict[tuple, list[str]] = {}
     for name, per in ck.items():
         if name == "directory":
             continue
-        for task, meta in per.items():
-            info = meta.get("data_info") or {}
-            digest = f" sha256 {meta['sha256'][:12]}" if meta.get("sha256") else ""
-            trained.append(
-                f"{name}/{task}: {Path(meta.get('checkpoint', '?')).name}{digest}, profile "
-                f"{meta.get('profile', '?')}, {meta.get('iterations', '?')} iterations on "
-                f"{info.get('n_train', '?')} training samples"
-            )
+        key = (
+            tuple(sorted({str(meta.get("profile", "?")) for meta in per.values()})),
+            tuple(sorted({str(meta.get("iterations", "?")) for meta in per.values()})),
+            tuple(
+                (
+                    task,
+                    ", ".join(meta.get("data") or ["?"]),
+                    str((meta.get("data_info") or {}).get("n_train", "?")),
+                )
+                for task, meta in sorted(per.items())
+            ),
+        )
+        groups.setdefault(key, []).append(name)
+    trained = [
+        f"profile {'/'.join(profiles)}, {'/'.join(iterations)} iterations, "
+        + "; ".join(f"{task} on {data} ({n} samples)" for task, data, n in per_task)
+        + f": {', '.join(names)}"
+        for (profiles, iterations, per_task), names in groups.items()
+    ]
     occ = sc.get("occluders")
     lines = [
         f"{what} — scenario `{sc['name']}` v{sc['version']} ({sc['file']}), seed {sc['seed']}, "
@@ -88,7 +99,8 @@ def _header(results: dict[str, Any], what: str) -> str:
         "Values in %, 95% bootstrap intervals over scenes in brackets; F-score / AP on the "
         "class-balanced labelled set (docs/PROTOCOL.md). † marks a method ahead of every other with a "
         "paired 95% interval (bootstrap over scenes) that excludes 0 (results.json `differences`).",
-        f"Checkpoints: {ck['directory']}" + (f" ({'; '.join(trained)})" if trained else ""),
+        f"Checkpoints: {ck['directory']} (file hashes in results.json)" + (":" if trained else ""),
+        *(f"- {line}" for line in trained),
     ]
     if occ:
         lines.append(f"Occluders: {occ}")
