@@ -7,8 +7,9 @@ simulated outcome, then each method's affordance on the scored points (the SMA c
 movable parts) with one colour scale for all. And ``OUT/gallery/robot_sweep.png``: the first
 gallery scene scored by every method with the robot at three positions (the scene's own R and
 two more drawn from the scenario's robot ranges), scene unchanged, so a reader sees who reacts
-to R. The sweep needs only scores, no simulation: it is remade from the archived cloud and the
-run's checkpoints by ``harness report``.
+to R. The sweep needs only scores, no simulation: ``harness run`` scores it and keeps the scores
+in ``OUT/archive/gallery/robot_sweep.json``, from which ``harness report`` redraws it (scoring
+again only when the archive lacks them or the checkpoints changed).
 
 Everything is matplotlib on the observed points (no renderer): each point is projected with the
 camera's own pinhole model (:func:`project`), far points drawn first.
@@ -294,6 +295,52 @@ def sweep_panels(
     return path
 
 
+SWEEP_FILE = Path("archive") / "gallery" / "robot_sweep.json"
+"""The sweep's scores, kept with the run's archive so that ``harness report`` only redraws them."""
+
+
+def _digests(results: dict[str, Any], task: str) -> dict[str, str | None]:
+    return {
+        name: (per.get(task) or {}).get("sha256")
+        for name, per in results.get("checkpoints", {}).items()
+        if name != "directory"
+    }
+
+
+def _sweep(out: Path, results, scenario, spec, names, index: int, task: str, obs, candidates):
+    """The sweep's robots and scores: the archived ones when they belong to this scene and these
+    checkpoints, else scored now (which loads the methods) and archived."""
+    from harness.io import write_atomic
+
+    path = out / SWEEP_FILE
+    key = {"scene": index, "task": task, "methods": list(names), "checkpoints": _digests(results, task)}
+    if path.is_file():
+        kept = json.loads(path.read_text())
+        if {k: kept.get(k) for k in key} == key and kept.get("candidates") == len(candidates):
+            scores = {
+                name: v if isinstance(v, str) else [np.asarray(m, float) for m in v]
+                for name, v in kept["scores"].items()
+            }
+            return kept["robots"], scores
+    from harness.provenance import resolve_display_path
+
+    robots = sweep_robots(scenario, spec, index)
+    checkpoints = str(resolve_display_path(results["checkpoints"]["directory"]))
+    scores = sweep_scores(names, task, checkpoints, obs, robots, candidates)
+    stored = {
+        name: v if isinstance(v, str) else [[round(float(x), 5) for x in m] for m in v]
+        for name, v in scores.items()
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(
+        path, json.dumps({**key, "candidates": len(candidates), "robots": robots, "scores": stored}).encode()
+    )
+    scores = {
+        name: v if isinstance(v, str) else [np.asarray(m, float) for m in v] for name, v in stored.items()
+    }
+    return robots, scores
+
+
 def write_gallery(
     out: Path, results: dict[str, Any], per_task: dict[str, list[dict[str, Any]]], scenario, count: int
 ) -> dict[str, Any]:
@@ -356,11 +403,7 @@ def write_gallery(
         spec = SceneSpec.from_json(json.dumps(tasks[task]["spec"]))
         obs = Observation.load(find_cloud(out, index))
         candidates = proposal_candidates(obs, scenario.evaluation.proposal_points)
-        robots = sweep_robots(scenario, spec, index)
-        from harness.provenance import resolve_display_path
-
-        checkpoints = str(resolve_display_path(results["checkpoints"]["directory"]))
-        scores = sweep_scores(names, task, checkpoints, obs, robots, candidates)
+        robots, scores = _sweep(out, results, scenario, spec, names, index, task, obs, candidates)
         path = sweep_panels(
             folder / "robot_sweep.png", index, task, obs, spec.camera, robots, scores, titles, candidates
         )

@@ -215,6 +215,6 @@ def write_page(out: Path, results: dict[str, Any], gallery: dict[str, Any] | Non
     )
     path = out / "index.html"
     write_atomic(path, text.encode())
-    if gallery is not None:
+    if gallery is not None and gallery.get("files"):
         write_atomic(out / "gallery" / "gallery.json", json.dumps(gallery, indent=1).encode())
     return path

@@ -179,7 +179,9 @@ def test_a_restored_checkpoint_is_recomputed(runs, tmp_path):
     assert scene["methods"]["random"] == random_before  # not recomputed
     digest = scene["methods"]["ours"]["inputs"]["sha256"]
     assert results["checkpoints"]["ours"]["push"]["sha256"] == digest
-    assert digest[:12] in (out / "sma.md").read_text()
+    assert (
+        "profile demo" in (out / "sma.md").read_text()
+    )  # the header names the profile; hashes stay in results.json
 
 
 def test_a_run_resumes_from_its_archive_without_the_cache(runs, tmp_path):
@@ -199,12 +201,14 @@ def test_a_run_resumes_from_its_archive_without_the_cache(runs, tmp_path):
     empty = json.loads((out / "results.json").read_text())["checkpoints"]["directory"]
     full = json.loads((runs[0] / "cache" / "push" / "scene_0001.json").read_text())
     outline = read_entry(out, "push", 1)
+    def without_replays(rollouts) -> list:
+        return [{k: v for k, v in r.items() if k != "replay"} for r in rollouts or []]
+
     for name, entry in full["methods"].items():
         kept = outline["methods"][name]
         assert kept.get("scores") == entry.get("scores") and kept["inputs"] == entry["inputs"], name
-        assert [{k: v for k, v in r.items() if k != "replay"} for r in entry.get("sma") or []] == (
-            kept.get("sma") or []
-        )
+        # Scene 1 is the smoke runs' first gallery scene, so it is archived in detail (replays kept).
+        assert without_replays(entry.get("sma")) == without_replays(kept.get("sma"))
     proc = _run(out, empty, METHODS, "--no-rerun")
     assert proc.returncode == 0, proc.stderr[-3000:]
     a = json.loads((runs[0] / "results.json").read_text())
