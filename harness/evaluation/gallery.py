@@ -353,7 +353,9 @@ def write_gallery(
     out = Path(out)
     names = list(results["methods"])
     titles = {
-        name: (results["metrics"][name][next(iter(results["metrics"][name]))].get("title") or name)
+        name: next(
+            (r.get("title") for r in results["metrics"].get(name, {}).values() if r.get("title")), name
+        )
         for name in names
     }
     by_scene: dict[int, dict[str, dict[str, Any]]] = {}
@@ -404,6 +406,7 @@ def write_gallery(
         obs = Observation.load(find_cloud(out, index))
         candidates = proposal_candidates(obs, scenario.evaluation.proposal_points)
         robots, scores = _sweep(out, results, scenario, spec, names, index, task, obs, candidates)
+    if chosen and any(not isinstance(v, str) for v in scores.values()):
         path = sweep_panels(
             folder / "robot_sweep.png", index, task, obs, spec.camera, robots, scores, titles, candidates
         )
