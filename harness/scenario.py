@@ -11,6 +11,7 @@ Errors name the file, the field path and what is allowed, with "did you mean" fo
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -146,11 +147,73 @@ class TargetConfig(StrictModel):
         return value
 
 
+class FileSizing(StrictModel):
+    """How the shapes of an outside mesh folder (or one file of it) are sized under ``size: reach``."""
+
+    height_m: tuple[float, float] | None = None
+    """The real height range (m) of the objects: the drawn top is clipped to it (None: not clipped,
+    the object is scaled to wherever the reach rule puts its top)."""
+    stands: bool | None = None
+    """Tabletop objects (cups, bottles): each keeps its own height (the file's, clipped to
+    ``height_m``) and a box stand with its footprint lifts its top to the drawn height."""
+
+    @field_validator("height_m", mode="before")
+    @classmethod
+    def _height(cls, value: Any) -> Any:
+        return None if value is None else _range(value, name="height_m", low=0.0)
+
+
+FOLDER_SIZING_FILE = "occluders.yaml"
+"""An outside mesh folder's own sizing declaration: FileSizing fields, and ``files:`` per file."""
+
+
 class DirectorySource(StrictModel):
     """Occluders read from a directory of meshes (.obj .stl .ply .glb) or URDFs."""
 
     directory: Path
     """The directory; a relative path is relative to the scenario file that names it."""
+    height_m: tuple[float, float] | None = None
+    """With ``size: reach``: the real height range (m) of the folder's objects (default: the folder's
+    occluders.yaml, else not clipped)."""
+    stands: bool | None = None
+    """With ``size: reach``: the folder's objects are tabletop objects on a box stand (default: the
+    folder's occluders.yaml, else false)."""
+    files: dict[str, FileSizing] = {}
+    """Per file (its path relative to ``directory``): sizing that replaces the folder's. A folder
+    (or any folder below it) may declare the same in an ``occluders.yaml`` of its own:
+    ``height_m``, ``stands`` and ``files: {NAME: {height_m, stands}}``, names relative to it."""
+
+    @field_validator("height_m", mode="before")
+    @classmethod
+    def _height(cls, value: Any) -> Any:
+        return None if value is None else _range(value, name="height_m", low=0.0)
+
+    def sizing(self, source_file: str) -> FileSizing:
+        """The sizing of one shape file, each field from the first layer that sets it: this source's
+        entry for the file, this source's folder-wide fields, then every occluders.yaml from the
+        file's own folder up to ``directory`` (its entry for the file, then its folder-wide fields)."""
+        root = Path(self.directory).resolve()
+        path = Path(source_file).resolve()
+        try:
+            rel = path.relative_to(root).as_posix()
+        except ValueError:
+            rel, path = path.name, root / path.name
+        layers: list[FileSizing | None] = [
+            self.files.get(rel),
+            FileSizing(height_m=self.height_m, stands=self.stands),
+        ]
+        folder = path.parent
+        while True:
+            declared = _folder_sizing(str(folder))
+            layers += [declared["files"].get(path.relative_to(folder).as_posix()), declared["folder"]]
+            if folder == root or root not in folder.parents:
+                break
+            folder = folder.parent
+        height = next((layer.height_m for layer in layers if layer is not None and layer.height_m), None)
+        stands = next(
+            (layer.stands for layer in layers if layer is not None and layer.stands is not None), False
+        )
+        return FileSizing(height_m=height, stands=stands)
 
     @field_validator("directory")
     @classmethod
@@ -169,6 +232,25 @@ class DirectorySource(StrictModel):
                 f"{', '.join((*MESH_EXTENSIONS, '.urdf'))}); put meshes or URDFs in it"
             )
         return path.resolve()
+
+
+@functools.lru_cache(maxsize=32)
+def _folder_sizing(directory: str) -> dict[str, Any]:
+    """A folder's occluders.yaml: ``{"folder": FileSizing, "files": {rel: FileSizing}}`` (read once)."""
+    path = Path(directory) / FOLDER_SIZING_FILE
+    if not path.is_file():
+        return {"folder": FileSizing(), "files": {}}
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        files = {
+            str(k): FileSizing.model_validate(v or {}) for k, v in (data.pop("files", None) or {}).items()
+        }
+        return {"folder": FileSizing.model_validate(data), "files": files}
+    except (yaml.YAMLError, ValidationError, AttributeError, TypeError) as exc:
+        raise ScenarioError(
+            f"{path}: not a valid sizing file ({exc}); it holds height_m: [min, max], stands: true|false "
+            "and files: {RELATIVE/PATH: {height_m: ..., stands: ...}}"
+        ) from None
 
 
 DEFAULT_HEIGHTS_M: dict[str, tuple[float, float]] = {
@@ -215,11 +297,14 @@ class OccluderConfig(StrictModel):
     pick: Literal["category", "shape"] = "shape"
     """How an occluder's shape is drawn: ``shape`` uniformly over every shape of the categories (a
     category weighs as many shapes as it has), ``category`` a category uniformly, then one of its shapes."""
-    size: Literal["scale", "reach"] = "scale"
+    size: Literal["scale", "reach", "file"] = "scale"
     """How an occluder is sized: ``scale`` draws its bounding-box diagonal from ``scale`` /
     ``scale_by_category`` (the released code); ``reach`` draws the height of its top as ``reach`` x
     the top of the target's movable parts, within the category's ``height_m`` (docs/PROTOCOL.md
-    section 2), the shape keeping its proportions."""
+    section 2), the shape keeping its proportions; an outside folder's shapes are scaled to that
+    top whatever their file size, within the folder's declared heights (``source.height_m``,
+    ``source.stands``, or the folder's occluders.yaml). ``file``: an outside folder's shapes keep
+    the size their files give them (procedural shapes: as ``scale``)."""
     reach: tuple[float, float] = (0.6, 1.1)
     """With ``size: reach``: the occluder's top, as multiples of the highest point of the target's
     movable parts (doors, drawers, handles) in the closed state. The object's scale stays within its
@@ -315,7 +400,8 @@ class OccluderConfig(StrictModel):
         if isinstance(self.source, DirectorySource):
             from harness.provenance import display_path
 
-            return f"{count} per scene from mesh folder {display_path(self.source.directory)}"
+            rule = {"reach": "sized by reach", "file": "at file size", "scale": "sized by scale"}[self.size]
+            return f"{count} per scene from mesh folder {display_path(self.source.directory)}, {rule}"
         return f"{count} per scene, procedural {','.join(self.category_list())} [{self.split}]"
 
 

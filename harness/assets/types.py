@@ -27,6 +27,9 @@ class OccluderShape:
     """Where the shape came from: ``procedural`` or the path of the mesh / URDF file."""
     origins: list[str] = field(default_factory=list)
     """Per part, for a file's shape: which element of the file it is and whether CoACD made it."""
+    file_diagonal: float | None = None
+    """For a file's shape: its bounding-box diagonal (m) at the file's own size, before normalising
+    (None for a procedural shape)."""
 
     def origin_summary(self) -> str:
         """One line on where the parts came from (``""`` for a procedural shape)."""

@@ -411,6 +411,13 @@ def cmd_influence(args: argparse.Namespace) -> int:
             f"  {key}: "
             + ", ".join(f"{k}: {v['influence']} ({v['attempts']})" for k, v in summary[key].items())
         )
+    for source, v in (summary.get("by_source") or {}).items():
+        top = v["top_m"] or {}
+        print(
+            f"  occluders from {source}: {v['occluders']} in {v['scenes']} scenes, tops "
+            f"{top.get('min')}-{top.get('max')} m (mean {top.get('mean')}), hidden share of the movable "
+            f"surface {v['hidden_share']}"
+        )
     if "positive_agreement" in summary:
         print(f"  positive pair agreement {summary['positive_agreement']}")
     return 0

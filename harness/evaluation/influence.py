@@ -82,6 +82,8 @@ def influence_scene(
         ],
         "robots": spec.robots,
         "target": [spec.target.category, spec.target.shape_id],
+        "occluder_sources": [o.source for o in spec.occluders],
+        "occluder_tops": [round(float(boxes[k][1][2]), 4) for k in sorted(boxes)],
         "visible_share": visible,
         "rows": rows,
     }
@@ -195,12 +197,46 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
     shares = [s["visible_share"] for s in scenes if s.get("visible_share") is not None]
     if shares:
         out["visible_share"] = round(sum(shares) / len(shares), 4)
+    out["by_source"] = by_source(scenes)
     positives = [s["positive"] for s in scenes if s.get("positive")]
     if positives:
         total = sum(len(p["labels"]) for p in positives)
         out["positive_agreement"] = {
             "attempts": total,
             "agreement": frac(sum(p["agree"] for p in positives), total),
+        }
+    return out
+
+
+def by_source(scenes: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per occluder source (``procedural`` or a mesh folder): how tall its occluders stood (their
+    tops above the ground, m) and the share of the target's movable surface they hid from the
+    camera (1 - visible share, over the scenes that have one), so a world whose occluders cannot
+    matter shows at once."""
+    from harness.provenance import display_path
+
+    tops: dict[str, list[float]] = defaultdict(list)
+    hidden: dict[str, list[float]] = defaultdict(list)
+    scenes_of: Counter = Counter()
+    for s in scenes:
+        if s.get("failed") or not s.get("occluder_sources"):
+            continue
+        names = sorted({src if src == "procedural" else display_path(src) for src in s["occluder_sources"]})
+        name = names[0] if len(names) == 1 else " + ".join(names)
+        scenes_of[name] += 1
+        tops[name] += [float(t) for t in s.get("occluder_tops") or []]
+        if s.get("visible_share") is not None:
+            hidden[name].append(1.0 - float(s["visible_share"]))
+    out = {}
+    for name in sorted(scenes_of):
+        t = tops[name]
+        out[name] = {
+            "scenes": scenes_of[name],
+            "occluders": len(t),
+            "top_m": None
+            if not t
+            else {"min": round(min(t), 3), "mean": round(sum(t) / len(t), 3), "max": round(max(t), 3)},
+            "hidden_share": round(sum(hidden[name]) / len(hidden[name]), 4) if hidden[name] else None,
         }
     return out
 

@@ -52,4 +52,19 @@ def label_scene(scenario, result: dict[str, Any], task: str, index: int):
             result["labels"] = label_points(scenario, spec, obs, Interactor(world), task, index, free=free)
         finally:
             free.close()
+    if "occluder_tops" not in result:
+        from harness.evaluation.influence import movable_visible_share
+
+        result["occluder_sources"] = [o.source for o in spec.occluders]
+        result["occluder_tops"] = occluder_tops(world)
+        result["visible_share"] = movable_visible_share(world)
     return world, obs
+
+
+def occluder_tops(world) -> list[float]:
+    """Each occluder's top above the ground (m), from its collision pieces in the settled scene."""
+    tops: dict[int, float] = {}
+    for mesh in world.labelled_meshes():
+        if mesh.occluder >= 0:
+            tops[mesh.occluder] = max(tops.get(mesh.occluder, 0.0), float(mesh.mesh.bounds[1][2]))
+    return [round(tops[k], 4) for k in sorted(tops)]

@@ -42,6 +42,9 @@ def _influence(scenes: list[dict[str, Any]]) -> dict[str, Any]:
                 "failed": s.get("failed"),
                 "occluders": s.get("occluder_categories", []),
                 "rows": s.get("labels", []),
+                "occluder_sources": s.get("occluder_sources"),
+                "occluder_tops": s.get("occluder_tops"),
+                "visible_share": s.get("visible_share"),
             }
             for s in scenes
         ]

@@ -156,8 +156,10 @@ def draw_size(
     range (so a flat shape is not blown up to a giant); an object of ``stands`` draws its own size
     from its scale range and sits on a box stand making up the rest. Shapes keep their proportions.
     """
+    if shape.file_diagonal is not None and cfg.size != "scale":
+        return _draw_file_size(cfg, shape, reach_top, rng)
     s_lo, s_hi = cfg.scale_range(category)
-    if cfg.size == "scale":
+    if cfg.size in ("scale", "file"):
         return float(rng.uniform(s_lo, s_hi)), _draw(cfg.height, rng), 0.0
     bounds = shape.bounds()
     unit_height = float(bounds[1][2] - bounds[0][2])
@@ -168,6 +170,28 @@ def draw_size(
     h_lo, h_hi = cfg.height_range(category)
     scale = min(max(min(max(top, h_lo), h_hi) / unit_height, s_lo), s_hi)
     return scale, _draw(cfg.height, rng), 0.0
+
+
+def _draw_file_size(cfg, shape, reach_top: float, rng: np.random.Generator) -> tuple[float, float, float]:
+    """(scale, z stretch, stand height) of an outside folder's shape (``size: reach`` or ``file``).
+
+    ``file``: the size the file gives it. ``reach``: like a procedural shape, its top is drawn at
+    ``reach`` x ``reach_top``; the shape is scaled uniformly so that its top lands there, clipped to
+    its declared height range (``DirectorySource.sizing``), not to a scale range: a file's units say
+    nothing about how large the object is meant to be. A tabletop object (``stands``) keeps its own
+    height (the file's, clipped to the range) and stands on a box making up the rest.
+    """
+    if cfg.size == "file":
+        return float(shape.file_diagonal), _draw(cfg.height, rng), 0.0
+    bounds = shape.bounds()
+    unit_height = float(bounds[1][2] - bounds[0][2])
+    top = _draw(cfg.reach, rng) * reach_top
+    sizing = cfg.source.sizing(shape.source)
+    lo, hi = sizing.height_m or (0.0, float("inf"))
+    if sizing.stands:
+        own = min(max(float(shape.file_diagonal) * unit_height, lo), hi)
+        return own / unit_height, _draw(cfg.height, rng), round(max(0.0, top - own), 4)
+    return min(max(top, lo), hi) / unit_height, _draw(cfg.height, rng), 0.0
 
 
 def draw_joint_positions(model, scenario: Scenario, rng: np.random.Generator) -> dict[str, float]:

@@ -389,8 +389,15 @@ def load_mesh_shape(
         origins += [f"{label} (CoACD piece {k + 1}/{len(hulls)})" for k in range(len(hulls))]
     if stats is not None:
         stats.update(counts, seconds=time.perf_counter() - t0, pieces=len(parts))
+    lo = np.min([p.bounds[0] for p in parts], axis=0)
+    hi = np.max([p.bounds[1] for p in parts], axis=0)
     return OccluderShape(
-        category=category, shape_id=shape_id, parts=normalise_parts(parts), source=str(src), origins=origins
+        category=category,
+        shape_id=shape_id,
+        parts=normalise_parts(parts),
+        source=str(src),
+        origins=origins,
+        file_diagonal=float(np.linalg.norm(hi - lo)),
     )
 
 

@@ -1,0 +1,68 @@
+"""The start_missed of free space, at its cause: a self-contact the planner's checker exempts.
+
+Found on train_pull's pilot (data/reference/pilot/train_pull, unit 12, the negative of item 49):
+an attempt ends start_missed with and without the occluders, 6.6 cm short of the start pose. At
+the configuration the arm stops in, PhysX holds panda_link6 against panda_link2, a pair the
+Panda's SRDF marks "Never" in collision, so :func:`harness.world.collision.srdf_exempt_pairs`
+leaves it out of the checker's self-collision pairs and IK and the planner accept a goal the
+simulated arm cannot reach. Checking that pair too changes which attempts are valid in the
+procedural world (a world change), so it waits for the reference data to be collected; this test
+is the regression test of that fix and fails loudly (strict xfail) once the checker sees the pair.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from harness.data.dataset import Dataset
+from harness.interaction.labels import free_space_spec
+from harness.interaction.primitives import Interactor
+from harness.world.collision import MeshChecker, srdf_exempt_pairs
+from harness.world.scene import build_world
+from harness.world.spec import SceneSpec
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.sim
+
+# Where the arm stopped (7 arm joints, two fingers open): read from the replay of that attempt.
+STOPPED = np.array([-2.769, 1.571, 1.954, -2.953, -2.838, 3.496, 2.042, 0.04, 0.04])
+
+
+def _physx_self_contacts(world, qpos) -> set[frozenset[str]]:
+    robot = world.env.agent.robot
+    robot.set_qpos(torch.as_tensor(qpos, dtype=torch.float32)[None])
+    robot.set_qvel(torch.zeros((1, len(qpos))))
+    scene = world.env.scene
+    scene.step()
+    names = {link.name for link in robot.get_links()}
+    pairs = set()
+    for contact in scene.sub_scenes[0].get_contacts():
+        a, b = contact.bodies[0].entity.name, contact.bodies[1].entity.name
+        if a in names and b in names and any(p.separation < 1e-3 for p in contact.points):
+            pairs.add(frozenset((a, b)))
+    return pairs
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the checker exempts the SRDF's 'Never' pair panda_link2-panda_link6, which PhysX does "
+    "collide (a world change: after the reference data)",
+)
+def test_checker_sees_every_self_contact_physx_simulates():
+    data = Dataset(ROOT / "data" / "reference" / "pilot" / "train_pull")
+    key = data.records[(data.records["unit"] == 12) & (data.records["pair"] == "negative")]["scene_key"].iloc[
+        0
+    ]
+    world = build_world(free_space_spec(SceneSpec.from_json(data.specs[key])))
+    try:
+        contacts = _physx_self_contacts(world, STOPPED)
+        assert frozenset(("panda_link2", "panda_link6")) in contacts  # what PhysX does
+        assert frozenset(("panda_link2", "panda_link6")) in srdf_exempt_pairs()  # what the checker skips
+        checker = MeshChecker(Interactor(world).robot, {"target": [], "occluder": []})
+        assert not checker.valid(STOPPED), (
+            "the checker calls a configuration PhysX finds in self-contact free"
+        )
+    finally:
+        world.close()
