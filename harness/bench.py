@@ -197,7 +197,7 @@ INFLUENCE_CASES = (
 """(scenario, scenes, positives) of the influence table; each scene labels INFLUENCE_POINTS points
 per task. The positive pair's agreement is a property of the training data: train only."""
 INFLUENCE_POINTS = 10
-SECTIONS = ("influence", "agreement", "assets", "settle", "world")
+SECTIONS = ("influence", "agreement", "assets", "settle", "world", "outside")
 """Sections of BENCHMARKS.md made by ``--only NAME`` and kept when the full benchmark rewrites the file."""
 
 
@@ -620,4 +620,114 @@ def markdown(report: dict[str, Any], command: str) -> str:
         f"`{report['run_smoke']['scenario']}` with random and rrt_ca: {report['run_smoke']['seconds']:.1f} s",
         "",
     ]
+    return "\n".join(lines)
+
+
+OUTSIDE_SCENES, OUTSIDE_POINTS, OUTSIDE_SHAPES = 12, 10, 60
+"""``bench --only outside``: scenes and labelled push points of novel.yaml, and shapes in the folder."""
+STAND_HEIGHTS_M = (0.1, 0.3)
+"""Declared real heights of the written folder's tabletop categories (a kitchen's jars and kettles)."""
+
+
+def write_outside_folder(out: Path, shapes: int = OUTSIDE_SHAPES, seed: int = 0) -> Path:
+    """An outside occluder folder the way a user's comes, and a scenario of novel.yaml that uses it.
+
+    The shapes are the benchmark's own novel-split shapes, drawn uniformly over every novel shape
+    (as ``pick: shape`` draws them), written as OBJ files 10-25 cm tall, one folder per category
+    with an ``occluders.yaml`` that declares what a user would know of such objects: the floor
+    categories' real heights, and that jars and kettles stand on something. So the folder poses
+    the problem of its procedural twin exactly when the size rule applies to outside shapes.
+    """
+    import trimesh
+
+    from harness.assets.occluders import NOVEL_CATEGORIES, occluder_shape, shape_ids
+    from harness.scenario import DEFAULT_HEIGHTS_M, DEFAULT_STANDS
+
+    out = Path(out)
+    everything = [(c, i) for c in NOVEL_CATEGORIES for i in shape_ids(c, "novel")]
+    rng = seeding.rng(seed, "outside_folder")
+    picked = sorted(rng.choice(len(everything), size=min(shapes, len(everything)), replace=False).tolist())
+    for k in picked:
+        category, shape_id = everything[k]
+        shape = occluder_shape(category, shape_id)
+        unit = float(shape.bounds()[1][2] - shape.bounds()[0][2])
+        mesh = trimesh.util.concatenate([p.copy() for p in shape.parts])
+        mesh.apply_scale(float(rng.uniform(0.10, 0.25)) / unit)
+        (out / category).mkdir(parents=True, exist_ok=True)
+        mesh.export(out / category / f"{category}_{shape_id:04d}.obj")
+    for category in sorted({everything[k][0] for k in picked}):
+        lo, hi = STAND_HEIGHTS_M if category in DEFAULT_STANDS else DEFAULT_HEIGHTS_M[category]
+        stands = "stands: true\n" if category in DEFAULT_STANDS else ""
+        (out / category / "occluders.yaml").write_text(f"height_m: [{lo}, {hi}]\n{stands}")
+    scenario = out / "novel_outside.yaml"
+    scenario.write_text(
+        f"include: {Path('scenarios/novel.yaml').resolve()}\nname: novel_outside\n"
+        "occluders:\n  source:\n    directory: .\n"
+    )
+    return scenario
+
+
+def bench_outside(folder: str | None, *, workers: int = 2) -> dict[str, Any]:
+    """Push influence of novel.yaml's first scenes with an outside folder's occluders and with its own.
+
+    ``folder``: a folder holding ``novel_outside.yaml`` (as :func:`write_outside_folder` writes it);
+    written under runs/ when None. Both runs cache per scene under runs/bench-outside/, so an
+    interrupted call resumes.
+    """
+    from harness.evaluation.influence import influence
+
+    root = Path(folder) if folder else Path("runs") / "bench-outside" / "folder"
+    scenario = root / "novel_outside.yaml"
+    if not scenario.is_file():
+        scenario = write_outside_folder(root)
+    shapes = {c.name: len(list(c.glob("*.obj"))) for c in sorted(root.iterdir()) if c.is_dir()}
+    out = {"folder": str(root), "shapes": shapes}
+    for name, path in (("outside", scenario), ("procedural", Path("scenarios/novel.yaml"))):
+        out[name] = influence(
+            path,
+            task="push",
+            scenes=OUTSIDE_SCENES,
+            points=OUTSIDE_POINTS,
+            workers=workers,
+            out=Path("runs") / "bench-outside" / name,
+            progress=False,
+        )
+    return out
+
+
+def outside_markdown(r: dict[str, Any], command: str) -> str:
+    """The BENCHMARKS.md section of :func:`bench_outside`."""
+    begin, end = markers("outside")
+    lines = [
+        begin,
+        "## Outside occluders under the size rule (push influence, the same scenes with either occluders)",
+        "",
+        f"Command: `{command}`  ",
+        f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        "",
+        f"The outside folder: {sum(r['shapes'].values())} shapes "
+        f"({', '.join(f'{k} {v}' for k, v in r['shapes'].items())}), the benchmark's novel shapes drawn "
+        "uniformly and written as OBJ files 10-25 cm tall, each category folder with an occluders.yaml "
+        "of its real heights (jars and kettles: tabletop objects on a stand); `harness.bench."
+        "write_outside_folder`. Scenes and points: the first "
+        f"{OUTSIDE_SCENES} scenes of scenarios/novel.yaml, {OUTSIDE_POINTS} labelled push points each.",
+        "",
+        "| occluders | scenes | attempts | influence | success->failure | free-space success | harness "
+        "failures | occluder tops (m, min / mean / max) | hidden share of the movable surface | seconds |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in ("outside", "procedural"):
+        s = r[name]
+        for source, v in (s.get("by_source") or {}).items():
+            top = v["top_m"] or {}
+            lines.append(
+                f"| {name} ({source}) | {s['scenes']} | {s['attempts']} | {s['influence']} | "
+                f"{s['success_to_failure']} | {s['free_success']} | {s['harness_failures']} | "
+                f"{top.get('min')} / {top.get('mean')} / {top.get('max')} | {v['hidden_share']} | "
+                f"{s['seconds']} |"
+            )
+    gap = None
+    if r["outside"]["influence"] is not None and r["procedural"]["influence"] is not None:
+        gap = round(abs(r["outside"]["influence"] - r["procedural"]["influence"]), 4)
+    lines += ["", f"Influence difference (outside - procedural, absolute): {gap}.", "", end]
     return "\n".join(lines)

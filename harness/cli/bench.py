@@ -46,6 +46,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
             _splice_benchmarks(args.only, section)
         print(json.dumps(result, default=str) if args.json else section)
         return 0
+    if args.only == "outside":
+        result = bench.bench_outside(args.folder, workers=args.workers)
+        command = "python -m harness bench --only outside" + (
+            f" --folder {args.folder}" if args.folder else ""
+        )
+        command += f" --workers {args.workers}"
+        section = bench.outside_markdown(result, command)
+        _splice_benchmarks("outside", section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
     if args.only == "assets":
         if not args.folder:
             raise HarnessError("--only assets needs --folder PATH (an outside mesh folder)")

@@ -237,11 +237,12 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
     p.add_argument(
         "--only",
-        choices=["influence", "agreement", "assets", "settle", "world"],
+        choices=["influence", "agreement", "assets", "settle", "world", "outside"],
         help="only one section, spliced into the file: influence (train, test, novel x push, pull), "
         "agreement (the fixed attempt list, labelled; compared with --before), assets (an outside "
         "mesh folder, --folder), settle (the settling rule against the released 5 000 steps) or world "
-        "(scene and attempt cost of commit --base against this checkout)",
+        "(scene and attempt cost of commit --base against this checkout) or outside (push influence "
+        "with an outside occluder folder against the same scenes' own occluders; --folder, or one written)",
     )
     p.add_argument(
         "--scenario", default="scenarios/train_multi.yaml", help="--only settle/world: the scenario measured"

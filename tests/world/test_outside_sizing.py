@@ -123,3 +123,20 @@ def test_a_broken_sizing_file_names_itself(tmp_path):
     (folder / "occluders.yaml").write_text("height_m: [0.5, 0.1]\n")
     with pytest.raises(ScenarioError, match="occluders.yaml"):
         scenario.occluders.source.sizing(str(folder / "boxes" / "object_0.obj"))
+
+
+def test_the_benchmarks_outside_folder(tmp_path):
+    """``bench --only outside`` writes its folder from the novel shapes: small files, declared heights."""
+    from harness.bench import STAND_HEIGHTS_M, write_outside_folder
+
+    scenario_path = write_outside_folder(tmp_path / "outside", shapes=6)
+    scenario = load_scenario(scenario_path)
+    files = sorted((tmp_path / "outside").rglob("*.obj"))
+    assert len(files) == 6
+    for path in files:
+        height = float(np.ptp(trimesh.load(path, force="mesh").vertices[:, 2]))
+        assert 0.10 - 1e-6 <= height <= 0.25 + 1e-6, path
+        sizing = scenario.occluders.source.sizing(str(path))
+        assert sizing.height_m is not None
+        if sizing.stands:
+            assert sizing.height_m == STAND_HEIGHTS_M
