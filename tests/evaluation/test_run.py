@@ -201,6 +201,7 @@ def test_a_run_resumes_from_its_archive_without_the_cache(runs, tmp_path):
     empty = json.loads((out / "results.json").read_text())["checkpoints"]["directory"]
     full = json.loads((runs[0] / "cache" / "push" / "scene_0001.json").read_text())
     outline = read_entry(out, "push", 1)
+
     def without_replays(rollouts) -> list:
         return [{k: v for k, v in r.items() if k != "replay"} for r in rollouts or []]
 
