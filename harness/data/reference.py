@@ -89,6 +89,20 @@ def _shard_metas(directory: Path) -> list[dict[str, Any]]:
     return metas
 
 
+def _influence(directory: Path) -> float | None:
+    """Share of the simulated records (anchors and negatives) whose free-space label differs."""
+    import pyarrow.parquet as pq
+
+    changed = total = 0
+    for shard in sorted((directory / ds.SHARDS).glob("shard-*.parquet")):
+        table = pq.read_table(shard, columns=["pair", "label", "free_label"]).to_pydict()
+        for pair, label, free in zip(table["pair"], table["label"], table["free_label"], strict=True):
+            if pair != "positive":
+                total += 1
+                changed += label != free
+    return round(changed / total, 4) if total else None
+
+
 def _yields(metas: list[dict[str, Any]], anchors: dict[str, int]) -> tuple[float, float] | None:
     """Complete (failure, success) anchors per unit: from the per-unit counts, else the accepted ones."""
     if not metas:
@@ -136,6 +150,7 @@ def status(
     out["wall_hours"] = round(sum(m.get("wall", 0.0) for m in metas) / 3600, 2)
     out["worker_hours"] = round(sum(m.get("seconds", 0.0) for m in metas) / 3600, 2)
     out["code_versions"] = sorted({m["code_version"][:7] for m in metas if m.get("code_version")})
+    out["influence"] = _influence(directory) if metas else None
     out["shards_mb"] = round(
         sum(p.stat().st_size for p in (directory / ds.SHARDS).glob("*.parquet")) / 2**20, 1
     )
@@ -284,9 +299,9 @@ def _same_records(a: ds.Dataset, b: ds.Dataset) -> bool:
 def status_table(rows: list[dict[str, Any]]) -> str:
     """The Markdown table of data/reference/README.md."""
     lines = [
-        "| dataset | scenario | agent | successes | failures | units | records | wall h spent | "
+        "| dataset | scenario | agent | successes | failures | units | records | influence | wall h spent | "
         "h left (2 workers) | state | code |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     total_spent = total_left = 0.0
     for r in rows:
@@ -307,14 +322,17 @@ def status_table(rows: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['name']} | {r['scenario']} | {r['agent']} | {c['successes']}/{q['successes']} | "
             f"{c['failures']}/{q['failures']} | {r['units_done']}/{r['scenes']} | {c['records']} | "
+            f"{'-' if r['influence'] is None else r['influence']} | "
             f"{r['wall_hours']:.2f} | {left} | {state} | {', '.join(r['code_versions']) or '-'} |"
         )
-    lines.append(f"| **all six** | | | | | | | {total_spent:.2f} | {total_left:.1f} | | |")
+    lines.append(f"| **all six** | | | | | | | | {total_spent:.2f} | {total_left:.1f} | | |")
     notes = [
         "",
         "Hours left are estimated from each dataset's own shards once it has 20 units, before that "
         "from its pilot (" + "; ".join(f"{r['name']}: {r['estimate_from']}" for r in rows) + "). "
-        "They are upper bounds: an anchor whose label's quota is full costs one attempt, not four.",
+        "They are upper bounds: an anchor whose label's quota is full costs one attempt, not four. "
+        "Influence: the share of simulated records (anchors, negatives) whose free-space label differs; "
+        "`harness stats DIR` breaks it down by target kind and occluder count.",
         f"Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
     ]
     return "\n".join(lines + notes)
