@@ -633,12 +633,12 @@ def write_outside_folder(out: Path, shapes: int = OUTSIDE_SHAPES, seed: int = 0)
     """An outside occluder folder the way a user's comes, and a scenario of novel.yaml that uses it.
 
     The shapes are the benchmark's own novel-split shapes, drawn uniformly over every novel shape
-    (as ``pick: shape`` draws them), written as OBJ files 10-25 cm tall, one folder per category
+    (as ``pick: shape`` draws them), written as URDF files 10-25 cm tall (a collision mesh per
+    convex part), one folder per category
     with an ``occluders.yaml`` that declares what a user would know of such objects: the floor
     categories' real heights, and that jars and kettles stand on something. So the folder poses
     the problem of its procedural twin exactly when the size rule applies to outside shapes.
     """
-    import trimesh
 
     from harness.assets.occluders import NOVEL_CATEGORIES, occluder_shape, shape_ids
     from harness.scenario import DEFAULT_HEIGHTS_M, DEFAULT_STANDS
@@ -651,10 +651,25 @@ def write_outside_folder(out: Path, shapes: int = OUTSIDE_SHAPES, seed: int = 0)
         category, shape_id = everything[k]
         shape = occluder_shape(category, shape_id)
         unit = float(shape.bounds()[1][2] - shape.bounds()[0][2])
-        mesh = trimesh.util.concatenate([p.copy() for p in shape.parts])
-        mesh.apply_scale(float(rng.uniform(0.10, 0.25)) / unit)
-        (out / category).mkdir(parents=True, exist_ok=True)
-        mesh.export(out / category / f"{category}_{shape_id:04d}.obj")
+        factor = float(rng.uniform(0.10, 0.25)) / unit
+        # A URDF with one collision mesh per convex part (as V-HACD output comes): the pieces are
+        # used as given, as the procedural shape's are, and none goes through CoACD.
+        name = f"{category}_{shape_id:04d}"
+        parts = out / category / name
+        parts.mkdir(parents=True, exist_ok=True)
+        elements = []
+        for j, part in enumerate(shape.parts):
+            mesh = part.copy()
+            mesh.apply_scale(factor)
+            mesh.export(parts / f"part_{j:02d}.obj")
+            elements.append(
+                f'    <collision><geometry><mesh filename="{name}/part_{j:02d}.obj"/></geometry></collision>'
+            )
+        (out / category / f"{name}.urdf").write_text(
+            f'<?xml version="1.0"?>\n<robot name="{name}">\n  <link name="base">\n'
+            + "\n".join(elements)
+            + "\n  </link>\n</robot>\n"
+        )
     for category in sorted({everything[k][0] for k in picked}):
         lo, hi = STAND_HEIGHTS_M if category in DEFAULT_STANDS else DEFAULT_HEIGHTS_M[category]
         stands = "stands: true\n" if category in DEFAULT_STANDS else ""
@@ -680,7 +695,7 @@ def bench_outside(folder: str | None, *, workers: int = 2) -> dict[str, Any]:
     scenario = root / "novel_outside.yaml"
     if not scenario.is_file():
         scenario = write_outside_folder(root)
-    shapes = {c.name: len(list(c.glob("*.obj"))) for c in sorted(root.iterdir()) if c.is_dir()}
+    shapes = {c.name: len(list(c.glob("*.urdf"))) for c in sorted(root.iterdir()) if c.is_dir()}
     out = {"folder": str(root), "shapes": shapes}
     for name, path in (("outside", scenario), ("procedural", Path("scenarios/novel.yaml"))):
         out[name] = influence(
@@ -707,7 +722,8 @@ def outside_markdown(r: dict[str, Any], command: str) -> str:
         "",
         f"The outside folder: {sum(r['shapes'].values())} shapes "
         f"({', '.join(f'{k} {v}' for k, v in r['shapes'].items())}), the benchmark's novel shapes drawn "
-        "uniformly and written as OBJ files 10-25 cm tall, each category folder with an occluders.yaml "
+        "uniformly and written as URDF files 10-25 cm tall (one collision mesh per convex part, used as "
+        "given), each category folder with an occluders.yaml "
         "of its real heights (jars and kettles: tabletop objects on a stand); `harness.bench."
         "write_outside_folder`. Scenes and points: the first "
         f"{OUTSIDE_SCENES} scenes of scenarios/novel.yaml, {OUTSIDE_POINTS} labelled push points each.",

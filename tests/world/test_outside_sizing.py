@@ -131,11 +131,15 @@ def test_the_benchmarks_outside_folder(tmp_path):
 
     scenario_path = write_outside_folder(tmp_path / "outside", shapes=6)
     scenario = load_scenario(scenario_path)
-    files = sorted((tmp_path / "outside").rglob("*.obj"))
+    files = sorted((tmp_path / "outside").rglob("*.urdf"))
     assert len(files) == 6
+    from harness.assets.occluders import source_pieces
+
     for path in files:
-        height = float(np.ptp(trimesh.load(path, force="mesh").vertices[:, 2]))
+        pieces = source_pieces(path)
+        height = float(np.ptp(np.concatenate([p.vertices for p, _ in pieces])[:, 2]))
         assert 0.10 - 1e-6 <= height <= 0.25 + 1e-6, path
+        assert all(p.is_watertight and p.is_convex for p, _ in pieces)  # used as given, no CoACD
         sizing = scenario.occluders.source.sizing(str(path))
         assert sizing.height_m is not None
         if sizing.stands:
