@@ -90,10 +90,11 @@ def write_shard(
 
     buffer = io.BytesIO()
     table = pa.Table.from_pandas(frame, preserve_index=False)
-    table = table.replace_schema_metadata(
-        {**(table.schema.metadata or {}), UNIT_META: json.dumps(meta or {}, sort_keys=True).encode()}
-    )
-    pq.write_table(table, buffer)
+    # Only the unit's own counts go into the footer: pandas' schema note (2.7 KB) and per-column
+    # statistics (6.7 KB) were two thirds of a 20 KB shard, and the frame read back is the same
+    # without them (checked on every shard of data/ and data/reference/train_push).
+    table = table.replace_schema_metadata({UNIT_META: json.dumps(meta or {}, sort_keys=True).encode()})
+    pq.write_table(table, buffer, write_statistics=False)
     path = shard_dir / f"shard-{unit:06d}.parquet"
     write_atomic(path, buffer.getvalue())
     return path

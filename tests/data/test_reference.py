@@ -159,3 +159,21 @@ def test_positive_check_and_stats(uninterrupted, tmp_path):
     simulated = stats["records"] - stats["by_pair"]["positive"]
     assert sum(v["records"] for v in stats["influence_by_occluder_count"].values()) == simulated
     assert sum(v["records"] for v in stats["influence_by_target"].values()) == simulated
+
+
+def test_a_shard_reads_back_as_written(tmp_path):
+    """Shards carry only the unit's counts in their footer; the records read back unchanged."""
+    from harness.data.dataset import read_shard, write_shard
+
+    source = sorted((ROOT / "data" / "train_push" / "shards").glob("shard-*.parquet"))
+    for path in source[:6]:
+        frame = read_shard(path)
+        rows = frame.drop(columns=["spec"]).to_dict("records")
+        for row in rows:  # as collection hands them over: contacts as dicts, not their JSON
+            row["contact"] = json.loads(row["contact"]) if isinstance(row["contact"], str) else None
+        specs = dict(zip(frame["scene_key"], frame["spec"], strict=True))
+        out = write_shard(tmp_path, int(path.stem.split("-")[1]), rows, specs, frame.attrs["unit_meta"])
+        again = read_shard(out)
+        pd.testing.assert_frame_equal(again, frame, check_exact=True)
+        assert again.attrs["unit_meta"] == frame.attrs["unit_meta"]
+        assert out.stat().st_size < path.stat().st_size
