@@ -101,10 +101,24 @@ def _influence(results: dict[str, Any]) -> str:
         )
     if not rows:
         return "<p class='note'>no influence figures in this run</p>"
+    sources = []
+    for task, s in (results.get("influence") or {}).items():
+        for source, v in (s.get("by_source") or {}).items():
+            top = v.get("top_m") or {}
+            sources.append(
+                {
+                    "task": task,
+                    "occluders from": source,
+                    "occluders": v.get("occluders"),
+                    "tops (m): min / mean / max": f"{top.get('min')} / {top.get('mean')} / {top.get('max')}",
+                    "hidden share of the movable surface": v.get("hidden_share"),
+                }
+            )
     return (
         "<p>The labelled points replayed with every occluder removed: the share whose label changes "
         "is what a method that ignores the occluders gets wrong.</p>"
         + pd.DataFrame(rows).to_html(index=False, escape=True, border=0)
+        + (pd.DataFrame(sources).to_html(index=False, escape=True, border=0) if sources else "")
     )
 
 
