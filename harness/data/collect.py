@@ -552,11 +552,9 @@ def committed_yields(out: Path) -> tuple[int, int, int]:
 
     Shards written before the counts were recorded count their accepted anchors only.
     """
-    import pyarrow.parquet as pq
-
     units = fails = oks = 0
     for shard in sorted((Path(out) / ds.SHARDS).glob("shard-*.parquet")):
-        meta = json.loads((pq.read_schema(shard).metadata or {}).get(ds.UNIT_META, b"{}"))
+        meta = ds.shard_meta(shard)
         units += 1
         if "complete_anchors" in meta:
             fails += meta["complete_anchors"]["0"]

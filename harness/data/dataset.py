@@ -100,6 +100,13 @@ def write_shard(
     return path
 
 
+def shard_meta(path: Path) -> dict[str, Any]:
+    """A shard's own counts (its footer's unit metadata) without reading its records."""
+    import pyarrow.parquet as pq
+
+    return json.loads((pq.read_schema(path).metadata or {}).get(UNIT_META, b"{}"))
+
+
 @dataclass
 class ShardProblem:
     """A shard that could not be read."""

@@ -83,7 +83,7 @@ def _shard_metas(directory: Path) -> list[dict[str, Any]]:
 
     metas = []
     for shard in sorted((directory / ds.SHARDS).glob("shard-*.parquet")):
-        meta = json.loads((pq.read_schema(shard).metadata or {}).get(ds.UNIT_META, b"{}"))
+        meta = ds.shard_meta(shard)
         meta["rows"] = pq.read_metadata(shard).num_rows
         metas.append(meta)
     return metas
