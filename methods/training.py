@@ -345,11 +345,13 @@ def train(
     device: str = "auto",
     progress: bool = True,
     seed: int | None = None,
+    iterations: int | None = None,
 ) -> dict[str, Any]:
     """Train a learned method on dataset directories; write the checkpoint ``out`` (CLI ``harness train``).
 
-    ``profile`` picks a :data:`PROFILES` entry; ``epochs`` and ``seed`` override it. Returns the
-    summary (method, task, profile, config, data, code version, validation AP per epoch, ...).
+    ``profile`` picks a :data:`PROFILES` entry; ``epochs``, ``iterations`` (batches per epoch) and
+    ``seed`` override it. Returns the summary (method, task, profile, config, data, code version,
+    validation AP per epoch, ...).
     """
     from methods.registry import canonical_name, entry
 
@@ -367,6 +369,10 @@ def train(
         if epochs < 1:
             raise HarnessError(f"--epochs must be at least 1, got {epochs}")
         tc = dataclasses.replace(tc, epochs=int(epochs))
+    if iterations is not None:
+        if iterations < 1:
+            raise HarnessError(f"--iterations must be at least 1, got {iterations}")
+        tc = dataclasses.replace(tc, iterations_per_epoch=int(iterations))
     if seed is not None:
         tc = dataclasses.replace(tc, seed=int(seed))
     from methods.registry import method_class

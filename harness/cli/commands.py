@@ -523,6 +523,29 @@ def cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_curves(args: argparse.Namespace) -> int:
+    """Learning curves of learned methods on the reference data, and the budget they choose."""
+    from methods.curves import learning_curves
+
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError as exc:
+        raise HarnessError(f"--seeds {args.seeds!r}: a comma list of integers, e.g. 0,1") from exc
+    budget = learning_curves(
+        methods=[m.strip() for m in args.methods.split(",") if m.strip()],
+        tasks=[t.strip() for t in args.tasks.split(",") if t.strip()],
+        seeds=seeds,
+        data_root=args.data,
+        out=args.out,
+        step=args.step,
+        doublings=args.doublings,
+        device=args.device,
+        progress=not args.quiet,
+    )
+    print(json.dumps(budget, indent=1))
+    return 0
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """Train a method on datasets; checkpoint every epoch, resume when interrupted.
 
@@ -542,8 +565,18 @@ def cmd_train(args: argparse.Namespace) -> int:
     cls = method_class(name)
     options = dict(profile=args.profile, epochs=args.epochs, device=args.device, progress=not args.quiet)
     if issubclass(cls, LearnedMethod):
-        summary = train(name, task=args.task, data_dirs=args.data, out=args.out, seed=args.seed, **options)
+        summary = train(
+            name,
+            task=args.task,
+            data_dirs=args.data,
+            out=args.out,
+            seed=args.seed,
+            iterations=args.iterations,
+            **options,
+        )
     else:
+        if args.iterations is not None:
+            raise HarnessError(f"--iterations: method '{name}' trains itself; it takes --epochs only")
         method = cls()
         summary = method.fit(
             [Path(d) for d in args.data], task=args.task, out=args.out, seed=args.seed, **options
@@ -592,20 +625,28 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_recheck(args: argparse.Namespace) -> int:
     """Simulate scenes of a run again from nothing and compare them with the run's own results."""
-    from harness.evaluation.recheck import recheck
+    from harness.evaluation.recheck import SCORE_TOLERANCE, recheck
 
     scenes = [int(k) for k in args.scenes.split(",")] if args.scenes else None
     report = recheck(args.dir, scenes=scenes, sample=args.sample, workers=args.workers, address=args.address)
-    differing = 0
+    counts = {"identical": 0, "identical within tolerance": 0, "DIFFERS": 0}
     for task, found in report.items():
-        for index, diffs in found.items():
-            differing += bool(diffs)
-            print(f"{task} scene {index}: " + ("identical" if not diffs else "DIFFERS"))
-            for line in diffs:
-                print(f"    {line}")
-    checked = sum(len(found) for found in report.values())
-    print(f"{checked - differing} of {checked} scene results identical to the run's")
-    return 1 if differing else 0
+        for index, comparison in found.items():
+            counts[comparison.status] += 1
+            line = f"{task} scene {index}: {comparison.status}"
+            if comparison.status == "identical within tolerance":
+                line += f" (largest score difference {comparison.largest:.1e} at {comparison.largest_at})"
+            print(line)
+            for difference in comparison.differs:
+                print(f"    {difference}")
+    checked = sum(counts.values())
+    same = checked - counts["DIFFERS"]
+    print(
+        f"{same} of {checked} scene results identical to the run's ({counts['identical']} bit for bit, "
+        f"{counts['identical within tolerance']} with network scores within {SCORE_TOLERANCE:g}; labels, "
+        "reasons and rollouts exact)"
+    )
+    return 1 if counts["DIFFERS"] else 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:

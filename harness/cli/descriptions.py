@@ -132,6 +132,15 @@ epoch and resuming an interrupted run. Profiles: `demo` (40 iterations: the ship
 checkpoints, minutes), `cpu` (480 iterations on 14 400 samples), `paper`
 (the released schedule: 100 epochs over the whole dataset; a GPU).
 """,
+    "curves": """\
+Learning curves that choose the training budget: trains each method, task and seed once in
+epochs of `--step` batches (the paper's batch of 30 samples) up to `--step` x 2^(`--doublings` - 1)
+batches, and reads the validation AP (a split of the training data by scene, at least 300
+samples) after each epoch. Writes `learning_curves.csv`, `.png` and `.json` (the mean AP at each
+doubling, the gain of each doubling, and the budget: the first doubling after which the next adds
+less than 1 AP point for every method, else the largest measured). Each run is a resumable
+training under `OUT/runs/`; a later call with more doublings extends the same runs.
+""",
     "run": """\
 The main job. Builds the scenario's scenes, labels the evaluation points once by simulation,
 scores them with every method and runs each method's SMA proposals, all under the same seeds;
@@ -181,12 +190,15 @@ archive); nothing is simulated.
 Simulates some scenes of a run again from nothing (a fresh directory: no cache, archive or
 cloud) with the run's scenario, methods, checkpoints and seeds, and compares each fresh result
 with the run's own (cache, else archive): spec, labels, scores, every SMA rollout, and the dense
-scores and replays where the run kept them; timings are not compared. Prints each scene as
-identical or the fields that differ, and exits 1 if any differs. Without `--scenes`, `--sample`
-scenes (default 4) are drawn from the scenario's seed. This is how a committed run is checked
-without rerunning it all. Clouds do not depend on the host (they are quantised before sampling);
-physics and network scores still follow the CPU's floating point, so a scene re-simulated on
-another kind of CPU can differ, and the report names both machines (docs/PROTOCOL.md section 9).
+scores and replays where the run kept them; timings are not compared. Everything is compared
+exactly except the methods' scores, which may move by 1e-5 (float32 kernels differ between CPU
+generations). Prints each scene as `identical` (bit for bit), `identical within tolerance` (only
+scores moved; the largest move is named) or `DIFFERS` with the fields that differ, and exits 1
+if any differs. Without `--scenes`, `--sample` scenes (default 4) are drawn from the scenario's
+seed. This is how a committed run is checked without rerunning it all. Clouds do not depend on
+the host (they are quantised before sampling); physics still follows the CPU's floating point,
+so a scene re-simulated on another kind of CPU can differ, and the report names both machines
+(docs/PROTOCOL.md section 9).
 """,
     "leaderboard": """\
 Merges run directories of the same benchmark (scenario contents, seed and world version) into

@@ -12,6 +12,7 @@ from harness.cli.bench import cmd_bench
 from harness.cli.commands import (
     cmd_assets,
     cmd_collect,
+    cmd_curves,
     cmd_freeze,
     cmd_influence,
     cmd_interact,
@@ -169,9 +170,24 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of initialisation, split and batch order")
     p.add_argument("--epochs", type=int, help="epochs (default: the profile's)")
+    p.add_argument(
+        "--iterations", type=int, help="batches per epoch (default: the profile's; paper: one balanced pass)"
+    )
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("curves", help="learning curves: validation AP against samples seen, and the budget")
+    p.add_argument("--data", default="data/reference", help="the folder of the six datasets")
+    p.add_argument("--methods", default="ours,w2a_r,o2o", help="comma list of learned methods")
+    p.add_argument("--tasks", default="push,pull", help="comma list")
+    p.add_argument("--seeds", default="0,1", help="comma list of training seeds")
+    p.add_argument("--step", type=int, default=250, help="batches per epoch: the first budget")
+    p.add_argument("--doublings", type=int, default=4, help="budgets step, 2 step, ... (this many)")
+    p.add_argument("--out", default="results/reference/learning_curves", help="table, plot and runs")
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_curves)
 
     p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")
     p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory (harness freeze)")

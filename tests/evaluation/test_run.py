@@ -228,7 +228,8 @@ def test_a_run_resumes_from_its_archive_without_the_cache(runs, tmp_path):
 
 
 def test_recheck_simulates_scenes_again_and_finds_a_tampered_label(runs, tmp_path):
-    """``harness recheck`` re-simulates scenes from nothing: the run's own are identical, an edit is not."""
+    """``harness recheck`` re-simulates scenes from nothing: an edited label DIFFERS, a score moved by
+    one float32 ulp (what another CPU generation's kernels do) is identical within tolerance."""
     import shutil
 
     out = tmp_path / "run"
@@ -237,15 +238,21 @@ def test_recheck_simulates_scenes_again_and_finds_a_tampered_label(runs, tmp_pat
     scene = json.loads(cache.read_text())
     scene["labels"][0]["label"] = 1 - scene["labels"][0]["label"]
     cache.write_text(json.dumps(scene))
+    cache = out / "cache" / "pull" / "scene_0001.json"
+    scene = json.loads(cache.read_text())
+    scores = scene["methods"]["random"]["scores"]
+    scores[0] = float(np.nextafter(np.float32(scores[0]), np.float32(2.0)))
+    cache.write_text(json.dumps(scene))
     proc = subprocess.run(
         [sys.executable, "-m", "harness", "recheck", str(out), "--scenes", "1"],
         cwd=ROOT, capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     assert proc.returncode == 1, proc.stderr[-3000:]
-    assert "pull scene 1: identical" in proc.stdout, proc.stdout
+    assert "pull scene 1: identical within tolerance" in proc.stdout, proc.stdout
+    assert "/methods/random/scores/0" in proc.stdout, proc.stdout
     assert "push scene 1: DIFFERS" in proc.stdout and "/labels/0/label" in proc.stdout, proc.stdout
     assert "both record" in proc.stdout and "docs/PROTOCOL.md section 9" in proc.stdout, proc.stdout
-    assert "1 of 2 scene results identical" in proc.stdout
+    assert "1 of 2 scene results identical" in proc.stdout and "0 bit for bit" in proc.stdout
 
 
 def _freeze_smoke(out) -> subprocess.CompletedProcess:

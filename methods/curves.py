@@ -1,0 +1,238 @@
+"""Learning curves: validation AP against samples seen, to choose the training budget by measurement.
+
+``harness curves`` trains each (method, task, seed) once, in epochs of ``step`` batches of the
+paper's size (30 samples; Adam 1e-3, the paper's decay), up to ``step x 2**(doublings - 1)``
+batches, and reads the validation AP after every epoch. Validation is the training data's own
+split by scene (``val_fraction`` of the scenes, never a test or novel scene). The budgets that
+matter are the doublings (``step``, ``2 step``, ``4 step``, ...); the reference budget is the end
+of the first doubling that added less than :data:`FLAT_GAIN` AP for every method (mean over
+seeds): trained that far, the last doubling no longer moved any method. When none flattens, it
+is the largest budget measured.
+
+Every run is an ordinary resumable training (``methods.training.train``) into
+``OUT/runs/<method>_<task>_s<seed>.pt``: an interrupted sitting continues where it stopped, and
+a later call with more ``doublings`` extends the same runs. The table (``learning_curves.csv``),
+the plot (``learning_curves.png``) and the budget (``learning_curves.json``) are rewritten from
+the checkpoints after every run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from harness.errors import HarnessError
+
+FLAT_GAIN = 0.01
+"""A doubling that adds less validation AP than this (1 point) has flattened."""
+MIN_VALIDATION = 300
+"""Fewest validation samples a curve may rest on (with 60, AP moved by +-0.1 from epoch to epoch)."""
+DATASET = {"w2a": "train_{task}_gripper", "o2o_m": "train_multi_{task}"}
+"""Dataset folder of a method, by name; every other method trains on ``train_{task}``."""
+
+
+def dataset_for(method: str, task: str, data_root: str | Path) -> Path:
+    """The dataset a method trains on for ``task`` under ``data_root`` (the reference layout)."""
+    return Path(data_root) / DATASET.get(method, "train_{task}").format(task=task)
+
+
+def run_path(out: str | Path, method: str, task: str, seed: int) -> Path:
+    """The resumable training run of one curve."""
+    return Path(out) / "runs" / f"{method}_{task}_s{seed}.pt"
+
+
+def learning_curves(
+    *,
+    methods: Sequence[str],
+    tasks: Sequence[str],
+    seeds: Sequence[int],
+    data_root: str | Path,
+    out: str | Path,
+    step: int = 250,
+    doublings: int = 4,
+    profile: str = "cpu",
+    device: str = "auto",
+    progress: bool = True,
+    min_validation: int = MIN_VALIDATION,
+) -> dict[str, Any]:
+    """Train (or resume) every curve, then write the table, plot and budget; returns the budget summary.
+
+    ``min_validation``: the fewest validation samples accepted (the tests' tiny data lower it).
+    """
+    from methods.training import train
+
+    if step < 1 or doublings < 2:
+        raise HarnessError(f"--step must be >= 1 and --doublings >= 2 (got {step}, {doublings})")
+    out = Path(out)
+    epochs = 2 ** (doublings - 1)
+    for task in tasks:
+        for method in methods:
+            data = dataset_for(method, task, data_root)
+            if not (data / "manifest.json").is_file():
+                raise HarnessError(
+                    f"{data}: no dataset for {method} {task} (no manifest.json); collect it first "
+                    "(make reference-data) or pass --data with the folder that holds it"
+                )
+    for task in tasks:
+        for method in methods:
+            for seed in seeds:
+                path = run_path(out, method, task, seed)
+                path.parent.mkdir(parents=True, exist_ok=True)
+                started = time.perf_counter()
+                summary = train(
+                    method,
+                    task=task,
+                    data_dirs=[dataset_for(method, task, data_root)],
+                    out=path,
+                    profile=profile,
+                    epochs=epochs,
+                    iterations=step,
+                    seed=seed,
+                    device=device,
+                    progress=progress,
+                )
+                n_val = int(summary["data_info"].get("n_val", 0))
+                if n_val < min_validation:
+                    raise HarnessError(
+                        f"{path}: only {n_val} validation samples (at least {min_validation}): a curve on "
+                        "so few decides nothing; collect more data or raise val_fraction"
+                    )
+                if progress:
+                    print(f"{path.name}: val AP {summary['val_ap']} ({time.perf_counter() - started:.0f} s)")
+                write_outputs(out, methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings)
+    return write_outputs(out, methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings)
+
+
+def curve_rows(out: str | Path, *, methods, tasks, seeds) -> list[dict[str, Any]]:
+    """One row per (method, task, seed, epoch) of the runs present under ``out``."""
+    from methods.checkpoints import read_checkpoint
+
+    rows = []
+    for task in tasks:
+        for method in methods:
+            for seed in seeds:
+                path = run_path(out, method, task, seed)
+                if not path.is_file():
+                    continue
+                ckpt = read_checkpoint(path)
+                batch = 3 * int(ckpt["config"]["train"]["batch_triplets"])
+                done = 0
+                for h in ckpt.get("history", []):
+                    done += int(h["iterations"])
+                    rows.append(
+                        {
+                            "method": method,
+                            "task": task,
+                            "seed": seed,
+                            "iterations": done,
+                            "samples_seen": done * batch,
+                            "val_ap": h["val_ap"],
+                            "val_samples": ckpt["data_info"].get("n_val"),
+                            "epoch_seconds": h["seconds"],
+                            "code_version": ckpt.get("code_version"),
+                        }
+                    )
+    return rows
+
+
+def choose_budget(rows: list[dict[str, Any]], *, step: int, doublings: int) -> dict[str, Any]:
+    """The reference budget from the curve rows: the end of the first doubling that every method
+    gained less than FLAT_GAIN from (else the largest budget measured for every method)."""
+    import numpy as np
+
+    budgets = [step * 2**i for i in range(doublings)]
+    mean: dict[tuple[str, str], dict[int, float]] = {}
+    for key in sorted({(r["method"], r["task"]) for r in rows}):
+        at = {}
+        for b in budgets:
+            values = [r["val_ap"] for r in rows if (r["method"], r["task"]) == key and r["iterations"] == b]
+            if values and all(v is not None for v in values):
+                at[b] = float(np.mean(values))
+        mean[key] = at
+    pairs = list(zip(budgets, budgets[1:], strict=False))
+    gains = {
+        f"{m}/{t}": {f"{a}->{b}": round(at[b] - at[a], 4) for a, b in pairs if a in at and b in at}
+        for (m, t), at in mean.items()
+    }
+    chosen = None
+    for a, b in pairs:
+        complete = all(a in at and b in at for at in mean.values()) and mean
+        if complete and all(at[b] - at[a] < FLAT_GAIN for at in mean.values()):
+            chosen = b
+            break
+    measured = [b for b in budgets if mean and all(b in at for at in mean.values())]
+    return {
+        "budgets": budgets,
+        "mean_val_ap": {
+            f"{m}/{t}": {str(b): round(v, 4) for b, v in at.items()} for (m, t), at in mean.items()
+        },
+        "gain_per_doubling": gains,
+        "flat_gain": FLAT_GAIN,
+        "flattened": chosen is not None,
+        "budget_iterations": chosen if chosen is not None else (measured[-1] if measured else None),
+    }
+
+
+def write_outputs(out: str | Path, *, methods, tasks, seeds, step: int, doublings: int) -> dict[str, Any]:
+    """Rewrite learning_curves.csv, .png and .json under ``out`` from the runs there."""
+    out = Path(out)
+    rows = curve_rows(out, methods=methods, tasks=tasks, seeds=seeds)
+    out.mkdir(parents=True, exist_ok=True)
+    fields = ["method", "task", "seed", "iterations", "samples_seen", "val_ap", "val_samples",
+              "epoch_seconds", "code_version"]  # fmt: skip
+    with open(out / "learning_curves.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    budget = choose_budget(rows, step=step, doublings=doublings)
+    expected = len(methods) * len(tasks) * len(seeds)
+    finished = {
+        (r["method"], r["task"], r["seed"]) for r in rows if r["iterations"] >= step * 2 ** (doublings - 1)
+    }
+    budget |= {
+        "step": step,
+        "doublings": doublings,
+        "seeds": list(seeds),
+        "runs_finished": f"{len(finished)} of {expected}",
+        "decided": len(finished) == expected,
+    }
+    (out / "learning_curves.json").write_text(json.dumps(budget, indent=1) + "\n")
+    _plot(rows, tasks, out / "learning_curves.png")
+    return budget
+
+
+def _plot(rows: list[dict[str, Any]], tasks: Sequence[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5.5 * len(tasks), 4), squeeze=False)
+    for ax, task in zip(axes[0], tasks, strict=True):
+        for k, method in enumerate(sorted({r["method"] for r in rows if r["task"] == task})):
+            mine = [
+                r for r in rows if r["task"] == task and r["method"] == method and r["val_ap"] is not None
+            ]
+            colour = f"C{k}"
+            for seed in sorted({r["seed"] for r in mine}):
+                pts = sorted((r["samples_seen"], r["val_ap"]) for r in mine if r["seed"] == seed)
+                ax.plot(*zip(*pts, strict=True), color=colour, alpha=0.35, lw=1)
+            by_x: dict[int, list[float]] = {}
+            for r in mine:
+                by_x.setdefault(r["samples_seen"], []).append(r["val_ap"])
+            xs = sorted(by_x)
+            ax.plot(xs, [np.mean(by_x[x]) for x in xs], color=colour, lw=2, marker="o", ms=3, label=method)
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("training samples seen")
+        ax.set_ylabel("validation AP")
+        ax.set_title(f"{task}: mean over seeds (thin: each seed)")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

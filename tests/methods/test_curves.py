@@ -1,0 +1,58 @@
+"""Learning curves (``harness curves``): the budget rule, and a tiny real run end to end."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from harness.errors import HarnessError
+from methods.curves import FLAT_GAIN, choose_budget, learning_curves
+from tests.conftest import ROOT
+
+
+def _rows(curve: dict[str, list[float]], step: int = 250) -> list[dict]:
+    """Rows of one seed per method at the doublings step, 2 step, ..."""
+    return [
+        {"method": m, "task": "push", "seed": 0, "iterations": step * 2**i, "val_ap": ap}
+        for m, aps in curve.items()
+        for i, ap in enumerate(aps)
+    ]
+
+
+def test_the_budget_is_the_end_of_the_first_doubling_that_moved_no_method():
+    rows = _rows({"ours": [0.60, 0.70, 0.705, 0.71], "o2o": [0.50, 0.55, 0.555, 0.56]})
+    budget = choose_budget(rows, step=250, doublings=4)
+    assert budget["flattened"] and budget["budget_iterations"] == 1000
+    assert budget["gain_per_doubling"]["ours/push"]["250->500"] == pytest.approx(0.10)
+
+
+def test_one_method_still_learning_keeps_the_budget_growing():
+    rows = _rows({"ours": [0.60, 0.60 + FLAT_GAIN / 2, 0.61, 0.612], "o2o": [0.5, 0.55, 0.60, 0.65]})
+    budget = choose_budget(rows, step=250, doublings=4)
+    assert not budget["flattened"] and budget["budget_iterations"] == 2000  # the largest measured
+
+
+def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
+    """Two epochs of one batch on the demo data (whose split is far below the 300 a real curve needs)."""
+    out = tmp_path / "curves"
+    kwargs = dict(methods=["ours"], tasks=["push"], seeds=[0], data_root=ROOT / "data", out=out, step=1)
+    with pytest.raises(HarnessError, match="validation samples"):
+        learning_curves(doublings=2, progress=False, **kwargs)
+    budget = learning_curves(doublings=2, progress=False, min_validation=1, **kwargs)
+    assert budget["decided"] and budget["runs_finished"] == "1 of 1"
+    rows = list(csv.DictReader(open(out / "learning_curves.csv")))
+    assert [int(r["iterations"]) for r in rows] == [1, 2]
+    assert [int(r["samples_seen"]) for r in rows] == [30, 60]
+    assert (out / "learning_curves.png").stat().st_size > 0
+    assert json.loads((out / "learning_curves.json").read_text())["budget_iterations"] in (1, 2)
+    # One more doubling extends the same run (epoch 3 and 4 only).
+    budget = learning_curves(doublings=3, progress=False, min_validation=1, **kwargs)
+    rows = list(csv.DictReader(open(out / "learning_curves.csv")))
+    assert [int(r["iterations"]) for r in rows] == [1, 2, 3, 4] and budget["budgets"] == [1, 2, 4]
+
+
+def test_a_missing_dataset_is_named_before_anything_trains(tmp_path):
+    with pytest.raises(HarnessError, match="train_pull.*make reference-data"):
+        learning_curves(methods=["ours"], tasks=["pull"], seeds=[0], data_root=tmp_path, out=tmp_path / "c")
