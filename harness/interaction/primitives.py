@@ -85,6 +85,8 @@ class Interactor:
         self._cloud: tuple[int, collision.CloudChecker] | None = None
         self.sim_steps = 0
         """Physics steps simulated by the current (or last) attempt."""
+        self._applied: np.ndarray | None = None
+        """The action whose drive targets the controller set last (None after a controller reset)."""
 
     # -- scene state -----------------------------------------------------------------------------
     def reset(self, robot_position: list[float] | None) -> None:
@@ -102,6 +104,7 @@ class Interactor:
         agent.robot.set_qpos(q)
         agent.robot.set_qvel(torch.zeros_like(q))
         agent.controller.reset()
+        self._applied = None
 
     def _action(self, qpos: np.ndarray, grip: float, qvel: np.ndarray | None) -> np.ndarray:
         arm = qpos[self.robot.arm_index]
@@ -114,8 +117,17 @@ class Interactor:
         action = self._action(qpos, grip, qvel)
         for _ in range(steps):
             # The physics half of env.step: the observation, reward and info it computes after
-            # every control step are never read here, and cost about 4% of an attempt.
-            self.env._step_action(action)
+            # every control step are never read here, and cost about 4% of an attempt. The Panda's
+            # controllers (joint position-velocity, mimic gripper, no deltas, no interpolation) set
+            # drive targets that are a function of the action alone, so an action equal to the one
+            # applied last is not set again: ManiSkill steps the physics without an action, with
+            # the same targets still in place (holds and settles repeat one action for dozens of
+            # steps, and setting it costs about a third of a control step's overhead).
+            if self._applied is not None and np.array_equal(action, self._applied):
+                self.env._step_action(None)
+            else:
+                self.env._step_action(action)
+                self._applied = action
             self.sim_steps += self.sim_per_control
             for observer in self.observers:
                 observer(self.sim_steps * self.dt)

@@ -15,6 +15,7 @@ drove panda_link5 into panda_link1 and the arm jammed on its way to the start po
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from dataclasses import dataclass
@@ -54,11 +55,7 @@ def _fcl_geometry(shape, margin: float = 0.0) -> fcl.CollisionGeometry | None:
         verts = np.asarray(shape.get_vertices(), float) * np.asarray(shape.get_scale(), float)
         tris = np.asarray(shape.get_triangles(), np.int32)
         if margin > 0:
-            import trimesh
-
-            hull = trimesh.Trimesh(verts, tris, process=True).convex_hull
-            grown = trimesh.Trimesh(hull.vertices + margin * hull.vertex_normals, process=True).convex_hull
-            verts, tris = np.asarray(grown.vertices, float), np.asarray(grown.faces, np.int32)
+            verts, tris = _grown_hull(verts.tobytes(), tris.tobytes(), margin)
         model = fcl.BVHModel()
         model.beginModel(len(verts), len(tris))
         model.addSubModel(verts, tris)
@@ -73,6 +70,25 @@ def _fcl_geometry(shape, margin: float = 0.0) -> fcl.CollisionGeometry | None:
     if isinstance(shape, physx.PhysxCollisionShapeCylinder):
         return fcl.Cylinder(float(shape.radius) + margin, 2.0 * (float(shape.half_length) + margin))
     return None
+
+
+@functools.lru_cache(maxsize=256)
+def _grown_hull(verts: bytes, tris: bytes, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of a mesh's convex hull grown by ``margin`` (the raw arrays as bytes).
+
+    Cached per process: every checker grows the same robot shapes (two margins, 17 pieces), which
+    cost about 0.15 s a checker, and the hull is a function of the arrays alone.
+    """
+    import trimesh
+
+    points = np.frombuffer(verts, dtype=float).reshape(-1, 3)
+    faces = np.frombuffer(tris, dtype=np.int32).reshape(-1, 3)
+    hull = trimesh.Trimesh(points, faces, process=True).convex_hull
+    grown = trimesh.Trimesh(hull.vertices + margin * hull.vertex_normals, process=True).convex_hull
+    out = np.asarray(grown.vertices, float), np.asarray(grown.faces, np.int32)
+    for array in out:
+        array.setflags(write=False)  # shared by every caller
+    return out
 
 
 def _transform(matrix: np.ndarray) -> fcl.Transform:
@@ -119,13 +135,13 @@ class _RobotShapes:
         self.margin = margin
         self._unposed: list[np.ndarray] | None = None
         """Link poses the exact shapes still have to be moved to (see :meth:`posed`)."""
-        self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
-        self.exact: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray]]]] = []
+        self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray | None]]]] = []
+        self.exact: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray | None]]]] = []
         for index, link in enumerate(robot.articulation.get_links()):
-            objects = body_objects(link, margin)
+            objects = _identity_as_none(body_objects(link, margin))
             if objects:
                 self.links.append((index, objects))
-                self.exact.append((index, body_objects(link) if margin > 0 else objects))
+                self.exact.append((index, _identity_as_none(body_objects(link)) if margin > 0 else objects))
         names = robot.link_names
         self.base = [obj for index, objects in self.links if names[index] == BASE_LINK for obj, _ in objects]
         self.moving = [
@@ -133,14 +149,38 @@ class _RobotShapes:
         ]
         exempt = srdf_exempt_pairs() if not robot.gripper else frozenset()
         self.self_pairs: list[tuple[str, str, fcl.CollisionObject, fcl.CollisionObject]] = []
+        partners: dict[int, list[int]] = {}
+        """For each link (by position in ``exact``), the later links it is checked against."""
         if not robot.gripper:  # the flying gripper's hand and fingers are all adjacent
             for a, (ia, objs_a) in enumerate(self.exact):
-                for ib, objs_b in self.exact[a + 1 :]:
+                for b, (ib, objs_b) in enumerate(self.exact[a + 1 :], start=a + 1):
                     if frozenset((names[ia], names[ib])) in exempt:
                         continue
+                    partners.setdefault(a, []).append(b)
                     for oa, _ in objs_a:
                         for ob_, _ in objs_b:
                             self.self_pairs.append((names[ia], names[ib], oa, ob_))
+        self._bicliques = self._biclique_managers(partners)
+
+    def _biclique_managers(self, partners: dict[int, list[int]]) -> list[tuple[object, object]]:
+        """The self-collision pairs as complete bipartite blocks, each a pair of fcl managers.
+
+        Links with the same partner set form one block against that set (on the Panda: link0 and
+        link1 against link5-7, the hand and the fingers; link2 against the same less link6; link5
+        against the fingers), so each block is one broad-phase query in C++ instead of a Python
+        loop over its object pairs. Every object pair is in exactly one block, ordered as in
+        ``self_pairs`` (the earlier link first), and the broad phase only skips pairs whose boxes
+        do not overlap, which the narrow phase would call free: the same answer as the loop.
+        """
+        groups: dict[tuple[int, ...], list[int]] = {}
+        for a, bs in partners.items():
+            groups.setdefault(tuple(bs), []).append(a)
+        blocks = []
+        for bs, links_a in groups.items():
+            left = [obj for a in links_a for obj, _ in self.exact[a][1]]
+            right = [obj for b in bs for obj, _ in self.exact[b][1]]
+            blocks.append((_manager(left), _manager(right)))
+        return blocks
 
     def posed(self, qpos: np.ndarray, poses: list[np.ndarray] | None = None) -> list[fcl.CollisionObject]:
         """Every robot object, moved to its pose at ``qpos`` (``poses``: its link poses, if known).
@@ -151,9 +191,8 @@ class _RobotShapes:
         poses = self.robot.link_poses(qpos) if poses is None else poses
         objs = []
         for index, objects in self.links:
-            for obj, local in objects:
-                obj.setTransform(_transform(poses[index] @ local))
-                objs.append(obj)
+            _place(objects, poses[index])
+            objs.extend(obj for obj, _ in objects)
         self._unposed = poses if self.margin > 0 else None
         return objs
 
@@ -161,12 +200,18 @@ class _RobotShapes:
         poses, self._unposed = self._unposed, None
         if poses is not None:
             for index, objects in self.exact:
-                for obj, local in objects:
-                    obj.setTransform(_transform(poses[index] @ local))
+                _place(objects, poses[index])
 
     def self_collisions(self, *, first: bool = True) -> list[tuple[str, str]]:
         """Colliding non-exempt link pairs at the last posed configuration (the first only, by default)."""
         self._pose_exact()
+        if first:
+            # Only whether there is one: the broad-phase blocks answer that without naming the pair.
+            for left, right in self._bicliques:
+                left.update()
+                right.update()
+            if not any(_collide(left, right) for left, right in self._bicliques):
+                return []
         hits = []
         request = fcl.CollisionRequest()
         for name_a, name_b, oa, ob_ in self.self_pairs:
@@ -175,6 +220,25 @@ class _RobotShapes:
                 if first:
                     break
         return hits
+
+
+def _identity_as_none(
+    objects: list[tuple[fcl.CollisionObject, np.ndarray]],
+) -> list[tuple[fcl.CollisionObject, np.ndarray | None]]:
+    """Objects with an identity local pose get None: their world pose is the link's, with no product."""
+    return [(obj, None if np.array_equal(local, np.eye(4)) else local) for obj, local in objects]
+
+
+def _place(objects: list[tuple[fcl.CollisionObject, np.ndarray | None]], link_pose: np.ndarray) -> None:
+    """Move a link's objects to ``link_pose`` times their local poses.
+
+    Rotation and translation are set one after the other instead of building an fcl.Transform
+    (a third cheaper in python-fcl); the object ends with the same transform and bounding box.
+    """
+    for obj, local in objects:
+        matrix = link_pose if local is None else link_pose @ local
+        obj.setRotation(matrix[:3, :3])
+        obj.setTranslation(matrix[:3, 3])
 
 
 def _manager(objects: list[fcl.CollisionObject]) -> fcl.DynamicAABBTreeCollisionManager:
@@ -241,12 +305,20 @@ class MeshChecker:
         self.stats = CheckStats()
 
     def _pose(self, qpos: np.ndarray) -> None:
-        poses = self.robot.link_poses(qpos)  # once for both shape sets
+        self._pose_near(self._pose_scene(qpos))
+
+    def _pose_scene(self, qpos: np.ndarray, poses: list[np.ndarray] | None = None) -> list[np.ndarray]:
+        """Pose the grown shapes (occluders, ground, self) at ``qpos``; returns the link poses."""
+        poses = self.robot.link_poses(qpos) if poses is None else poses
         self.robot_shapes.posed(qpos, poses)
         self.robot_manager.update()
         self.moving_manager.update()
+        return poses
+
+    def _pose_near(self, poses: list[np.ndarray]) -> None:
+        """Pose the shapes grown by the target's clearance (the same set when the margins are equal)."""
         if self.near_manager is not self.robot_manager:
-            self.near_shapes.posed(qpos, poses)
+            self.near_shapes.posed(None, poses)
             self.near_manager.update()
 
     def _hits(self, group: str) -> bool:
@@ -261,14 +333,31 @@ class MeshChecker:
         return bool(data.result.is_collision)
 
     def valid(self, qpos: np.ndarray) -> bool:
-        """Whether the robot at ``qpos`` touches no scene shape, the ground, nor itself."""
+        """Whether the robot at ``qpos`` touches no scene shape, the ground, nor itself.
+
+        Each shape set is posed only when a test needs it (the first contact found answers), which
+        changes the cost of a check, never its answer.
+        """
         t0 = time.perf_counter()
-        self._pose(qpos)
-        ok = not any(self._hits(group) for group in self.groups)
-        ok = ok and not self._hits_ground() and not self.robot_shapes.self_collisions()
+        ok = self._valid(qpos)
         self.stats.checks += 1
         self.stats.seconds += time.perf_counter() - t0
         return ok
+
+    def _valid(self, qpos: np.ndarray) -> bool:
+        poses = self.robot.link_poses(qpos)  # once for every shape set
+        scene_posed = False
+        for group in self.groups:
+            if group == "target" and self.near_manager is not self.robot_manager:
+                self._pose_near(poses)
+            elif not scene_posed:
+                self._pose_scene(qpos, poses)
+                scene_posed = True
+            if self._hits(group):
+                return False
+        if not scene_posed:
+            self._pose_scene(qpos, poses)
+        return not self._hits_ground() and not self.robot_shapes.self_collisions()
 
     def blocking(self, qpos: np.ndarray) -> list[str]:
         """What the robot at ``qpos`` collides with: group names, ``ground`` and/or ``self``."""
