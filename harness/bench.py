@@ -197,7 +197,7 @@ INFLUENCE_CASES = (
 """(scenario, scenes, positives) of the influence table; each scene labels INFLUENCE_POINTS points
 per task. The positive pair's agreement is a property of the training data: train only."""
 INFLUENCE_POINTS = 10
-SECTIONS = ("influence", "agreement", "assets", "settle", "world", "outside")
+SECTIONS = ("influence", "agreement", "assets", "settle", "world", "outside", "pipeline")
 """Sections of BENCHMARKS.md made by ``--only NAME`` and kept when the full benchmark rewrites the file."""
 
 
@@ -466,9 +466,9 @@ def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: s
         f"({len(c['label_differences'])} differ); reasons: agreement {c['reason_agreement']:.4f} "
         f"({len(c['reason_differences'])} differ).",
         "",
-        "| case | attempts | mean s before | mean s after | ratio | mean physics steps before | after "
-        "| PhysX alone after (the floor) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| case | attempts | mean s before | mean s after | after / before | PhysX alone before | after "
+        "(the floor) | the rest before | after | mean physics steps before | after |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     key = lambda r: (r["case"], r["scene"], r["j"])  # noqa: E731
     old = {key(r): r for r in before["rows"]}
@@ -482,11 +482,15 @@ def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: s
         sa = statistics.fmean(new[k]["seconds"] for k in ks)
         stb = statistics.fmean(old[k]["sim_steps"] for k in ks)
         sta = statistics.fmean(new[k]["sim_steps"] for k in ks)
-        floor = [new[k].get("physics_seconds") for k in ks]
-        floor_text = f"{statistics.fmean(floor):.3f}" if all(f is not None for f in floor) else "-"
+        floors = []
+        for rows in (old, new):
+            values = [rows[k].get("physics_seconds") for k in ks]
+            floors.append(statistics.fmean(values) if all(v is not None for v in values) else None)
+        shown = [("-" if f is None else f"{f:.3f}") for f in floors]
+        rest = [("-" if f is None else f"{total - f:.3f}") for f, total in zip(floors, (sb, sa), strict=True)]
         lines.append(
-            f"| {case} | {len(ks)} | {sb:.3f} | {sa:.3f} | {sb / sa:.2f}x | {stb:.0f} | {sta:.0f} "
-            f"| {floor_text} |"
+            f"| {case} | {len(ks)} | {sb:.3f} | {sa:.3f} | {sa / sb:.2f} | {shown[0]} | {shown[1]} "
+            f"| {rest[0]} | {rest[1]} | {stb:.0f} | {sta:.0f} |"
         )
     lines += [
         "",

@@ -27,6 +27,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.only in ("settle", "world"):
         from harness import bench_world
 
+        args.scenes = args.scenes or 100
         if args.only == "settle":
             result = bench_world.bench_settle(args.scenario, args.scenes)
             command = (
@@ -44,6 +45,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
             section = bench_world.world_markdown(result, command)
         if not args.quick:
             _splice_benchmarks(args.only, section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
+    if args.only == "pipeline":
+        from harness import bench_pipeline
+
+        scenes = args.scenes or 2
+        result = bench_pipeline.bench_pipeline(scenes)
+        command = f"python -m harness bench --only pipeline --scenes {scenes}"
+        section = bench_pipeline.pipeline_markdown(result, command)
+        if not args.quick:
+            _splice_benchmarks("pipeline", section)
         print(json.dumps(result, default=str) if args.json else section)
         return 0
     if args.only == "outside":
@@ -102,18 +114,33 @@ def _bench_agreement(args: argparse.Namespace) -> int:
             raise HarnessError(
                 f"--before {path}: cannot read a label file ({exc}); write one with --out"
             ) from exc
-    after = label_attempts(args.n, workers=args.workers)
-    out = Path(args.out or f"results/agreement/labels-{args.n}-{after['code'][:12]}.json")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(after, indent=1))
-    print(f"labels of {len(after['rows'])} attempts written to {out} ({after['seconds']} s)")
+    if args.after:
+        # Labels written by another process (the same list labelled beside the "before" run, so
+        # both saw the same machine load): compared as they are, nothing labelled here.
+        if before is None:
+            raise HarnessError("--after FILE compares two label files: give --before FILE too")
+        try:
+            after = json.loads(Path(args.after).read_text())
+        except (OSError, ValueError) as exc:
+            raise HarnessError(f"--after {args.after}: cannot read a label file ({exc})") from exc
+        command = f"python -m harness bench --only agreement --before {args.before} --after {args.after}"
+    else:
+        after = label_attempts(args.n, workers=args.workers)
+        out = Path(args.out or f"results/agreement/labels-{args.n}-{after['code'][:12]}.json")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(after, indent=1))
+        print(f"labels of {len(after['rows'])} attempts written to {out} ({after['seconds']} s)")
+        command = (
+            f"python -m harness bench --only agreement --n {args.n} --workers {args.workers} "
+            f"--before {args.before}"
+        )
     if before is None:
         return 0
+    if before.get("n") != after.get("n"):
+        raise HarnessError(
+            f"the label files list {before.get('n')} and {after.get('n')} attempts: not one list"
+        )
     result = compare(before, after)
-    command = (
-        f"python -m harness bench --only agreement --n {args.n} --workers {args.workers} "
-        f"--before {args.before}"
-    )
     section = bench.agreement_markdown(before, after, command)
     if not args.quick:
         _splice_benchmarks("agreement", section)

@@ -237,17 +237,21 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
     p.add_argument(
         "--only",
-        choices=["influence", "agreement", "assets", "settle", "world", "outside"],
+        choices=["influence", "agreement", "assets", "settle", "world", "outside", "pipeline"],
         help="only one section, spliced into the file: influence (train, test, novel x push, pull), "
         "agreement (the fixed attempt list, labelled; compared with --before), assets (an outside "
         "mesh folder, --folder), settle (the settling rule against the released 5 000 steps) or world "
         "(scene and attempt cost of commit --base against this checkout) or outside (push influence "
-        "with an outside occluder folder against the same scenes' own occluders; --folder, or one written)",
+        "with an outside occluder folder against the same scenes' own occluders; --folder, or one written) "
+        "or pipeline (a frozen scene's time split on --scenes novel scenes, and the reference pipeline "
+        "in hours)",
     )
     p.add_argument(
         "--scenario", default="scenarios/train_multi.yaml", help="--only settle/world: the scenario measured"
     )
-    p.add_argument("--scenes", type=int, default=100, help="--only settle/world: scenes measured")
+    p.add_argument(
+        "--scenes", type=int, help="--only settle/world/pipeline: scenes measured (default 100; pipeline: 2)"
+    )
     p.add_argument("--base", help="--only world: the commit whose world is compared (git archive)")
     p.add_argument("--folder", help="--only assets: the outside mesh folder to measure")
     p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")
@@ -261,6 +265,11 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument(
         "--before",
         help="--only agreement: a label file written before a change; labels must agree (exit 1 if not)",
+    )
+    p.add_argument(
+        "--after",
+        help="--only agreement: a label file of the changed code, labelled beside --before (same load): "
+        "compared without labelling again",
     )
     p.set_defaults(func=cmd_bench)
 

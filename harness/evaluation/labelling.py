@@ -7,6 +7,7 @@ labels it once and stores the labels. Both call these, so they live below both.
 from __future__ import annotations
 
 import json
+import time
 from typing import Any
 
 from harness.errors import HarnessError
@@ -44,14 +45,21 @@ def label_scene(scenario, result: dict[str, Any], task: str, index: int):
     from harness.world.spec import SceneSpec
 
     spec = SceneSpec.from_json(json.dumps(result["spec"]))
+    t0 = time.perf_counter()
     world = build_world(spec)
     obs = world.observe()
+    timings = result.setdefault("timings", {})
+    timings["world_s"] = round(time.perf_counter() - t0, 4)
     if "labels" not in result:
         free = FreeSpace(spec)
+        split: dict[str, float] = {}
         try:
-            result["labels"] = label_points(scenario, spec, obs, Interactor(world), task, index, free=free)
+            result["labels"] = label_points(
+                scenario, spec, obs, Interactor(world), task, index, free=free, timings=split
+            )
         finally:
             free.close()
+        timings.update(split)
     if "occluder_tops" not in result:
         from harness.evaluation.influence import movable_visible_share
 

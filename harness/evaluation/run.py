@@ -102,6 +102,7 @@ def evaluate_scene(
             else base_result(scenario, task, index)
         )
         result["inputs"] = key
+        result.setdefault("timings", {})["spec_s"] = round(time.perf_counter() - t0, 4)
         if result.get("failed"):
             _save(cache, result)
             return result
@@ -146,15 +147,21 @@ def evaluate_scene(
             result["methods"][name] = entry
             continue
         r_arg = None if not method.uses_robot else np.asarray(robot, dtype=float)
+        split: dict[str, Any] = {"load_s": round(time.perf_counter() - t1, 4)}
         if method.has_affordance:
+            t2 = time.perf_counter()
             scores = np.zeros(len(points))
             for k in np.unique(np.array([row["robot"] for row in result["labels"]], dtype=int)):
                 sel = np.array([row["robot"] == k for row in result["labels"]])
                 rk = None if not method.uses_robot else np.asarray(spec.robots[k], dtype=float)
                 scores[sel] = method.score(obs, rk, task, points[sel])
             entry["scores"] = [float(s) for s in scores]
+            split["score_s"] = round(time.perf_counter() - t2, 4)
+            t2 = time.perf_counter()
             dense = method.score(obs, r_arg, task, candidates)
             entry["dense"] = [round(float(s), 4) for s in dense]
+            split["dense_s"] = round(time.perf_counter() - t2, 4)
+        t2 = time.perf_counter()
         proposals = method.propose(
             obs,
             r_arg,
@@ -164,9 +171,12 @@ def evaluate_scene(
             threshold=ev.confidence_threshold,
             candidates=candidates,
         )
+        split["propose_s"] = round(time.perf_counter() - t2, 4)
+        split["rollouts_s"] = []
         rollouts = []
         captured = 0
         for k, point in enumerate(proposals):
+            t2 = time.perf_counter()
             attempt = attempt_at(
                 obs,
                 int(point),
@@ -190,8 +200,10 @@ def evaluate_scene(
                 rollout["replay"] = {**recorder.to_dict(), "contact": record.contact}
                 captured += 1
             rollouts.append(rollout)
+            split["rollouts_s"].append(round(time.perf_counter() - t2, 4))
         entry["sma"] = rollouts
         entry["seconds"] = time.perf_counter() - t1
+        entry["timings"] = split
         result["methods"][name] = entry
     world.close()
     result["machine"] = machine()  # the CPU decides the floating point of what was just simulated

@@ -10,6 +10,7 @@ way, and :mod:`harness.evaluation.influence` aggregates both into occluder influ
 from __future__ import annotations
 
 import copy
+import time
 from typing import Any
 
 from harness import seeding
@@ -64,6 +65,7 @@ def label_points(
     *,
     free: FreeSpace | None = None,
     points: int | None = None,
+    timings: dict[str, float] | None = None,
 ) -> list[dict[str, Any]]:
     """The evaluation's labelled points of scene ``index`` for ``task`` (and their free-space labels).
 
@@ -74,6 +76,9 @@ def label_points(
     Points and seeds come from the streams ``eval/points/<task>`` and ``eval/label/<task>`` at
     (index, j), so the harness run and ``harness influence`` label exactly the same attempts;
     ``points`` keeps the first ``points`` of them (default: the scenario's ``points_per_scene``).
+    ``timings``, when given, gets the seconds and counts of the attempts with the occluders
+    (``attempts_s``, ``attempts``) and without them (``free_s``, ``free_attempts``; the free-space
+    twin's first attempt builds it).
     """
     from harness.interaction.points import DistinctPoints, attempt_at
 
@@ -93,7 +98,9 @@ def label_points(
             robot=spec.robots[k],
             seed=seeding.int_seed(seed, f"eval/label/{task}", index, j),
         )
+        t0 = time.perf_counter()
         record = interactor.run(attempt)
+        _count(timings, "attempts", time.perf_counter() - t0)
         row: dict[str, Any] = {
             "j": j,
             "point": int(point),
@@ -109,9 +116,20 @@ def label_points(
             row["blocked_by"] = record.contact["blocked_by"]
         if free is not None:
             if spec.occluders:
+                t0 = time.perf_counter()
                 free_record = free.run(attempt)
+                _count(timings, "free", time.perf_counter() - t0)
                 row["free_label"], row["free_reason"] = int(free_record.label), free_record.reason
             else:
                 row["free_label"], row["free_reason"] = row["label"], row["reason"]
         rows.append(row)
     return rows
+
+
+def _count(timings: dict[str, float] | None, name: str, seconds: float) -> None:
+    """Add one attempt of ``seconds`` to ``timings[name + "_s"]`` and its count."""
+    if timings is None:
+        return
+    count = "attempts" if name == "attempts" else f"{name}_attempts"
+    timings[f"{name}_s"] = round(timings.get(f"{name}_s", 0.0) + seconds, 4)
+    timings[count] = timings.get(count, 0) + 1
