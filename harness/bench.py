@@ -446,8 +446,14 @@ def assets_markdown(r: dict[str, Any], command: str) -> str:
 AGREEMENT_BEGIN, AGREEMENT_END = markers("agreement")
 
 
-def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: str) -> str:
-    """The BENCHMARKS.md section comparing two label files of the fixed attempt list (labels, time)."""
+def agreement_markdown(
+    before: dict[str, Any], after: dict[str, Any], command: str, *, side_by_side: bool = False
+) -> str:
+    """The BENCHMARKS.md section comparing two label files of the fixed attempt list (labels, time).
+
+    ``side_by_side``: the two files were labelled at the same time on this machine (``--after``),
+    so their seconds saw the same load.
+    """
     from harness.interaction.agreement import compare
 
     c = compare(before, after)
@@ -460,7 +466,13 @@ def agreement_markdown(before: dict[str, Any], after: dict[str, Any], command: s
         f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.  ",
         f"Before: code {before.get('code', '?')}; after: code {after.get('code', '?')}; "
         f"{before.get('workers', '?')} and {after.get('workers', '?')} workers, one attempt at a time "
-        "per worker, so the seconds are per core.",
+        "per worker, so the seconds are per core."
+        + (
+            " Both lists were labelled at the same time, side by side, so their seconds saw the same "
+            "load (compare ratios, not seconds, with other sections)."
+            if side_by_side
+            else ""
+        ),
         "",
         f"Labels: {c['attempts']} attempts, agreement {c['label_agreement']:.4f} "
         f"({len(c['label_differences'])} differ); reasons: agreement {c['reason_agreement']:.4f} "

@@ -141,7 +141,7 @@ def _bench_agreement(args: argparse.Namespace) -> int:
             f"the label files list {before.get('n')} and {after.get('n')} attempts: not one list"
         )
     result = compare(before, after)
-    section = bench.agreement_markdown(before, after, command)
+    section = bench.agreement_markdown(before, after, command, side_by_side=bool(args.after))
     if not args.quick:
         _splice_benchmarks("agreement", section)
     print(json.dumps(result, default=str) if args.json else section)
