@@ -10,10 +10,12 @@ seeds): trained that far, the last doubling no longer moved any method. When non
 is the largest budget measured.
 
 Every run is an ordinary resumable training (``methods.training.train``) into
-``OUT/runs/<method>_<task>_s<seed>.pt``: an interrupted sitting continues where it stopped, and
-a later call with more ``doublings`` extends the same runs. The table (``learning_curves.csv``),
-the plot (``learning_curves.png``) and the budget (``learning_curves.json``) are rewritten from
-the checkpoints after every run.
+``runs/curves/<method>_<task>_s<seed>.pt`` (a training state with its optimiser: tens of MB,
+never committed): an interrupted sitting continues where it stopped on the same machine, and a
+later call with more ``doublings`` extends the same runs. The table (``OUT/learning_curves.csv``),
+the plot (``.png``) and the budget (``.json``) are rewritten after every run, from the runs on
+this machine and, for a curve whose run is not here (another machine made it), the rows the
+committed table already holds.
 """
 
 from __future__ import annotations
@@ -40,9 +42,13 @@ def dataset_for(method: str, task: str, data_root: str | Path) -> Path:
     return Path(data_root) / DATASET.get(method, "train_{task}").format(task=task)
 
 
-def run_path(out: str | Path, method: str, task: str, seed: int) -> Path:
+RUNS = Path("runs/curves")
+"""Where the curves' training states live (ignored by git)."""
+
+
+def run_path(method: str, task: str, seed: int, runs: str | Path = RUNS) -> Path:
     """The resumable training run of one curve."""
-    return Path(out) / "runs" / f"{method}_{task}_s{seed}.pt"
+    return Path(runs) / f"{method}_{task}_s{seed}.pt"
 
 
 def learning_curves(
@@ -58,10 +64,12 @@ def learning_curves(
     device: str = "auto",
     progress: bool = True,
     min_validation: int = MIN_VALIDATION,
+    runs: str | Path = RUNS,
 ) -> dict[str, Any]:
     """Train (or resume) every curve, then write the table, plot and budget; returns the budget summary.
 
-    ``min_validation``: the fewest validation samples accepted (the tests' tiny data lower it).
+    ``min_validation``: the fewest validation samples accepted (the tests' tiny data lower it);
+    ``runs``: the folder of the training states.
     """
     from methods.training import train
 
@@ -80,7 +88,7 @@ def learning_curves(
     for task in tasks:
         for method in methods:
             for seed in seeds:
-                path = run_path(out, method, task, seed)
+                path = run_path(method, task, seed, runs)
                 path.parent.mkdir(parents=True, exist_ok=True)
                 started = time.perf_counter()
                 summary = train(
@@ -103,20 +111,32 @@ def learning_curves(
                     )
                 if progress:
                     print(f"{path.name}: val AP {summary['val_ap']} ({time.perf_counter() - started:.0f} s)")
-                write_outputs(out, methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings)
-    return write_outputs(out, methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings)
+                write_outputs(
+                    out, runs, methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings
+                )
+    return write_outputs(out, runs, methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings)
 
 
-def curve_rows(out: str | Path, *, methods, tasks, seeds) -> list[dict[str, Any]]:
-    """One row per (method, task, seed, epoch) of the runs present under ``out``."""
+def curve_rows(out: str | Path, runs: str | Path, *, methods, tasks, seeds) -> list[dict[str, Any]]:
+    """One row per (method, task, seed, epoch): from the run when it is here, else from the table."""
     from methods.checkpoints import read_checkpoint
 
+    table = Path(out) / "learning_curves.csv"
+    kept: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
+    if table.is_file():
+        with open(table, newline="") as f:
+            for row in csv.DictReader(f):
+                for key in ("seed", "iterations", "samples_seen"):
+                    row[key] = int(row[key])
+                row["val_ap"] = float(row["val_ap"]) if row["val_ap"] not in ("", "None") else None
+                kept.setdefault((row["method"], row["task"], row["seed"]), []).append(row)
     rows = []
     for task in tasks:
         for method in methods:
             for seed in seeds:
-                path = run_path(out, method, task, seed)
+                path = run_path(method, task, seed, runs)
                 if not path.is_file():
+                    rows.extend(kept.get((method, task, seed), []))
                     continue
                 ckpt = read_checkpoint(path)
                 batch = 3 * int(ckpt["config"]["train"]["batch_triplets"])
@@ -177,10 +197,12 @@ def choose_budget(rows: list[dict[str, Any]], *, step: int, doublings: int) -> d
     }
 
 
-def write_outputs(out: str | Path, *, methods, tasks, seeds, step: int, doublings: int) -> dict[str, Any]:
-    """Rewrite learning_curves.csv, .png and .json under ``out`` from the runs there."""
+def write_outputs(
+    out: str | Path, runs: str | Path, *, methods, tasks, seeds, step: int, doublings: int
+) -> dict[str, Any]:
+    """Rewrite learning_curves.csv, .png and .json under ``out`` (see :func:`curve_rows`)."""
     out = Path(out)
-    rows = curve_rows(out, methods=methods, tasks=tasks, seeds=seeds)
+    rows = curve_rows(out, runs, methods=methods, tasks=tasks, seeds=seeds)
     out.mkdir(parents=True, exist_ok=True)
     fields = ["method", "task", "seed", "iterations", "samples_seen", "val_ap", "val_samples",
               "epoch_seconds", "code_version"]  # fmt: skip

@@ -139,7 +139,8 @@ batches, and reads the validation AP (a split of the training data by scene, at 
 samples) after each epoch. Writes `learning_curves.csv`, `.png` and `.json` (the mean AP at each
 doubling, the gain of each doubling, and the budget: the first doubling after which the next adds
 less than 1 AP point for every method, else the largest measured). Each run is a resumable
-training under `OUT/runs/`; a later call with more doublings extends the same runs.
+training under `runs/curves/` (its state is never committed; the table keeps the curves of runs
+made elsewhere); a later call with more doublings extends the same runs.
 """,
     "run": """\
 The main job. Builds the scenario's scenes, labels the evaluation points once by simulation,

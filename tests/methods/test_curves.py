@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 
 import pytest
 
 from harness.errors import HarnessError
-from methods.curves import FLAT_GAIN, choose_budget, learning_curves
+from methods.curves import FLAT_GAIN, choose_budget, learning_curves, write_outputs
 from tests.conftest import ROOT
 
 
@@ -38,6 +39,7 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
     """Two epochs of one batch on the demo data (whose split is far below the 300 a real curve needs)."""
     out = tmp_path / "curves"
     kwargs = dict(methods=["ours"], tasks=["push"], seeds=[0], data_root=ROOT / "data", out=out, step=1)
+    kwargs["runs"] = tmp_path / "runs"
     with pytest.raises(HarnessError, match="validation samples"):
         learning_curves(doublings=2, progress=False, **kwargs)
     budget = learning_curves(doublings=2, progress=False, min_validation=1, **kwargs)
@@ -51,8 +53,16 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
     budget = learning_curves(doublings=3, progress=False, min_validation=1, **kwargs)
     rows = list(csv.DictReader(open(out / "learning_curves.csv")))
     assert [int(r["iterations"]) for r in rows] == [1, 2, 3, 4] and budget["budgets"] == [1, 2, 4]
+    # On another machine (no training state), the committed table keeps the curve.
+    shutil.rmtree(tmp_path / "runs")
+    again = write_outputs(
+        out, tmp_path / "runs", methods=["ours"], tasks=["push"], seeds=[0], step=1, doublings=3
+    )
+    assert list(csv.DictReader(open(out / "learning_curves.csv"))) == rows and again["decided"]
 
 
 def test_a_missing_dataset_is_named_before_anything_trains(tmp_path):
     with pytest.raises(HarnessError, match="train_pull.*make reference-data"):
-        learning_curves(methods=["ours"], tasks=["pull"], seeds=[0], data_root=tmp_path, out=tmp_path / "c")
+        learning_curves(
+            methods=["ours"], tasks=["pull"], seeds=[0], data_root=tmp_path, out=tmp_path / "c", runs=tmp_path
+        )
