@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -35,7 +34,8 @@ def _script(tmp_path, **env) -> subprocess.CompletedProcess:
 
 
 def test_dry_run_trains_exports_and_resumes(tmp_path):
-    """Trains into a resumable state, ships weights-only float16 that score; a rerun trains nothing."""
+    """Trains into a resumable state (harness train's resume is tested in test_methods) and ships
+    weights-only float16 that score."""
     proc = _script(tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "device cpu" in proc.stdout and "done ours_push" in proc.stdout
@@ -48,10 +48,6 @@ def test_dry_run_trains_exports_and_resumes(tmp_path):
     obs = synthetic_observation(3, n=2000)
     scores = method.score(obs, np.array([-2.5, 0.2, 0.0]), "push", np.arange(20))
     assert scores.shape == (20,) and np.all((scores >= 0) & (scores <= 1))
-    again = _script(tmp_path)
-    assert again.returncode == 0, again.stderr
-    summary = json.loads((tmp_path / "out" / "ours_push.log").read_text().splitlines()[-1])
-    assert summary["resumed_from"] == 1 and summary["history"][0]["iterations"] == 1  # nothing retrained
 
 
 def test_a_missing_dataset_stops_before_any_training(tmp_path):
