@@ -27,6 +27,7 @@ import torch
 
 from harness.interaction import planning
 from harness.interaction.contacts import ContactMonitor
+from harness.interaction.control import DriveTargets
 from harness.interaction.record import Attempt, Record
 from harness.world import collision
 from harness.world.env import CONTROL_FREQ, SIM_FREQ
@@ -87,6 +88,7 @@ class Interactor:
         """Physics steps simulated by the current (or last) attempt."""
         self._applied: np.ndarray | None = None
         """The action whose drive targets the controller set last (None after a controller reset)."""
+        self.drives = DriveTargets(self.env.agent, gripper=self.gripper)
 
     # -- scene state -----------------------------------------------------------------------------
     def reset(self, robot_position: list[float] | None) -> None:
@@ -117,17 +119,14 @@ class Interactor:
         action = self._action(qpos, grip, qvel)
         for _ in range(steps):
             # The physics half of env.step: the observation, reward and info it computes after
-            # every control step are never read here, and cost about 4% of an attempt. The Panda's
-            # controllers (joint position-velocity, mimic gripper, no deltas, no interpolation) set
-            # drive targets that are a function of the action alone, so an action equal to the one
-            # applied last is not set again: ManiSkill steps the physics without an action, with
-            # the same targets still in place (holds and settles repeat one action for dozens of
-            # steps, and setting it costs about a third of a control step's overhead).
-            if self._applied is not None and np.array_equal(action, self._applied):
-                self.env._step_action(None)
-            else:
-                self.env._step_action(action)
+            # every control step are never read here, and cost about 4% of an attempt. The drive
+            # targets are a function of the action alone (harness.interaction.control), so they
+            # are written directly, and not at all when the action is the one applied last (holds
+            # and settles repeat one for dozens of steps); ManiSkill then steps the physics.
+            if self._applied is None or not np.array_equal(action, self._applied):
+                self.drives.apply(action)
                 self._applied = action
+            self.env._step_action(None)
             self.sim_steps += self.sim_per_control
             for observer in self.observers:
                 observer(self.sim_steps * self.dt)

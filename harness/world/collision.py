@@ -254,6 +254,35 @@ def _collide(a: fcl.DynamicAABBTreeCollisionManager, b: fcl.DynamicAABBTreeColli
     return bool(data.result.is_collision)
 
 
+class _Memo:
+    """A checker's answers by (configuration, robot base pose): a configuration asked twice is checked once.
+
+    A check is a pure function of the configuration, the base pose and the checker's fixed scene
+    geometry. A fifth of the planner's checks repeat one already made (start and goal, the ends of
+    segments, the simplifier going over the path again); keying on the float64 bytes that the
+    check itself reads returns exactly the answer it would compute.
+    """
+
+    LIMIT = 200_000
+    """Answers kept before the memo starts afresh (about 30 MB; a scene's attempts need far fewer)."""
+
+    def __init__(self, robot: RobotModel):
+        self.robot = robot
+        self.answers: dict[bytes, bool] = {}
+
+    def key(self, qpos: np.ndarray) -> bytes:
+        """The configuration and the base pose, as the bytes the check computes from."""
+        root = self.robot.root_pose()
+        return b"".join(np.asarray(v, dtype=float).tobytes() for v in (qpos, root.p, root.q))
+
+    def keep(self, key: bytes, answer: bool) -> bool:
+        """Remember ``answer`` for ``key`` and return it."""
+        if len(self.answers) >= self.LIMIT:
+            self.answers.clear()
+        self.answers[key] = answer
+        return answer
+
+
 class MeshChecker:
     """Robot (grown by ``margin``; ``target_margin`` near the target) vs. every collision shape of the
     scene (oracle geometry) and itself.
@@ -303,6 +332,7 @@ class MeshChecker:
             self.near_shapes.posed(robot.rest)
             self.near_manager = _manager(self.near_shapes.base + self.near_shapes.moving)
         self.stats = CheckStats()
+        self.memo = _Memo(robot)
 
     def _pose(self, qpos: np.ndarray) -> None:
         self._pose_near(self._pose_scene(qpos))
@@ -335,11 +365,15 @@ class MeshChecker:
     def valid(self, qpos: np.ndarray) -> bool:
         """Whether the robot at ``qpos`` touches no scene shape, the ground, nor itself.
 
-        Each shape set is posed only when a test needs it (the first contact found answers), which
-        changes the cost of a check, never its answer.
+        Each shape set is posed only when a test needs it (the first contact found answers), and a
+        configuration asked again at the same robot base is answered from :class:`_Memo`: both
+        change the cost of a check, never its answer (nor the count the planner's budget reads).
         """
         t0 = time.perf_counter()
-        ok = self._valid(qpos)
+        key = self.memo.key(qpos)
+        ok = self.memo.answers.get(key)
+        if ok is None:
+            ok = self.memo.keep(key, self._valid(qpos))
         self.stats.checks += 1
         self.stats.seconds += time.perf_counter() - t0
         return ok
@@ -391,10 +425,23 @@ class CloudChecker:
             if pts:
                 self.samples.append((index, np.concatenate(pts)))
         self.stats = CheckStats()
+        self.memo = _Memo(robot)
 
     def valid(self, qpos: np.ndarray) -> bool:
-        """Whether every robot sample keeps CLOUD_CLEARANCE from cloud and ground; no self-collision."""
+        """Whether every robot sample keeps CLOUD_CLEARANCE from cloud and ground; no self-collision.
+
+        A configuration asked again at the same robot base is answered from :class:`_Memo`.
+        """
         t0 = time.perf_counter()
+        key = self.memo.key(qpos)
+        ok = self.memo.answers.get(key)
+        if ok is None:
+            ok = self.memo.keep(key, self._valid(qpos))
+        self.stats.checks += 1
+        self.stats.seconds += time.perf_counter() - t0
+        return ok
+
+    def _valid(self, qpos: np.ndarray) -> bool:
         poses = self.robot.link_poses(qpos)
         world = np.concatenate([(poses[i][:3, :3] @ p.T).T + poses[i][:3, 3] for i, p in self.samples])
         ok = not (self.ground and world[:, 2].min() < 0.0)
@@ -404,8 +451,6 @@ class CloudChecker:
         if ok:
             self.robot_shapes.posed(qpos, poses)
             ok = not self.robot_shapes.self_collisions()
-        self.stats.checks += 1
-        self.stats.seconds += time.perf_counter() - t0
         return ok
 
 
