@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from harness.evaluation.recheck import IGNORED
 from tests.conftest import harness_run, smoke_variant
 
 pytestmark = pytest.mark.sim
@@ -29,7 +30,7 @@ def _scene(out: Path, task: str) -> dict:
     scene = json.loads((out / "cache" / task / "scene_0000.json").read_text())
     scene["spec"].pop("scenario")
     methods = {
-        name: {k: v for k, v in scene["methods"][name].items() if k != "seconds"}
+        name: {k: v for k, v in scene["methods"][name].items() if k not in IGNORED}
         for name in ("random", "rrt_ca")
     }
     return {"spec": scene["spec"], "labels": scene["labels"], "inputs": scene["inputs"], "methods": methods}

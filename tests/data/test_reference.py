@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 
 from harness.data.collect import Tally, accept
-from harness.data.dataset import Dataset
+from harness.data.dataset import Dataset, shard_meta
 from harness.data.reference import REFERENCE, TABLE_START, selected, status
 from harness.errors import HarnessError
 from tests.conftest import ROOT, SCENARIOS
@@ -73,7 +73,9 @@ def test_quotas_met_and_readme_written(uninterrupted, scenarios):
     state = status(entry, root=uninterrupted, scenarios=scenarios)
     assert state["complete"] and state["counts"]["successes"] == 2 and state["counts"]["failures"] == 1
     assert state["counts"]["over_quota"] >= 1  # the skipped path was taken
-    assert state["wall_hours"] > 0 and state["code_versions"]
+    # Every shard records its driver wall time (the status rounds the hours: a few seconds show 0.00).
+    metas = [shard_meta(p) for p in sorted((uninterrupted / "train_push" / "shards").glob("*.parquet"))]
+    assert metas and all(m["wall"] > 0 for m in metas) and state["wall_hours"] >= 0 and state["code_versions"]
     readme = (uninterrupted / "README.md").read_text()
     assert TABLE_START in readme and "| train_push |" in readme and "complete" in readme
     log = (uninterrupted / "train_push" / "collect.log").read_text().splitlines()
