@@ -278,7 +278,9 @@ def world_markdown(r: dict[str, Any], command: str) -> str:
         "",
         f"Ratios (world {r['world_after']} / world 2): scene build + settle {r['scene_ratio']:.2f}x, "
         f"labelled attempt {r['attempt_ratio']:.2f}x. The scenes differ (world 3's occluders are "
-        "taller and its counts exact), so this is the cost of each world as benchmarked, not of one scene.",
+        "taller and its counts exact), so this is the cost of each world as benchmarked, not of one scene. "
+        "Each side runs its own code: label-preserving speed-ups made after the base commit count on this "
+        "side (the agreement section measures them alone).",
         "",
     ]
     if r.get("coarse"):
