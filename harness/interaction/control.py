@@ -38,6 +38,8 @@ class DriveTargets:
     def apply(self, action: np.ndarray) -> None:
         """Set the drive targets of ``action`` (float32: arm positions, [arm velocities,] gripper)."""
         action = np.ascontiguousarray(action, dtype=np.float32)
+        if np.isnan(action).any():  # ManiSkill's own check, kept so a NaN action fails as it did
+            raise ValueError("Action cannot be NaN. Environment received:", action)
         command = float(action[-1])
         fingers = self.finger_targets.get(command)
         if fingers is None:
