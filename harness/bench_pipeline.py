@@ -225,11 +225,15 @@ def bench_pipeline(scenes: int = 2) -> dict[str, Any]:
 
 
 def pipeline_markdown(r: dict[str, Any], command: str) -> str:
-    """The pipeline section of BENCHMARKS.md."""
+    """The pipeline section of BENCHMARKS.md (between its markers, so a full ``bench`` keeps it)."""
+    from harness.bench import markers
+
+    begin, end = markers("pipeline")
     s = r["split"]
     per = s["per_scene_task"]
     la = r["load_average"]
     lines = [
+        begin,
         "## Where a frozen scene's time goes, and the reference pipeline in hours (world 3)",
         "",
         f"Command: `{command}`  ",
@@ -283,5 +287,6 @@ def pipeline_markdown(r: dict[str, Any], command: str) -> str:
         "divides each stage by N at the per-worker rate measured here (independent scenes; not measured "
         "beyond one machine).",
         "",
+        end,
     ]
     return "\n".join(lines)

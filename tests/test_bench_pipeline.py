@@ -95,3 +95,8 @@ def test_the_section_names_every_stage_and_the_load(monkeypatch, tmp_path):
     needles += ("4 machines", "**reference results**", "load average 1.00 before, 2.00 after", "? h left")
     for needle in needles:
         assert needle in text, needle
+    # Between its markers: a full `harness bench` rewrite carries it over.
+    from harness.bench import kept_sections
+
+    assert text.startswith("<!-- pipeline:begin -->") and text.endswith("<!-- pipeline:end -->")
+    assert text in kept_sections("# Benchmarks\n\n" + text + "\n", "# Benchmarks\n\nnew sections\n")
