@@ -275,12 +275,18 @@ class _Memo:
         root = self.robot.root_pose()
         return b"".join(np.asarray(v, dtype=float).tobytes() for v in (qpos, root.p, root.q))
 
-    def keep(self, key: bytes, answer: bool) -> bool:
-        """Remember ``answer`` for ``key`` and return it."""
-        if len(self.answers) >= self.LIMIT:
-            self.answers.clear()
-        self.answers[key] = answer
-        return answer
+    def check(self, qpos: np.ndarray, compute, stats: CheckStats) -> bool:
+        """``compute(qpos)``, or its remembered answer; every call counts as a check in ``stats``."""
+        t0 = time.perf_counter()
+        key = self.key(qpos)
+        ok = self.answers.get(key)
+        if ok is None:
+            if len(self.answers) >= self.LIMIT:
+                self.answers.clear()
+            ok = self.answers[key] = compute(qpos)
+        stats.checks += 1
+        stats.seconds += time.perf_counter() - t0
+        return ok
 
 
 class MeshChecker:
@@ -369,14 +375,7 @@ class MeshChecker:
         configuration asked again at the same robot base is answered from :class:`_Memo`: both
         change the cost of a check, never its answer (nor the count the planner's budget reads).
         """
-        t0 = time.perf_counter()
-        key = self.memo.key(qpos)
-        ok = self.memo.answers.get(key)
-        if ok is None:
-            ok = self.memo.keep(key, self._valid(qpos))
-        self.stats.checks += 1
-        self.stats.seconds += time.perf_counter() - t0
-        return ok
+        return self.memo.check(qpos, self._valid, self.stats)
 
     def _valid(self, qpos: np.ndarray) -> bool:
         poses = self.robot.link_poses(qpos)  # once for every shape set
@@ -432,14 +431,7 @@ class CloudChecker:
 
         A configuration asked again at the same robot base is answered from :class:`_Memo`.
         """
-        t0 = time.perf_counter()
-        key = self.memo.key(qpos)
-        ok = self.memo.answers.get(key)
-        if ok is None:
-            ok = self.memo.keep(key, self._valid(qpos))
-        self.stats.checks += 1
-        self.stats.seconds += time.perf_counter() - t0
-        return ok
+        return self.memo.check(qpos, self._valid, self.stats)
 
     def _valid(self, qpos: np.ndarray) -> bool:
         poses = self.robot.link_poses(qpos)
