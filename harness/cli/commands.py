@@ -639,6 +639,8 @@ def cmd_recheck(args: argparse.Namespace) -> int:
             print(line)
             for difference in comparison.differs:
                 print(f"    {difference}")
+            for newer in comparison.later:
+                print(f"    later code: {newer}")
     checked = sum(counts.values())
     same = checked - counts["DIFFERS"]
     print(

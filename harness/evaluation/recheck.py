@@ -12,7 +12,9 @@ on other CPU generations (another host of the same CPU name gave scores up to 6e
 every label, reason and rollout equal), so a score counts as the same within
 :data:`SCORE_TOLERANCE`. A scene is then *identical* (bit for bit), *identical within tolerance*
 (only scores moved, by at most the tolerance; the largest move is named), or *DIFFERS*, listed
-with the first fields that differ: what a reader would call another result.
+with the first fields that differ: what a reader would call another result. A recheck by later
+code also lists what is only newer (its code digest, fields the run's code did not write yet):
+the run's claim is about what it kept.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ from harness.errors import HarnessError
 
 IGNORED = ("timings", "seconds", "machine")
 """Fields that describe the machine, not the result."""
+PROVENANCE = ("/inputs/code",)
+"""Fields that name the code, not the result: a recheck by later code reports them, never as DIFFERS."""
 SCORE_TOLERANCE = 1e-5
 """Largest difference of a network score (in [0, 1]) that is the same result: about 80 float32 ulps
 at 1, well above the 6e-8 measured between two hosts, far below what moves an AP or a proposal."""
@@ -49,6 +53,9 @@ class Comparison:
     """The largest score difference within tolerance (0.0: bit for bit)."""
     largest_at: str | None = None
     """The JSON path of that score."""
+    later: list[str] = field(default_factory=list)
+    """What the recheck's code has that the run's has not, which is no other result: another code
+    digest (:data:`PROVENANCE`) and fields the run predates (absent from its result)."""
 
     @property
     def status(self) -> str:
@@ -88,9 +95,13 @@ def _compare(
         for key in sorted(set(a) | set(b), key=str):
             if key in IGNORED:
                 continue
-            if key not in a or key not in b:
+            if key not in a and tolerant:
+                out.later.append(f"{path}/{key}: new since the run")
+            elif key not in a or key not in b:
                 out.differs.append(f"{path}/{key}: {'absent' if key not in a else 'kept'} in the run, "
                                    f"{'absent' if key not in b else 'present'} again")  # fmt: skip
+            elif tolerant and f"{path}/{key}" in PROVENANCE and a[key] != b[key]:
+                out.later.append(f"{path}/{key}: {json.dumps(a[key])} in the run, {json.dumps(b[key])} now")
             else:
                 # A method's score lists are methods/<name>/<field>: their items may move a little.
                 score = SCORE_FIELDS.get(key) if tolerant and path.count("/") == 2 and path.startswith(

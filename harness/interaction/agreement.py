@@ -125,11 +125,12 @@ def label_attempts(n: int, *, workers: int = 1, root: str | Path = ".") -> dict[
             skipped[f"{task}_{k}occ"] = result["skipped"]
     finally:
         runner.close()
-    from harness.provenance import code_version
+    from harness.provenance import code_version, source_digest
 
     return {
         "n": n,
         "code": code_version(),
+        "source": source_digest(),
         "workers": workers,
         "rows": rows,
         "skipped_scenes": skipped,

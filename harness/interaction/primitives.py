@@ -353,7 +353,7 @@ class Interactor:
         the first group that has a collision-free solution, the one closest to the ready pose wins.
         With no collision-free solution anywhere, the third item lists what the solutions hit.
         """
-        blocked: set[str] = set()
+        colliding: list[np.ndarray] = []
         for group in self._roll_groups(p, n, attempt):
             best = None
             for hint in group:
@@ -361,13 +361,16 @@ class Interactor:
                 target = pose_from(start_tcp, rotation)
                 for q in self.robot.ik_solutions(target, rng, fingers=fingers):
                     if not checker.valid(q):
-                        blocked.update(checker_blocking(checker, q))
+                        colliding.append(q)
                         continue
                     cost = self.robot.distance_to_ready(q)
                     if best is None or cost < best[0] - 1e-9:
                         best = (cost, q, rotation)
             if best is not None:
                 return best[1], best[2], []
+        # What blocked is asked only now that it is reported: a pure function of each solution, it
+        # cost a full check of every colliding solution of the attempts that went on to a start pose.
+        blocked = {name for q in colliding for name in checker_blocking(checker, q)}
         return None, None, sorted(blocked)
 
     def _roll_groups(self, p: np.ndarray, n: np.ndarray, attempt: Attempt) -> list[list[np.ndarray]]:

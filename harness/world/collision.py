@@ -16,6 +16,7 @@ drove panda_link5 into panda_link1 and the arm jammed on its way to the start po
 from __future__ import annotations
 
 import functools
+import hashlib
 import logging
 import time
 from dataclasses import dataclass
@@ -40,6 +41,8 @@ CLOUD_CLEARANCE = 0.015
 """A robot surface sample closer than this to an observed point is a collision (metres)."""
 BASE_LINK = "panda_link0"
 """The fixed base: it stands on the ground by design, so it is checked against everything else."""
+GROUND_TOP = -0.001
+"""Height of the ground's top face in the checkers (1 mm below z = 0, where the fixed base stands)."""
 SRDF = "robots/panda/panda_v2.srdf"
 """The Panda's SRDF inside ManiSkill's assets: its ``disable_collisions`` pairs are exempt."""
 
@@ -91,17 +94,62 @@ def _grown_hull(verts: bytes, tris: bytes, margin: float) -> tuple[np.ndarray, n
     return out
 
 
+def _hull_points(shape, margin: float = 0.0) -> np.ndarray | None:
+    """Points in the body frame whose convex hull holds the shape grown by ``margin`` (None for planes).
+
+    Meshes give their (grown) vertices, the fcl geometry's own; boxes their corners; spheres,
+    capsules and cylinders the corners of a cube around them (loose, and only ever used as a bound).
+    """
+    physx = sapien.physx
+    if isinstance(shape, physx.PhysxCollisionShapeConvexMesh | physx.PhysxCollisionShapeTriangleMesh):
+        verts = np.asarray(shape.get_vertices(), float) * np.asarray(shape.get_scale(), float)
+        if margin > 0:
+            tris = np.asarray(shape.get_triangles(), np.int32)
+            verts = _grown_hull(verts.tobytes(), tris.tobytes(), margin)[0]
+        points = verts
+    else:
+        if isinstance(shape, physx.PhysxCollisionShapeBox):
+            half = np.asarray(shape.half_size, float) + margin
+        elif isinstance(shape, physx.PhysxCollisionShapeSphere):
+            half = np.full(3, float(shape.radius) + margin)
+        elif isinstance(shape, physx.PhysxCollisionShapeCapsule | physx.PhysxCollisionShapeCylinder):
+            half = np.full(3, float(shape.radius) + float(shape.half_length) + margin)
+        else:
+            return None
+        points = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) * half
+    local = shape.local_pose.to_transformation_matrix()
+    return points @ local[:3, :3].T + local[:3, 3]
+
+
+def _sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """A sphere (centre, radius) holding every point: centred on their bounding box."""
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    return centre, float(np.sqrt(((points - centre) ** 2).sum(axis=1).max()))
+
+
+PRUNE_GAP = 0.01
+"""Bounds closer than this (m) count as touching: a link is tested against a group, the ground or another
+link unless its bounding sphere stays this far clear. fcl never calls shapes that far apart colliding,
+so skipping them changes no answer (only the cost of a check)."""
+
+
 def _transform(matrix: np.ndarray) -> fcl.Transform:
     return fcl.Transform(matrix[:3, :3], matrix[:3, 3])
 
 
 def body_objects(component, margin: float = 0.0) -> list[tuple[fcl.CollisionObject, np.ndarray]]:
     """fcl objects of a rigid body's shapes (grown by ``margin``), each with its local pose in the body."""
+    return [(obj, local) for obj, local, _ in body_parts(component, margin)]
+
+
+def body_parts(component, margin: float = 0.0) -> list[tuple[fcl.CollisionObject, np.ndarray, np.ndarray]]:
+    """As :func:`body_objects`, each object with points in the body frame whose hull holds it (a bound)."""
     out = []
     for shape in component.get_collision_shapes():
         geometry = _fcl_geometry(shape, margin)
         if geometry is not None:
-            out.append((fcl.CollisionObject(geometry), shape.local_pose.to_transformation_matrix()))
+            local = shape.local_pose.to_transformation_matrix()
+            out.append((fcl.CollisionObject(geometry), local, _hull_points(shape, margin)))
     return out
 
 
@@ -123,44 +171,100 @@ def srdf_exempt_pairs() -> frozenset[frozenset[str]]:
     return frozenset(frozenset((e.get("link1"), e.get("link2"))) for e in root.iter("disable_collisions"))
 
 
+def _shape_digest(shape) -> bytes:
+    """The bytes that decide a collision shape's fcl geometry: its kind, size, mesh and local pose."""
+    physx = sapien.physx
+    parts = [type(shape).__name__.encode(), shape.local_pose.to_transformation_matrix().tobytes()]
+    if isinstance(shape, physx.PhysxCollisionShapeConvexMesh | physx.PhysxCollisionShapeTriangleMesh):
+        parts += [
+            np.asarray(shape.get_vertices(), float).tobytes(),
+            np.asarray(shape.get_scale(), float).tobytes(),
+            np.asarray(shape.get_triangles(), np.int32).tobytes(),
+        ]
+    for attribute in ("half_size", "radius", "half_length"):
+        if hasattr(shape, attribute):
+            parts.append(np.asarray(getattr(shape, attribute), float).tobytes())
+    return hashlib.sha256(b"|".join(parts)).digest()
+
+
+def _robot_digest(robot: RobotModel) -> bytes:
+    """The bytes that decide a robot's shape sets: link names, the gripper flag and every shape."""
+    h = hashlib.sha256(repr((robot.gripper, robot.link_names)).encode())
+    for link in robot.articulation.get_links():
+        for shape in link.get_collision_shapes():
+            h.update(_shape_digest(shape))
+    return h.digest()
+
+
+_SHAPE_SETS: dict[tuple[bytes, float], _RobotShapes] = {}
+"""The robot shape sets of this process, by (robot digest, margin): see :func:`robot_shapes`."""
+
+
+def robot_shapes(robot: RobotModel, margin: float = 0.0) -> _RobotShapes:
+    """The robot's shape set grown by ``margin``, built once per process and robot geometry.
+
+    Building one costs about 20 ms (fcl BVHs of 17 pieces, twice, and five managers), paid by every
+    checker of every attempt's world before. A set is stateless between checks: every check poses
+    it from its own checker's link poses and updates its managers before the query, so checkers of
+    different worlds (one process, one check at a time) share it and get the same answers.
+    """
+    key = (_robot_digest(robot), float(margin))
+    shapes = _SHAPE_SETS.get(key)
+    if shapes is None:
+        shapes = _SHAPE_SETS[key] = _RobotShapes(robot, margin)
+    return shapes
+
+
 class _RobotShapes:
     """The robot's collision shapes, posed by forward kinematics, and its self-collision pairs.
 
     Against the scene the shapes are grown by ``margin`` (the planner's clearance); the
-    self-collision pairs use the exact shapes.
+    self-collision pairs use the exact shapes. Get one through :func:`robot_shapes`.
+
+    Every object also has a bounding sphere (centre in its link's frame, radius), so a check can
+    find the few object pairs that could touch with a few array operations and ask fcl about those
+    alone (:meth:`hits`, :meth:`hits_ground`, :meth:`free_of_self`).
     """
 
     def __init__(self, robot: RobotModel, margin: float = 0.0):
-        self.robot = robot
         self.margin = margin
         self._unposed: list[np.ndarray] | None = None
         """Link poses the exact shapes still have to be moved to (see :meth:`posed`)."""
         self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray | None]]]] = []
         self.exact: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray | None]]]] = []
+        grown_parts, exact_parts = [], []
         for index, link in enumerate(robot.articulation.get_links()):
-            objects = _identity_as_none(body_objects(link, margin))
-            if objects:
-                self.links.append((index, objects))
-                self.exact.append((index, _identity_as_none(body_objects(link)) if margin > 0 else objects))
+            parts = body_parts(link, margin)
+            if parts:
+                exact = body_parts(link) if margin > 0 else parts
+                self.links.append((index, _identity_as_none([(o, local) for o, local, _ in parts])))
+                self.exact.append((index, _identity_as_none([(o, local) for o, local, _ in exact])))
+                grown_parts.append(parts)
+                exact_parts.append(exact)
         names = robot.link_names
-        self.base = [obj for index, objects in self.links if names[index] == BASE_LINK for obj, _ in objects]
-        self.moving = [
-            obj for index, objects in self.links if names[index] != BASE_LINK for obj, _ in objects
-        ]
         exempt = srdf_exempt_pairs() if not robot.gripper else frozenset()
         self.self_pairs: list[tuple[str, str, fcl.CollisionObject, fcl.CollisionObject]] = []
         partners: dict[int, list[int]] = {}
         """For each link (by position in ``exact``), the later links it is checked against."""
+        object_pairs: list[tuple[int, int]] = []
+        """The self-collision pairs as positions in the flat list of exact objects."""
+        first = np.cumsum([0] + [len(objects) for _, objects in self.exact])
         if not robot.gripper:  # the flying gripper's hand and fingers are all adjacent
             for a, (ia, objs_a) in enumerate(self.exact):
                 for b, (ib, objs_b) in enumerate(self.exact[a + 1 :], start=a + 1):
                     if frozenset((names[ia], names[ib])) in exempt:
                         continue
                     partners.setdefault(a, []).append(b)
-                    for oa, _ in objs_a:
-                        for ob_, _ in objs_b:
+                    for ka, (oa, _) in enumerate(objs_a):
+                        for kb, (ob_, _) in enumerate(objs_b):
                             self.self_pairs.append((names[ia], names[ib], oa, ob_))
+                            object_pairs.append((first[a] + ka, first[b] + kb))
         self._bicliques = self._biclique_managers(partners)
+        self.grown = _Flat(self.links, grown_parts, names)
+        self.exact_flat = _Flat(self.exact, exact_parts, names)
+        self.pair_a = np.array([a for a, _ in object_pairs], dtype=int)
+        self.pair_b = np.array([b for _, b in object_pairs], dtype=int)
+        self.pair_reach = self.exact_flat.radii[self.pair_a] + self.exact_flat.radii[self.pair_b] + PRUNE_GAP
 
     def _biclique_managers(self, partners: dict[int, list[int]]) -> list[tuple[object, object]]:
         """The self-collision pairs as complete bipartite blocks, each a pair of fcl managers.
@@ -182,19 +286,64 @@ class _RobotShapes:
             blocks.append((_manager(left), _manager(right)))
         return blocks
 
-    def posed(self, qpos: np.ndarray, poses: list[np.ndarray] | None = None) -> list[fcl.CollisionObject]:
-        """Every robot object, moved to its pose at ``qpos`` (``poses``: its link poses, if known).
+    def posed(self, poses: list[np.ndarray]) -> None:
+        """Move every object to the link poses ``poses`` (``RobotModel.link_poses``).
 
         The exact shapes of a grown set are posed only when :meth:`self_collisions` needs them:
         most checks end at a scene contact first, and posing objects is the planner's hot path.
         """
-        poses = self.robot.link_poses(qpos) if poses is None else poses
-        objs = []
         for index, objects in self.links:
             _place(objects, poses[index])
-            objs.extend(obj for obj, _ in objects)
         self._unposed = poses if self.margin > 0 else None
-        return objs
+
+    def hits(self, stacked: np.ndarray, poses: list[np.ndarray], scene: _SceneGroup) -> bool:
+        """Whether the set at ``poses`` (``stacked``: the same, links x 4 x 4) touches an object of ``scene``.
+
+        Only the object pairs whose bounds come within PRUNE_GAP are posed and given to fcl: the
+        pairs skipped are ones fcl calls free, so the answer is that of testing every pair. The set
+        is left partly posed (:meth:`posed` poses all of it).
+        """
+        self._unposed = None
+        centres = self.grown.centres(stacked)
+        gap = np.linalg.norm(
+            np.maximum(scene.lo[None] - centres[:, None], 0.0)
+            + np.maximum(centres[:, None] - scene.hi[None], 0.0),
+            axis=2,
+        )
+        candidates = np.argwhere(gap <= self.grown.radii[:, None] + PRUNE_GAP)
+        if not len(candidates):
+            return False
+        request = fcl.CollisionRequest()
+        for e, m in candidates:
+            obj = self.grown.pose(int(e), poses, stacked)
+            if fcl.collide(obj, scene.objects[m], request, fcl.CollisionResult()):
+                return True
+        return False
+
+    def hits_ground(self, stacked: np.ndarray, poses: list[np.ndarray], ground, top: float) -> bool:
+        """Whether a moving link at ``poses`` touches ``ground`` (top face at ``top``), as in :meth:`hits`."""
+        self._unposed = None
+        centres = self.grown.centres(stacked)
+        near = self.grown.moving & (centres[:, 2] - self.grown.radii <= top + PRUNE_GAP)
+        request = fcl.CollisionRequest()
+        for e in np.flatnonzero(near):
+            if fcl.collide(self.grown.pose(int(e), poses, stacked), ground, request, fcl.CollisionResult()):
+                return True
+        return False
+
+    def free_of_self(self, stacked: np.ndarray, poses: list[np.ndarray]) -> bool:
+        """Whether no non-exempt pair of exact shapes collides at ``poses``, as in :meth:`hits`."""
+        if not len(self.pair_a):
+            return True
+        centres = self.exact_flat.centres(stacked)
+        close = np.linalg.norm(centres[self.pair_a] - centres[self.pair_b], axis=1) <= self.pair_reach
+        request = fcl.CollisionRequest()
+        for k in np.flatnonzero(close):
+            oa = self.exact_flat.pose(int(self.pair_a[k]), poses, stacked)
+            ob_ = self.exact_flat.pose(int(self.pair_b[k]), poses, stacked)
+            if fcl.collide(oa, ob_, request, fcl.CollisionResult()):
+                return False
+        return True
 
     def _pose_exact(self) -> None:
         poses, self._unposed = self._unposed, None
@@ -203,7 +352,7 @@ class _RobotShapes:
                 _place(objects, poses[index])
 
     def self_collisions(self, *, first: bool = True) -> list[tuple[str, str]]:
-        """Colliding non-exempt link pairs at the last posed configuration (the first only, by default)."""
+        """Colliding non-exempt link pairs at the last :meth:`posed` configuration (by default the first)."""
         self._pose_exact()
         if first:
             # Only whether there is one: the broad-phase blocks answer that without naming the pair.
@@ -220,6 +369,65 @@ class _RobotShapes:
                 if first:
                     break
         return hits
+
+
+class _Flat:
+    """A shape set's objects in one flat list, with their link rows, bounding spheres and a pose stamp."""
+
+    def __init__(self, links: list, parts: list, names: list[str]):
+        self.objects: list[fcl.CollisionObject] = []
+        self.locals: list[np.ndarray | None] = []
+        rows, centres, radii, moving = [], [], [], []
+        for (index, objects), link_parts in zip(links, parts, strict=True):
+            for (obj, local), (_, _, points) in zip(objects, link_parts, strict=True):
+                centre, radius = _sphere(points)
+                self.objects.append(obj)
+                self.locals.append(local)
+                rows.append(index)
+                centres.append(centre)
+                radii.append(radius)
+                moving.append(names[index] != BASE_LINK)
+        self.rows = np.array(rows, dtype=int)
+        self.local_centres = np.array(centres)
+        self.radii = np.array(radii)
+        self.moving = np.array(moving)
+        self._posed_for: list[int] = [-1] * len(self.objects)
+        self._stamp = 0
+        self._stacked: np.ndarray | None = None
+        self._centres: np.ndarray | None = None
+
+    def centres(self, stacked: np.ndarray) -> np.ndarray:
+        """The objects' sphere centres in the world at the link poses ``stacked`` (links x 4 x 4)."""
+        if stacked is not self._stacked:
+            self._stacked = stacked
+            self._stamp += 1
+            rows = stacked[self.rows]
+            self._centres = np.einsum("nij,nj->ni", rows[:, :3, :3], self.local_centres) + rows[:, :3, 3]
+        return self._centres
+
+    def pose(self, e: int, poses: list[np.ndarray], stacked: np.ndarray) -> fcl.CollisionObject:
+        """Object ``e`` moved to its pose at ``poses`` (once per configuration)."""
+        self.centres(stacked)
+        obj = self.objects[e]
+        if self._posed_for[e] != self._stamp:
+            self._posed_for[e] = self._stamp
+            link = poses[self.rows[e]]
+            local = self.locals[e]
+            matrix = link if local is None else link @ local
+            obj.setRotation(matrix[:3, :3])
+            obj.setTranslation(matrix[:3, 3])
+        return obj
+
+
+@dataclass
+class _SceneGroup:
+    """A group of static scene objects (the target's links, the occluders) and each one's bounding box."""
+
+    objects: list[fcl.CollisionObject]
+    lo: np.ndarray
+    """Lowest corner of each object's box in the world (objects x 3)."""
+    hi: np.ndarray
+    """Highest corner (objects x 3)."""
 
 
 def _identity_as_none(
@@ -309,98 +517,68 @@ class MeshChecker:
         if not isinstance(scene_components, dict):
             scene_components = {"scene": list(scene_components)}
         self.robot = robot
-        self.robot_shapes = _RobotShapes(robot, margin)
+        self.robot_shapes = robot_shapes(robot, margin)
         self.near_shapes = (
-            _RobotShapes(robot, target_margin) if target_margin != margin else self.robot_shapes
+            robot_shapes(robot, target_margin) if target_margin != margin else self.robot_shapes
         )
-        self.groups: dict[str, fcl.DynamicAABBTreeCollisionManager] = {}
-        self.scene_objects = []
+        self.scene: dict[str, _SceneGroup] = {}
+        """Each group's objects with their bounding boxes."""
         for group, components in scene_components.items():
-            objects = []
+            objects, lo, hi = [], [], []
             for component in components:
                 pose = component.entity_pose.to_transformation_matrix()
-                for obj, local in body_objects(component):
+                for obj, local, points in body_parts(component):
                     obj.setTransform(_transform(pose @ local))
                     objects.append(obj)
+                    world = points @ pose[:3, :3].T + pose[:3, 3]
+                    lo.append(world.min(axis=0))
+                    hi.append(world.max(axis=0))
             if objects:
-                self.groups[group] = _manager(objects)
-                self.scene_objects.extend(objects)
+                self.scene[group] = _SceneGroup(objects, np.array(lo), np.array(hi))
         self.ground = None
         if ground:
             # The ground's top face lies 1 mm below z = 0, where the fixed base stands.
             self.ground = fcl.CollisionObject(fcl.Box(50.0, 50.0, 1.0))
-            self.ground.setTransform(fcl.Transform(np.eye(3), np.array([0.0, 0.0, -0.501])))
-        self.robot_shapes.posed(robot.rest)
-        self.robot_manager = _manager(self.robot_shapes.base + self.robot_shapes.moving)
-        self.moving_manager = _manager(self.robot_shapes.moving)
-        self.near_manager = self.robot_manager
-        if self.near_shapes is not self.robot_shapes:
-            self.near_shapes.posed(robot.rest)
-            self.near_manager = _manager(self.near_shapes.base + self.near_shapes.moving)
+            self.ground.setTransform(fcl.Transform(np.eye(3), np.array([0.0, 0.0, GROUND_TOP - 0.5])))
         self.stats = CheckStats()
         self.memo = _Memo(robot)
-
-    def _pose(self, qpos: np.ndarray) -> None:
-        self._pose_near(self._pose_scene(qpos))
-
-    def _pose_scene(self, qpos: np.ndarray, poses: list[np.ndarray] | None = None) -> list[np.ndarray]:
-        """Pose the grown shapes (occluders, ground, self) at ``qpos``; returns the link poses."""
-        poses = self.robot.link_poses(qpos) if poses is None else poses
-        self.robot_shapes.posed(qpos, poses)
-        self.robot_manager.update()
-        self.moving_manager.update()
-        return poses
-
-    def _pose_near(self, poses: list[np.ndarray]) -> None:
-        """Pose the shapes grown by the target's clearance (the same set when the margins are equal)."""
-        if self.near_manager is not self.robot_manager:
-            self.near_shapes.posed(None, poses)
-            self.near_manager.update()
-
-    def _hits(self, group: str) -> bool:
-        manager = self.near_manager if group == "target" else self.robot_manager
-        return _collide(manager, self.groups[group])
-
-    def _hits_ground(self) -> bool:
-        if self.ground is None:
-            return False
-        data = fcl.CollisionData()
-        self.moving_manager.collide(self.ground, data, fcl.defaultCollisionCallback)
-        return bool(data.result.is_collision)
 
     def valid(self, qpos: np.ndarray) -> bool:
         """Whether the robot at ``qpos`` touches no scene shape, the ground, nor itself.
 
-        Each shape set is posed only when a test needs it (the first contact found answers), and a
-        configuration asked again at the same robot base is answered from :class:`_Memo`: both
+        Only the object pairs that could touch are given to fcl (the first contact found answers),
+        and a configuration asked again at the same robot base is answered from :class:`_Memo`: both
         change the cost of a check, never its answer (nor the count the planner's budget reads).
         """
         return self.memo.check(qpos, self._valid, self.stats)
 
     def _valid(self, qpos: np.ndarray) -> bool:
+        return not self._blocking(qpos, first=True)
+
+    def _blocking(self, qpos: np.ndarray, *, first: bool) -> list[str]:
+        # Each test poses and asks only the objects whose bounding spheres reach what it tests
+        # against (_RobotShapes.hits): most links of most configurations are far from the target,
+        # the occluders, the ground and the links they could hit, and posing objects was the cost.
         poses = self.robot.link_poses(qpos)  # once for every shape set
-        scene_posed = False
-        for group in self.groups:
-            if group == "target" and self.near_manager is not self.robot_manager:
-                self._pose_near(poses)
-            elif not scene_posed:
-                self._pose_scene(qpos, poses)
-                scene_posed = True
-            if self._hits(group):
-                return False
-        if not scene_posed:
-            self._pose_scene(qpos, poses)
-        return not self._hits_ground() and not self.robot_shapes.self_collisions()
+        stacked = np.stack(poses)
+        out = []
+        for group, scene in self.scene.items():
+            shapes = self.near_shapes if group == "target" else self.robot_shapes
+            if shapes.hits(stacked, poses, scene):
+                out.append(group)
+                if first:
+                    return out
+        if self.ground is not None and self.robot_shapes.hits_ground(stacked, poses, self.ground, GROUND_TOP):
+            out.append("ground")
+            if first:
+                return out
+        if not self.robot_shapes.free_of_self(stacked, poses):
+            out.append("self")
+        return out
 
     def blocking(self, qpos: np.ndarray) -> list[str]:
         """What the robot at ``qpos`` collides with: group names, ``ground`` and/or ``self``."""
-        self._pose(qpos)
-        out = [group for group in self.groups if self._hits(group)]
-        if self._hits_ground():
-            out.append("ground")
-        if self.robot_shapes.self_collisions():
-            out.append("self")
-        return out
+        return self._blocking(qpos, first=False)
 
 
 class CloudChecker:
@@ -412,7 +590,7 @@ class CloudChecker:
         self.robot = robot
         self.tree = cKDTree(np.asarray(cloud_xyz, float))
         self.ground = ground
-        self.robot_shapes = _RobotShapes(robot)
+        self.robot_shapes = robot_shapes(robot)
         self.samples: list[tuple[int, np.ndarray]] = []
         for index, link in enumerate(robot.articulation.get_links()):
             if robot.link_names[index] == BASE_LINK:
@@ -441,7 +619,7 @@ class CloudChecker:
             dist, _ = self.tree.query(world, k=1, distance_upper_bound=CLOUD_CLEARANCE)
             ok = bool(np.all(np.isinf(dist)))
         if ok:
-            self.robot_shapes.posed(qpos, poses)
+            self.robot_shapes.posed(poses)
             ok = not self.robot_shapes.self_collisions()
         return ok
 

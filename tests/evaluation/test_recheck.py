@@ -66,3 +66,25 @@ def test_labels_rollouts_and_coordinates_get_no_tolerance():
         fresh = copy.deepcopy(_scene())
         edit(fresh)
         assert compare(_scene(), fresh).status == "DIFFERS", fresh
+
+
+def test_later_code_and_fields_the_run_predates_are_reported_not_differences():
+    kept = _scene()
+    kept["inputs"] = {"code": "23f541415aadda1a", "scenario": "novel"}
+    fresh = copy.deepcopy(kept)
+    fresh["inputs"]["code"] = "f2025258d8f71e0a"
+    fresh["visible_share"] = 0.7
+    comparison = compare(kept, fresh)
+    assert comparison.status == "identical"
+    assert comparison.later == [
+        '/inputs/code: "23f541415aadda1a" in the run, "f2025258d8f71e0a" now',
+        "/visible_share: new since the run",
+    ]
+    # What the run kept must still be there, and the same, whatever the code.
+    del fresh["labels"]
+    assert compare(kept, fresh).status == "DIFFERS"
+    fresh = copy.deepcopy(kept)
+    fresh["inputs"]["scenario"] = "test"
+    assert compare(kept, fresh).status == "DIFFERS"
+    # The exact comparison (same code, same seed) still counts both.
+    assert len(differences(kept, {**kept, "visible_share": 0.7})) == 1

@@ -179,7 +179,7 @@ def test_planned_path_is_free_of_self_collision(drawer_scene):
     for waypoint in result.path:
         q = robot.rest.copy()
         q[robot.arm_index] = waypoint
-        checker.robot_shapes.posed(q)
+        checker.robot_shapes.posed(robot.link_poses(q))
         assert checker.robot_shapes.self_collisions() == []
         assert checker.valid(q)
 
