@@ -7,6 +7,7 @@ item is retried (Ray replaces the worker) and the failures are counted on the re
 
 from __future__ import annotations
 
+import os
 from collections import Counter
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -48,6 +49,10 @@ class OrderedRunner:
                 if address:
                     ray.init(address=address, log_to_driver=False)
                 else:
+                    # Ray raises its workers' niceness 15 above the driver's, so on one machine every
+                    # other job (a training beside `nice -n 10 make reference-data`) took the CPU from
+                    # the workers that do all the work: a local run's workers keep the driver's.
+                    os.environ.setdefault("RAY_worker_niceness", "0")
                     ray.init(num_cpus=self.workers, log_to_driver=False, include_dashboard=False)
                 self._started_ray = True
             self.ray = ray
