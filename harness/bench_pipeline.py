@@ -218,6 +218,7 @@ def bench_pipeline(scenes: int = 2) -> dict[str, Any]:
     return {
         "machine": machine(),
         "load_average": [round(x, 2) for x in (*load_before, *os.getloadavg())],
+        "niceness": os.nice(0),
         "split": split,
         "training_samples_per_second": rates,
         "pipeline": pipeline(split, rates, data),
@@ -237,8 +238,13 @@ def pipeline_markdown(r: dict[str, Any], command: str) -> str:
         "## Where a frozen scene's time goes, and the reference pipeline in hours (world 3)",
         "",
         f"Command: `{command}`  ",
-        f"Machine: {r['machine']}; load average {la[0]:.2f} before, {la[3]:.2f} after (1 min); generated "
-        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        f"Machine: {r['machine']}; load average {la[0]:.2f} before, {la[3]:.2f} after (1 min)"
+        + (
+            f", measured at niceness {r['niceness']} (the load's own niceness decides its share)"
+            if "niceness" in r
+            else ""
+        )
+        + f"; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
         "",
         f"A fresh harness run of {s['scenes']} scenes of {SCENARIO} (push and pull, all nine methods, one "
         f"worker, {s['wall_s']:.0f} s): seconds per scene and task, mean of {s['scene_tasks']}.",
