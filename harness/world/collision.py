@@ -128,9 +128,9 @@ def _sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 PRUNE_GAP = 0.01
-"""Bounds closer than this (m) count as touching: a link is tested against a group, the ground or another
-link unless its bounding sphere stays this far clear. fcl never calls shapes that far apart colliding,
-so skipping them changes no answer (only the cost of a check)."""
+"""Bounds closer than this (m) count as touching: a robot piece is tested against a scene piece, the
+ground or another robot piece unless their bounds stay this far apart. fcl never calls shapes that
+far apart colliding, so skipping them changes no answer (only the cost of a check)."""
 
 
 def _transform(matrix: np.ndarray) -> fcl.Transform:
