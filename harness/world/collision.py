@@ -137,13 +137,9 @@ def _transform(matrix: np.ndarray) -> fcl.Transform:
     return fcl.Transform(matrix[:3, :3], matrix[:3, 3])
 
 
-def body_objects(component, margin: float = 0.0) -> list[tuple[fcl.CollisionObject, np.ndarray]]:
-    """fcl objects of a rigid body's shapes (grown by ``margin``), each with its local pose in the body."""
-    return [(obj, local) for obj, local, _ in body_parts(component, margin)]
-
-
 def body_parts(component, margin: float = 0.0) -> list[tuple[fcl.CollisionObject, np.ndarray, np.ndarray]]:
-    """As :func:`body_objects`, each object with points in the body frame whose hull holds it (a bound)."""
+    """fcl objects of a rigid body's shapes (grown by ``margin``), each with its local pose in the body and
+    points in the body frame whose hull holds it (a bound)."""
     out = []
     for shape in component.get_collision_shapes():
         geometry = _fcl_geometry(shape, margin)
@@ -203,10 +199,10 @@ _SHAPE_SETS: dict[tuple[bytes, float], _RobotShapes] = {}
 def robot_shapes(robot: RobotModel, margin: float = 0.0) -> _RobotShapes:
     """The robot's shape set grown by ``margin``, built once per process and robot geometry.
 
-    Building one costs about 20 ms (fcl BVHs of 17 pieces, twice, and five managers), paid by every
-    checker of every attempt's world before. A set is stateless between checks: every check poses
-    it from its own checker's link poses and updates its managers before the query, so checkers of
-    different worlds (one process, one check at a time) share it and get the same answers.
+    Building one costs about 20 ms (fcl BVHs of 17 pieces, twice), paid by every checker of every
+    attempt's world before. A set keeps no answer between checks: a check poses the pieces it asks
+    about from its own checker's link poses (:class:`_Flat`), so checkers of different worlds (one
+    process, one check at a time) share it and get the same answers.
     """
     key = (_robot_digest(robot), float(margin))
     shapes = _SHAPE_SETS.get(key)
@@ -223,13 +219,12 @@ class _RobotShapes:
 
     Every object also has a bounding sphere (centre in its link's frame, radius), so a check can
     find the few object pairs that could touch with a few array operations and ask fcl about those
-    alone (:meth:`hits`, :meth:`hits_ground`, :meth:`free_of_self`).
+    alone (:meth:`hits`, :meth:`hits_ground`, :meth:`free_of_self`); the two checkers share this
+    one path.
     """
 
     def __init__(self, robot: RobotModel, margin: float = 0.0):
         self.margin = margin
-        self._unposed: list[np.ndarray] | None = None
-        """Link poses the exact shapes still have to be moved to (see :meth:`posed`)."""
         self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray | None]]]] = []
         self.exact: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray | None]]]] = []
         grown_parts, exact_parts = [], []
@@ -243,67 +238,30 @@ class _RobotShapes:
                 exact_parts.append(exact)
         names = robot.link_names
         exempt = srdf_exempt_pairs() if not robot.gripper else frozenset()
-        self.self_pairs: list[tuple[str, str, fcl.CollisionObject, fcl.CollisionObject]] = []
-        partners: dict[int, list[int]] = {}
-        """For each link (by position in ``exact``), the later links it is checked against."""
         object_pairs: list[tuple[int, int]] = []
-        """The self-collision pairs as positions in the flat list of exact objects."""
+        """The self-collision pairs: positions in the flat list of exact objects, the earlier link first."""
         first = np.cumsum([0] + [len(objects) for _, objects in self.exact])
         if not robot.gripper:  # the flying gripper's hand and fingers are all adjacent
             for a, (ia, objs_a) in enumerate(self.exact):
                 for b, (ib, objs_b) in enumerate(self.exact[a + 1 :], start=a + 1):
-                    if frozenset((names[ia], names[ib])) in exempt:
-                        continue
-                    partners.setdefault(a, []).append(b)
-                    for ka, (oa, _) in enumerate(objs_a):
-                        for kb, (ob_, _) in enumerate(objs_b):
-                            self.self_pairs.append((names[ia], names[ib], oa, ob_))
-                            object_pairs.append((first[a] + ka, first[b] + kb))
-        self._bicliques = self._biclique_managers(partners)
+                    if frozenset((names[ia], names[ib])) not in exempt:
+                        object_pairs += [
+                            (first[a] + ka, first[b] + kb)
+                            for ka in range(len(objs_a))
+                            for kb in range(len(objs_b))
+                        ]
         self.grown = _Flat(self.links, grown_parts, names)
         self.exact_flat = _Flat(self.exact, exact_parts, names)
         self.pair_a = np.array([a for a, _ in object_pairs], dtype=int)
         self.pair_b = np.array([b for _, b in object_pairs], dtype=int)
         self.pair_reach = self.exact_flat.radii[self.pair_a] + self.exact_flat.radii[self.pair_b] + PRUNE_GAP
 
-    def _biclique_managers(self, partners: dict[int, list[int]]) -> list[tuple[object, object]]:
-        """The self-collision pairs as complete bipartite blocks, each a pair of fcl managers.
-
-        Links with the same partner set form one block against that set (on the Panda: link0 and
-        link1 against link5-7, the hand and the fingers; link2 against the same less link6; link5
-        against the fingers), so each block is one broad-phase query in C++ instead of a Python
-        loop over its object pairs. Every object pair is in exactly one block, ordered as in
-        ``self_pairs`` (the earlier link first), and the broad phase only skips pairs whose boxes
-        do not overlap, which the narrow phase would call free: the same answer as the loop.
-        """
-        groups: dict[tuple[int, ...], list[int]] = {}
-        for a, bs in partners.items():
-            groups.setdefault(tuple(bs), []).append(a)
-        blocks = []
-        for bs, links_a in groups.items():
-            left = [obj for a in links_a for obj, _ in self.exact[a][1]]
-            right = [obj for b in bs for obj, _ in self.exact[b][1]]
-            blocks.append((_manager(left), _manager(right)))
-        return blocks
-
-    def posed(self, poses: list[np.ndarray]) -> None:
-        """Move every object to the link poses ``poses`` (``RobotModel.link_poses``).
-
-        The exact shapes of a grown set are posed only when :meth:`self_collisions` needs them:
-        most checks end at a scene contact first, and posing objects is the planner's hot path.
-        """
-        for index, objects in self.links:
-            _place(objects, poses[index])
-        self._unposed = poses if self.margin > 0 else None
-
     def hits(self, stacked: np.ndarray, poses: list[np.ndarray], scene: _SceneGroup) -> bool:
         """Whether the set at ``poses`` (``stacked``: the same, links x 4 x 4) touches an object of ``scene``.
 
         Only the object pairs whose bounds come within PRUNE_GAP are posed and given to fcl: the
-        pairs skipped are ones fcl calls free, so the answer is that of testing every pair. The set
-        is left partly posed (:meth:`posed` poses all of it).
+        pairs skipped are ones fcl calls free, so the answer is that of testing every pair.
         """
-        self._unposed = None
         centres = self.grown.centres(stacked)
         gap = np.linalg.norm(
             np.maximum(scene.lo[None] - centres[:, None], 0.0)
@@ -322,7 +280,6 @@ class _RobotShapes:
 
     def hits_ground(self, stacked: np.ndarray, poses: list[np.ndarray], ground, top: float) -> bool:
         """Whether a moving link at ``poses`` touches ``ground`` (top face at ``top``), as in :meth:`hits`."""
-        self._unposed = None
         centres = self.grown.centres(stacked)
         near = self.grown.moving & (centres[:, 2] - self.grown.radii <= top + PRUNE_GAP)
         request = fcl.CollisionRequest()
@@ -344,31 +301,6 @@ class _RobotShapes:
             if fcl.collide(oa, ob_, request, fcl.CollisionResult()):
                 return False
         return True
-
-    def _pose_exact(self) -> None:
-        poses, self._unposed = self._unposed, None
-        if poses is not None:
-            for index, objects in self.exact:
-                _place(objects, poses[index])
-
-    def self_collisions(self, *, first: bool = True) -> list[tuple[str, str]]:
-        """Colliding non-exempt link pairs at the last :meth:`posed` configuration (by default the first)."""
-        self._pose_exact()
-        if first:
-            # Only whether there is one: the broad-phase blocks answer that without naming the pair.
-            for left, right in self._bicliques:
-                left.update()
-                right.update()
-            if not any(_collide(left, right) for left, right in self._bicliques):
-                return []
-        hits = []
-        request = fcl.CollisionRequest()
-        for name_a, name_b, oa, ob_ in self.self_pairs:
-            if fcl.collide(oa, ob_, request, fcl.CollisionResult()):
-                hits.append((name_a, name_b))
-                if first:
-                    break
-        return hits
 
 
 class _Flat:
@@ -435,31 +367,6 @@ def _identity_as_none(
 ) -> list[tuple[fcl.CollisionObject, np.ndarray | None]]:
     """Objects with an identity local pose get None: their world pose is the link's, with no product."""
     return [(obj, None if np.array_equal(local, np.eye(4)) else local) for obj, local in objects]
-
-
-def _place(objects: list[tuple[fcl.CollisionObject, np.ndarray | None]], link_pose: np.ndarray) -> None:
-    """Move a link's objects to ``link_pose`` times their local poses.
-
-    Rotation and translation are set one after the other instead of building an fcl.Transform
-    (a third cheaper in python-fcl); the object ends with the same transform and bounding box.
-    """
-    for obj, local in objects:
-        matrix = link_pose if local is None else link_pose @ local
-        obj.setRotation(matrix[:3, :3])
-        obj.setTranslation(matrix[:3, 3])
-
-
-def _manager(objects: list[fcl.CollisionObject]) -> fcl.DynamicAABBTreeCollisionManager:
-    manager = fcl.DynamicAABBTreeCollisionManager()
-    manager.registerObjects(objects)
-    manager.setup()
-    return manager
-
-
-def _collide(a: fcl.DynamicAABBTreeCollisionManager, b: fcl.DynamicAABBTreeCollisionManager) -> bool:
-    data = fcl.CollisionData()
-    a.collide(b, data, fcl.defaultCollisionCallback)
-    return bool(data.result.is_collision)
 
 
 class _Memo:
@@ -619,8 +526,7 @@ class CloudChecker:
             dist, _ = self.tree.query(world, k=1, distance_upper_bound=CLOUD_CLEARANCE)
             ok = bool(np.all(np.isinf(dist)))
         if ok:
-            self.robot_shapes.posed(poses)
-            ok = not self.robot_shapes.self_collisions()
+            ok = self.robot_shapes.free_of_self(np.stack(poses), poses)
         return ok
 
 

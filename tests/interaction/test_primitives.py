@@ -179,8 +179,8 @@ def test_planned_path_is_free_of_self_collision(drawer_scene):
     for waypoint in result.path:
         q = robot.rest.copy()
         q[robot.arm_index] = waypoint
-        checker.robot_shapes.posed(robot.link_poses(q))
-        assert checker.robot_shapes.self_collisions() == []
+        poses = robot.link_poses(q)
+        assert checker.robot_shapes.free_of_self(np.stack(poses), poses)
         assert checker.valid(q)
 
 

@@ -1,7 +1,8 @@
 """The oracle checker's pruned tests give the answers of testing every object pair with fcl.
 
-``MeshChecker`` asks fcl only about the object pairs whose bounds come close (bounding spheres of
-the robot's pieces against boxes of the scene's, the ground and each other). Here a brute-force
+``MeshChecker`` (and ``CloudChecker``'s self-collision test) asks fcl only about the object pairs
+whose bounds come close (bounding spheres of the robot's pieces against boxes of the scene's, the
+ground and each other). Here a brute-force
 reference poses every piece and tests every pair, on configurations across the joint space and
 around start poses at the target, in a scene with occluders.
 """
@@ -65,10 +66,22 @@ def _brute_blocking(checker: collision.MeshChecker, qpos: np.ndarray) -> list[st
     moving = [o for i, o in _posed(checker.robot_shapes, poses) if names[i] != collision.BASE_LINK]
     if any(_collide(o, checker.ground) for o in moving):
         out.append("ground")
-    _posed(checker.robot_shapes, poses, exact=True)
-    if any(_collide(a, b) for _, _, a, b in checker.robot_shapes.self_pairs):
+    if _self_collides(checker.robot_shapes, checker.robot, poses):
         out.append("self")
     return out
+
+
+def _self_collides(shapes, robot, poses) -> bool:
+    """Every exact piece posed, every piece pair of two links the SRDF does not exempt tested."""
+    exempt = collision.srdf_exempt_pairs()
+    names = robot.link_names
+    posed = _posed(shapes, poses, exact=True)
+    return any(
+        _collide(a, b)
+        for k, (ia, a) in enumerate(posed)
+        for ib, b in posed[k + 1 :]
+        if ia != ib and frozenset((names[ia], names[ib])) not in exempt
+    )
 
 
 def _configurations(interactor: Interactor, world, spec, rng) -> list[np.ndarray]:
@@ -105,14 +118,22 @@ def test_pruned_checks_answer_as_every_pair(checker_scene):
     interactor.reset(spec.robots[0])
     checker = interactor.oracle_checker()
     configurations = _configurations(interactor, world, spec, np.random.default_rng(0))
-    answers = {"free": 0, "blocked": 0}
+    answers = {"free": 0, "blocked": 0, "self": 0, "scene": 0}
+    exact = collision.robot_shapes(interactor.robot)  # the cloud checker's set: no margin
     for q in configurations:
         expected = _brute_blocking(checker, q)
         assert checker.blocking(q) == expected
         assert checker._valid(q) == (not expected)
         answers["blocked" if expected else "free"] += 1
-    # The list must exercise both answers, and contacts with the scene as well as self-collision.
-    assert answers["free"] >= 20 and answers["blocked"] >= 20, answers
+        answers["self"] += "self" in expected
+        answers["scene"] += bool({"target", "occluder"} & set(expected))
+        poses = interactor.robot.link_poses(q)
+        free = not _self_collides(exact, interactor.robot, poses)
+        assert exact.free_of_self(np.stack(poses), poses) == free
+    # The list must exercise both answers, and contacts with the scene as well as self-collision
+    # (rare off the planner's paths: 7 of these 430 configurations).
+    assert answers["free"] >= 20 and answers["blocked"] >= 20 and answers["scene"] >= 20, answers
+    assert answers["self"] >= 5, answers
 
 
 def test_checkers_of_two_worlds_share_the_robot_shapes(checker_scene):
