@@ -197,7 +197,7 @@ INFLUENCE_CASES = (
 """(scenario, scenes, positives) of the influence table; each scene labels INFLUENCE_POINTS points
 per task. The positive pair's agreement is a property of the training data: train only."""
 INFLUENCE_POINTS = 10
-SECTIONS = ("influence", "agreement", "assets", "settle", "world", "outside", "pipeline")
+SECTIONS = ("influence", "agreement", "assets", "settle", "world", "outside", "pipeline", "dense")
 """Sections of BENCHMARKS.md made by ``--only NAME`` and kept when the full benchmark rewrites the file."""
 
 

@@ -188,15 +188,20 @@ def _probe(tree: Path, scenario: str, scenes: int, attempts: int) -> dict[str, A
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def archive(base: str, into: Path) -> Path:
+    """The files of commit ``base`` of this repository, extracted under ``into`` (``git archive``)."""
+    root = Path(__file__).resolve().parent.parent
+    into.mkdir(parents=True, exist_ok=True)
+    tar = subprocess.run(["git", "archive", base], cwd=root, capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(into)], input=tar.stdout, check=True)
+    return into
+
+
 def bench_world(base: str, *, scenario: str, scenes: int, attempts: int) -> dict[str, Any]:
     """The probe on commit ``base`` (from ``git archive``) and on this checkout, in that order."""
     root = Path(__file__).resolve().parent.parent
     with tempfile.TemporaryDirectory() as tmp:
-        old = Path(tmp) / "base"
-        old.mkdir()
-        archive = subprocess.run(["git", "archive", base], cwd=root, capture_output=True, check=True)
-        subprocess.run(["tar", "-x", "-C", str(old)], input=archive.stdout, check=True)
-        before = _probe(old, scenario, scenes, attempts)
+        before = _probe(archive(base, Path(tmp) / "base"), scenario, scenes, attempts)
     after = _probe(root, scenario, scenes, attempts)
     world_before = subprocess.run(
         [sys.executable, "-c", "from harness.world.spec import SPEC_VERSION; print(SPEC_VERSION)"],

@@ -308,6 +308,10 @@ def reference_eval():
         _FAST_EVAL = previous
 
 
+POOL_BLOCK_ROWS = 1024
+"""Rows (sets x points) per block of :meth:`SharedMLP.max_pool`'s widest layer in evaluation."""
+
+
 class SharedMLP(nn.Module):
     """Per-point layers Linear (no bias) + BatchNorm + ReLU on the last axis of any (..., C) tensor.
 
@@ -363,8 +367,28 @@ class SharedMLP(nn.Module):
         if not self._fast():
             return self(x).max(dim=dim).values
         shape = x.shape
-        h = self._fast_layers(x.reshape(-1, shape[-1]), last_relu=False)
-        pooled = h.reshape(*shape[:-1], self.out_channels).amax(dim=dim)
+        dim = dim % len(shape)
+        if dim != len(shape) - 2:
+            h = self._fast_layers(x.reshape(-1, shape[-1]), last_relu=False)
+            pooled = h.reshape(*shape[:-1], self.out_channels).amax(dim=dim)
+            return torch.relu_(pooled) if self.last_activation else pooled
+        folded = self._folded()
+        h = x.reshape(-1, shape[-1])
+        for w, b in folded[:-1]:
+            h = torch.relu_(torch.nn.functional.linear(h, w, b))
+        w, b = folded[-1]
+        sets, points = int(np.prod(shape[:-2], dtype=np.int64)), shape[-2]
+        h = h.view(sets, points, -1)
+        # The widest layer (PointNet's 1024) is multiplied and pooled in blocks of sets whose
+        # product stays in cache, and its bias is added after the maximum: rounding is monotone,
+        # so max(fl(a + b)) = fl(max(a) + b), the same numbers with one pass less.
+        block = max(1, POOL_BLOCK_ROWS // max(1, points))
+        pooled = h.new_empty((sets, self.out_channels))
+        for start in range(0, sets, block):
+            part = h[start : start + block]
+            torch.amax(torch.matmul(part, w.t()), dim=1, out=pooled[start : start + block])
+        pooled += b
+        pooled = pooled.view(*shape[:-2], self.out_channels)
         return torch.relu_(pooled) if self.last_activation else pooled
 
 

@@ -76,6 +76,11 @@ class O2ONet(AffordanceNet):
     score_chunk = 1024
     pool_chunk = 32
     """Samples per pooling pass outside training (bounds the (samples x robot points x F) tensors)."""
+    pool_block_rows = 16384
+    """Rows (samples x robot points) per block of the fast pooling path: 16 samples of 1 000 points.
+    Measured at 2 threads: as fast as 1-sample blocks on an idle machine (about 20 s for a 10 000-point
+    scene either way), while 1-sample blocks, 5 small parallel regions per sample, ran 1.5-2x slower
+    than unblocked pooling when other processes shared the two cores."""
 
     def __init__(self, config: dict[str, Any], robot_surface: np.ndarray | None = None):
         super().__init__(config)
@@ -216,19 +221,29 @@ class O2ONet(AffordanceNet):
             h = interp + robot_part[which]
             shape = h.shape
             return self.pool_rest(h.reshape(-1, shape[-1])).reshape(shape).max(dim=1).values
-        # Evaluation: one fused weighted gather (no (s, n, 3, H) tensor), the first BatchNorm as an
-        # affine map, the second folded into its linear layer, and the last ReLU after the max
-        # (ReLU is monotone): the same numbers within float32 rounding.
+        # Evaluation: the first BatchNorm's scale folded into both tables (the interpolation
+        # weights sum to 1, so its shift goes with the robot's), the second BatchNorm folded into
+        # its linear layer, one fused weighted gather (no (s, n, 3, H) tensor), and the samples
+        # taken in blocks whose (points x H) products stay in cache; the bias and the last ReLU
+        # come after the max (rounding and ReLU are monotone): the same numbers within float32
+        # rounding.
         bn1, _, linear, bn2, _ = self.pool_rest
-        interp = scene_part.weighted(slot, nn_index, nn_weight).view(s, n, -1)
-        h = interp + robot_part[which]
         scale1 = bn1.weight * torch.rsqrt(bn1.running_var + bn1.eps)
-        h = torch.relu_(torch.addcmul(bn1.bias - bn1.running_mean * scale1, h, scale1))
+        shift1 = bn1.bias - bn1.running_mean * scale1
+        scene_scaled = scene_part.mapped(lambda f: f * scale1, key="o2o.pool_scene_scaled")
+        robot_scaled = torch.addcmul(shift1, robot_part, scale1)
         scale2 = bn2.weight * torch.rsqrt(bn2.running_var + bn2.eps)
-        h = torch.nn.functional.linear(
-            h, linear.weight * scale2.unsqueeze(1), bn2.bias - bn2.running_mean * scale2
-        )
-        return torch.relu_(h.amax(dim=1))
+        weight2 = (linear.weight * scale2.unsqueeze(1)).t()
+        pooled = robot_part.new_empty((s, weight2.shape[1]))
+        block = max(1, self.pool_block_rows // max(1, n))
+        one_robot = bool((which == which[0]).all()) if len(which) else False  # dense scoring: one R
+        for start in range(0, s, block):
+            rows = slice(start, start + block)
+            h = scene_scaled.weighted(slot[rows], nn_index[rows], nn_weight[rows]).view(-1, n, len(weight2))
+            h += robot_scaled[which[0]] if one_robot else robot_scaled[which[rows]]
+            torch.amax(torch.matmul(torch.relu_(h), weight2), dim=1, out=pooled[rows])
+        pooled += bn2.bias - bn2.running_mean * scale2
+        return torch.relu_(pooled)
 
 
 def _knn_kdtree(scene: SceneBatch, slot: np.ndarray, moved: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

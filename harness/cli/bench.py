@@ -47,6 +47,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
             _splice_benchmarks(args.only, section)
         print(json.dumps(result, default=str) if args.json else section)
         return 0
+    if args.only == "dense":
+        from harness import bench_dense
+
+        if not args.base:
+            raise HarnessError("--only dense needs --base COMMIT (the code whose dense scoring is compared)")
+        try:
+            threads = tuple(int(t) for t in str(args.threads).split(","))
+        except ValueError as exc:
+            raise HarnessError(f"--threads {args.threads}: give comma-separated integers, e.g. 1,2") from exc
+        result = bench_dense.bench_dense(args.base, threads=threads, repeats=args.repeats)
+        command = (
+            f"python -m harness bench --only dense --base {args.base} --threads {args.threads} "
+            f"--repeats {args.repeats}"
+        )
+        section = bench_dense.dense_markdown(result, command)
+        if not args.quick:
+            _splice_benchmarks("dense", section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
     if args.only == "pipeline":
         from harness import bench_pipeline
 

@@ -253,14 +253,14 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
     p.add_argument(
         "--only",
-        choices=["influence", "agreement", "assets", "settle", "world", "outside", "pipeline"],
+        choices=["influence", "agreement", "assets", "settle", "world", "outside", "pipeline", "dense"],
         help="only one section, spliced into the file: influence (train, test, novel x push, pull), "
         "agreement (the fixed attempt list, labelled; compared with --before), assets (an outside "
         "mesh folder, --folder), settle (the settling rule against the released 5 000 steps) or world "
         "(scene and attempt cost of commit --base against this checkout) or outside (push influence "
         "with an outside occluder folder against the same scenes' own occluders; --folder, or one written) "
         "or pipeline (a frozen scene's time split on --scenes novel scenes, and the reference pipeline "
-        "in hours)",
+        "in hours) or dense (dense scoring of one 10 000-point scene by commit --base against this checkout)",
     )
     p.add_argument(
         "--scenario", default="scenarios/train_multi.yaml", help="--only settle/world: the scenario measured"
@@ -268,7 +268,15 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument(
         "--scenes", type=int, help="--only settle/world/pipeline: scenes measured (default 100; pipeline: 2)"
     )
-    p.add_argument("--base", help="--only world: the commit whose world is compared (git archive)")
+    p.add_argument(
+        "--base", help="--only world/dense: the commit whose world or scoring is compared (git archive)"
+    )
+    p.add_argument(
+        "--repeats", type=int, default=2, help="--only dense: fresh processes per side, method and threads"
+    )
+    p.add_argument(
+        "--threads", default="2", help="--only dense: comma-separated torch thread counts (default 2)"
+    )
     p.add_argument("--folder", help="--only assets: the outside mesh folder to measure")
     p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")
     p.add_argument(

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from harness.evaluation.run import CHECKPOINTS, load_method
-from methods import bench
+from methods import backbone, bench
 from methods.backbone import SharedMLP, reference_eval
 from methods.network import FeatureTable
 from methods.registry import METHODS
@@ -28,8 +28,12 @@ def _randomise_batchnorm(module: torch.nn.Module, seed: int) -> None:
             m.bias.data.copy_(torch.randn(c, generator=g))
 
 
+@pytest.mark.parametrize("block_rows", [1024, 7, 10**6])
 @pytest.mark.parametrize("last_activation", [True, False])
-def test_shared_mlp_fast_path_matches_layer_by_layer(last_activation):
+def test_shared_mlp_fast_path_matches_layer_by_layer(last_activation, block_rows, monkeypatch):
+    # The widest layer is pooled in blocks of sets (POOL_BLOCK_ROWS rows): blocks that do not divide
+    # the sets, one set per block and a single block all give the layer-by-layer maximum.
+    monkeypatch.setattr(backbone, "POOL_BLOCK_ROWS", block_rows)
     torch.manual_seed(0)
     mlp = SharedMLP([6, 32, 64, 128], last_activation=last_activation)
     _randomise_batchnorm(mlp, 1)
@@ -42,6 +46,10 @@ def test_shared_mlp_fast_path_matches_layer_by_layer(last_activation):
     assert torch.allclose(fast, ref, atol=TOLERANCE, rtol=TOLERANCE)
     assert torch.allclose(fast_pool, ref_pool, atol=TOLERANCE, rtol=TOLERANCE)
     assert torch.equal(ref_pool, mlp.layers(x.reshape(-1, 6)).reshape(4, 50, 20, -1).max(dim=2).values)
+    with torch.no_grad():  # pooling over another axis than the one before the channels
+        other = mlp.max_pool(x, dim=1)
+        with reference_eval():
+            assert torch.allclose(other, mlp.max_pool(x, dim=1), atol=TOLERANCE, rtol=TOLERANCE)
 
 
 def test_training_mode_takes_the_layer_by_layer_path():
@@ -79,6 +87,28 @@ def test_shipped_method_scores_equal_on_both_paths(name):
     with reference_eval():
         ref = scores()
     assert np.max(np.abs(fast - ref)) <= TOLERANCE, np.max(np.abs(fast - ref))
+
+
+def test_o2o_pool_with_several_robot_bases_matches_reference(monkeypatch):
+    # Dense scoring has one R (the fast path broadcasts it); a validation batch mixes bases.
+    from methods.data import make_cloud, sample_batch, scene_batch
+    from methods.o2o import O2ONet
+
+    monkeypatch.setattr(O2ONet, "pool_block_rows", 2500)  # two samples of 1000 robot points a block
+    torch.manual_seed(0)
+    net = O2ONet.build(O2ONet.default_config("o2o"), fresh=True)
+    _randomise_batchnorm(net, 3)
+    net.eval()
+    obs = bench.synthetic_observation(9, n=3000)
+    scene = scene_batch([make_cloud("score", obs.xyz, obs.on_target, num_points=3000)[0]], "cpu")
+    points = np.arange(0, 3000, 300)
+    robots = np.array([[-2.0, 0.4, 0.0], [-1.5, -0.6, 0.0]])[np.arange(len(points)) % 2]
+    samples = sample_batch(scene, np.zeros(len(points), dtype=np.int64), points, robots)
+    with torch.no_grad():
+        fast = net(scene, samples).logits
+        with reference_eval():
+            ref = net(scene, samples).logits
+    assert torch.allclose(fast, ref, atol=TOLERANCE, rtol=TOLERANCE), (fast - ref).abs().max()
 
 
 def test_o2o_neighbours_equal_scipy():
