@@ -24,7 +24,7 @@ from harness.data import dataset as ds
 from harness.errors import HarnessError
 from harness.io import write_atomic
 from harness.parallel import OrderedRunner
-from harness.provenance import code_version
+from harness.provenance import code_version, source_digest
 from harness.scenario import Scenario, load_scenario
 
 
@@ -507,9 +507,11 @@ def collect(
                 "scene_error": result["scene_failed"],
                 # How the unit was made, for the dataset's hours and code versions (never read
                 # back into the counts): driver wall time since the previous commit, the code
-                # version and workers of the sitting, and its complete anchors by label.
+                # version and workers of the sitting, the code the unit's worker loaded (commit
+                # and source digest) and its complete anchors by label.
                 "wall": round(wall, 3),
                 "code_version": version,
+                "worker_code": result.get("worker_code"),
                 "workers": workers,
                 "complete_anchors": {"0": complete[0], "1": complete[1]},
             }
@@ -565,4 +567,8 @@ def committed_yields(out: Path) -> tuple[int, int, int]:
 def _unit_task(
     scenario_path: str, task: str, gripper: bool, unit: int, closed: tuple[int, ...] = ()
 ) -> dict[str, Any]:
-    return collect_unit(scenario_path, task, unit, gripper, closed)
+    result = collect_unit(scenario_path, task, unit, gripper, closed)
+    # The code this worker loaded: a worker process starts when its dataset does, so it may run
+    # a later commit than the driver, which read its version once at its own start.
+    result["worker_code"] = {"code_version": code_version(), "source": source_digest()}
+    return result

@@ -149,7 +149,10 @@ def status(
     out["exhausted"] = not met and units >= scenes
     out["wall_hours"] = round(sum(m.get("wall", 0.0) for m in metas) / 3600, 2)
     out["worker_hours"] = round(sum(m.get("seconds", 0.0) for m in metas) / 3600, 2)
-    out["code_versions"] = sorted({m["code_version"][:7] for m in metas if m.get("code_version")})
+    # The commit each unit's worker loaded where the unit records it (later units), else the
+    # driver's: the driver reads its version once, its workers load the tree at each dataset start.
+    made_by = [(m.get("worker_code") or {}).get("code_version") or m.get("code_version") for m in metas]
+    out["code_versions"] = sorted({v[:7] for v in made_by if v})
     out["influence"] = _influence(directory) if metas else None
     out["shards_mb"] = round(
         sum(p.stat().st_size for p in (directory / ds.SHARDS).glob("*.parquet")) / 2**20, 1

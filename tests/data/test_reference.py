@@ -76,6 +76,10 @@ def test_quotas_met_and_readme_written(uninterrupted, scenarios):
     # Every shard records its driver wall time (the status rounds the hours: a few seconds show 0.00).
     metas = [shard_meta(p) for p in sorted((uninterrupted / "train_push" / "shards").glob("*.parquet"))]
     assert metas and all(m["wall"] > 0 for m in metas) and state["wall_hours"] >= 0 and state["code_versions"]
+    # ... and the code its worker loaded (which can be a later commit than the driver's).
+    from harness.provenance import source_digest
+
+    assert all(m["worker_code"]["source"] == source_digest() for m in metas)
     readme = (uninterrupted / "README.md").read_text()
     assert TABLE_START in readme and "| train_push |" in readme and "complete" in readme
     log = (uninterrupted / "train_push" / "collect.log").read_text().splitlines()
