@@ -12,10 +12,13 @@ is the largest budget measured.
 Every run is an ordinary resumable training (``methods.training.train``) into
 ``runs/curves/<method>_<task>_s<seed>.pt`` (a training state with its optimiser: tens of MB,
 never committed): an interrupted sitting continues where it stopped on the same machine, and a
-later call with more ``doublings`` extends the same runs. The table (``OUT/learning_curves.csv``),
-the plot (``.png``) and the budget (``.json``) are rewritten after every run, from the runs on
-this machine and, for a curve whose run is not here (another machine made it), the rows the
-committed table already holds.
+later call with more ``doublings`` extends the same runs. At every doubling the run also leaves a
+weights-only snapshot (``<run>.e<epochs>.pt``, :func:`methods.training.snapshot_path`): the
+checkpoint a run of that budget would end with, so the seed-0 curves of the chosen budget are
+already reference checkpoints (exported with ``methods.checkpoints.export_weights``). The
+table (``OUT/learning_curves.csv``), the plot (``.png``) and the budget (``.json``) are
+rewritten after every run, from the runs on this machine and, for a curve whose run is not here
+(another machine made it), the rows the committed table already holds.
 """
 
 from __future__ import annotations
@@ -102,6 +105,7 @@ def learning_curves(
                     seed=seed,
                     device=device,
                     progress=progress,
+                    snapshots={2**i for i in range(doublings)},
                 )
                 n_val = int(summary["data_info"].get("n_val", 0))
                 if n_val < min_validation:

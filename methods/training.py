@@ -20,7 +20,7 @@ import dataclasses
 import sys
 import time
 import zlib
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -137,11 +137,18 @@ def fit_data(
     profile: str = "custom",
     device: str | torch.device = "auto",
     progress: bool = True,
+    snapshots: Collection[int] = (),
 ) -> dict[str, Any]:
     """Train ``method_name`` on prepared :class:`TrainingData`; checkpoint each epoch to ``out``.
 
     Resumes when ``out`` holds an unfinished run of the same method, task, configs and data;
     refuses (HarnessError) when it holds anything else. Returns the run's summary.
+
+    ``snapshots``: epoch counts after which a finished run of that many epochs is also written,
+    weights only, beside ``out`` (:func:`snapshot_path`). The learning-rate schedule counts
+    iterations and each epoch's batches depend on the seed and the epoch alone, so the snapshot
+    after ``e`` epochs holds the weights a run of ``e`` epochs would end with: a learning curve's
+    run yields the checkpoint of every budget it passes.
     """
     from methods.registry import canonical_name, method_class
 
@@ -294,11 +301,33 @@ def fit_data(
                 },
             }
             atomic_save(ckpt, out)
+            if epoch + 1 in snapshots:
+                _write_snapshot(ckpt, out, tc, epoch + 1)
     finally:
         if bar is not None:
             bar.close()
     seconds = time.perf_counter() - started
     return _summary(header, history, out, resumed_from, seconds, samples_seen, train_seconds)
+
+
+def snapshot_path(out: str | Path, epochs: int) -> Path:
+    """Where :func:`fit_data` writes the snapshot of run ``out`` after ``epochs`` epochs."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}.e{epochs}{out.suffix}")
+
+
+def _write_snapshot(ckpt: dict[str, Any], out: Path, tc: TrainConfig, epochs: int) -> None:
+    """The run after ``epochs`` epochs as a finished run of that many (its config says so), weights only."""
+    train = {**ckpt["config"]["train"], "epochs": epochs}
+    snapshot = {
+        **{k: v for k, v in ckpt.items() if k != "state"},
+        "config": {**ckpt["config"], "train": train},
+        "epochs": epochs,
+        "finished": True,
+        "state": {"model": ckpt["state"]["model"]},
+        "snapshot_of": {"run": out.name, "epochs_planned": tc.epochs},
+    }
+    atomic_save(snapshot, snapshot_path(out, epochs))
 
 
 def _note(progress: bool, text: str) -> None:
@@ -346,12 +375,13 @@ def train(
     progress: bool = True,
     seed: int | None = None,
     iterations: int | None = None,
+    snapshots: Collection[int] = (),
 ) -> dict[str, Any]:
     """Train a learned method on dataset directories; write the checkpoint ``out`` (CLI ``harness train``).
 
     ``profile`` picks a :data:`PROFILES` entry; ``epochs``, ``iterations`` (batches per epoch) and
-    ``seed`` override it. Returns the summary (method, task, profile, config, data, code version,
-    validation AP per epoch, ...).
+    ``seed`` override it; ``snapshots`` as in :func:`fit_data`. Returns the summary (method, task,
+    profile, config, data, code version, validation AP per epoch, ...).
     """
     from methods.registry import canonical_name, entry
 
@@ -401,4 +431,5 @@ def train(
         profile=profile,
         device=device,
         progress=progress,
+        snapshots=snapshots,
     )

@@ -53,6 +53,25 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
     budget = learning_curves(doublings=3, progress=False, min_validation=1, **kwargs)
     rows = list(csv.DictReader(open(out / "learning_curves.csv")))
     assert [int(r["iterations"]) for r in rows] == [1, 2, 3, 4] and budget["budgets"] == [1, 2, 4]
+    # Every doubling left a snapshot that is the checkpoint of a run of that budget, bit for bit.
+    import torch
+
+    from methods.checkpoints import read_checkpoint
+    from methods.training import snapshot_path, train
+
+    run = tmp_path / "runs" / "ours_push_s0.pt"
+    assert all(snapshot_path(run, e).is_file() for e in (1, 2, 4))
+    snap = read_checkpoint(snapshot_path(run, 2))
+    assert snap["finished"] and snap["config"]["train"]["epochs"] == 2 and "optimizer" not in snap["state"]
+    fresh = tmp_path / "fresh.pt"
+    train("ours", task="push", data_dirs=[ROOT / "data" / "train_push"], out=fresh, epochs=2, iterations=1,
+          seed=0, progress=False)  # fmt: skip
+    mine = read_checkpoint(fresh)
+    assert mine["config"] == snap["config"]
+    assert [h["val_ap"] for h in mine["history"]] == [h["val_ap"] for h in snap["history"]]
+    model = mine["state"]["model"]
+    assert model.keys() == snap["state"]["model"].keys()
+    assert all(torch.equal(model[k], snap["state"]["model"][k]) for k in model)
     # On another machine (no training state), the committed table keeps the curve.
     shutil.rmtree(tmp_path / "runs")
     again = write_outputs(
