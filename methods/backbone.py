@@ -318,7 +318,8 @@ class SharedMLP(nn.Module):
     A 1x1 convolution over points, written channels-last so each layer is one matrix product.
     In evaluation mode each BatchNorm (running statistics: a per-channel affine map) is folded
     into its linear layer, and :meth:`max_pool` takes the maximum before the last ReLU (ReLU is
-    monotone, so the maximum is the same); training runs the layers one by one.
+    monotone, so the maximum is the same), pooling the last layer in blocks of
+    :data:`POOL_BLOCK_ROWS` rows; training runs the layers one by one.
     """
 
     def __init__(self, widths: Sequence[int], *, last_activation: bool = True):

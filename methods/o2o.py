@@ -78,9 +78,9 @@ class O2ONet(AffordanceNet):
     """Samples per pooling pass outside training (bounds the (samples x robot points x F) tensors)."""
     pool_block_rows = 16384
     """Rows (samples x robot points) per block of the fast pooling path: 16 samples of 1 000 points.
-    Measured at 2 threads: as fast as 1-sample blocks on an idle machine (about 20 s for a 10 000-point
-    scene either way), while 1-sample blocks, 5 small parallel regions per sample, ran 1.5-2x slower
-    than unblocked pooling when other processes shared the two cores."""
+    At 2 threads on an idle machine 1-, 4- and 16-sample blocks scored a 10 000-point scene in the
+    same time (19-21 s); with 1-sample blocks (5 small parallel regions per sample) and other
+    processes on the two cores, dense scoring took 1.5-2x as long as with unblocked pooling."""
 
     def __init__(self, config: dict[str, Any], robot_surface: np.ndarray | None = None):
         super().__init__(config)
