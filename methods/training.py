@@ -325,6 +325,8 @@ def _write_snapshot(ckpt: dict[str, Any], out: Path, tc: TrainConfig, epochs: in
         "epochs": epochs,
         "finished": True,
         "state": {"model": ckpt["state"]["model"]},
+        # Weights only, so it can score but never resume (train refuses an exported checkpoint).
+        "exported": {"dtype": "float32", "optimizer": "dropped"},
         "snapshot_of": {"run": out.name, "epochs_planned": tc.epochs},
     }
     atomic_save(snapshot, snapshot_path(out, epochs))

@@ -69,6 +69,9 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
     mine = read_checkpoint(fresh)
     assert mine["config"] == snap["config"]
     assert [h["val_ap"] for h in mine["history"]] == [h["val_ap"] for h in snap["history"]]
+    with pytest.raises(HarnessError, match="exported weights-only"):  # a snapshot never resumes
+        train("ours", task="push", data_dirs=[ROOT / "data" / "train_push"], out=snapshot_path(run, 2),
+              epochs=3, iterations=1, seed=0, progress=False)  # fmt: skip
     model = mine["state"]["model"]
     assert model.keys() == snap["state"]["model"].keys()
     assert all(torch.equal(model[k], snap["state"]["model"][k]) for k in model)
