@@ -10,11 +10,7 @@ one warm-up call first, so the largest difference between their scores is part o
 
 from __future__ import annotations
 
-import json
-import os
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -22,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.bench_world import archive
+from harness.bench_world import archive, run_probe
 from harness.provenance import machine
 
 DENSE_METHODS = ("ours", "o2o", "o2o_m")
@@ -43,14 +39,8 @@ print(json.dumps({"seconds": seconds}))
 
 
 def _probe(tree: Path, method: str, threads: int, scores: Path) -> float:
-    env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": str(threads)}
-    proc = subprocess.run(
-        [sys.executable, "-c", PROBE, method, str(threads), str(scores)],
-        cwd=tree, env=env, capture_output=True, text=True,
-    )  # fmt: skip
-    if proc.returncode != 0:
-        raise RuntimeError(f"dense probe of {method} in {tree} failed:\n{proc.stderr[-3000:]}")
-    return float(json.loads(proc.stdout.strip().splitlines()[-1])["seconds"])
+    out = run_probe(tree, PROBE, [method, str(threads), str(scores)], {"OMP_NUM_THREADS": str(threads)})
+    return float(out["seconds"])
 
 
 def bench_dense(

@@ -171,21 +171,25 @@ print(json.dumps({
 """Run inside each tree: the mean scene (draft + build + settle) and labelled push attempt."""
 
 
-def _probe(tree: Path, scenario: str, scenes: int, attempts: int) -> dict[str, Any]:
-    env = {"PYTHONPATH": str(tree), "PATH": "/usr/bin:/bin"}
+def run_probe(tree: Path, script: str, args: list[str], env: dict[str, str] | None = None) -> dict[str, Any]:
+    """Run ``script`` (``python -c``) in ``tree`` with that tree's code first on the path; its last
+    stdout line, parsed as JSON. ``env`` adds to (or overrides) this process's environment."""
     import os
 
-    env = {**os.environ, **env}
     proc = subprocess.run(
-        [sys.executable, "-c", WORLD_PROBE, scenario, str(scenes), str(attempts)],
+        [sys.executable, "-c", script, *args],
         cwd=tree,
-        env=env,
+        env={**os.environ, "PYTHONPATH": str(tree), **(env or {})},
         capture_output=True,
         text=True,
     )
     if proc.returncode != 0:
-        raise RuntimeError(f"world probe in {tree} failed:\n{proc.stderr[-3000:]}")
+        raise RuntimeError(f"probe {args} in {tree} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _probe(tree: Path, scenario: str, scenes: int, attempts: int) -> dict[str, Any]:
+    return run_probe(tree, WORLD_PROBE, [scenario, str(scenes), str(attempts)], {"PATH": "/usr/bin:/bin"})
 
 
 def archive(base: str, into: Path) -> Path:

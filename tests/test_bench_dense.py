@@ -27,6 +27,7 @@ def test_markdown_reports_medians_runs_and_the_score_difference():
     [
         (["bench", "--only", "dense"], "--only dense needs --base COMMIT"),
         (["bench", "--only", "dense", "--base", "HEAD", "--threads", "two"], "comma-separated integers"),
+        (["bench", "--only", "dense", "--base", "HEAD", "--repeats", "0"], "--repeats 0: give at least 1"),
     ],
 )
 def test_bad_arguments_name_the_option_and_the_fix(argv, message):

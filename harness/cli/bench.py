@@ -56,6 +56,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
             threads = tuple(int(t) for t in str(args.threads).split(","))
         except ValueError as exc:
             raise HarnessError(f"--threads {args.threads}: give comma-separated integers, e.g. 1,2") from exc
+        if args.repeats < 1:
+            raise HarnessError(f"--repeats {args.repeats}: give at least 1 (processes per side)")
         result = bench_dense.bench_dense(args.base, threads=threads, repeats=args.repeats)
         command = (
             f"python -m harness bench --only dense --base {args.base} --threads {args.threads} "
