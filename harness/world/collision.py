@@ -26,7 +26,11 @@ import numpy as np
 import sapien
 from scipy.spatial import cKDTree
 
+from harness.world import pruning
 from harness.world.robot import RobotModel
+
+Poses = np.ndarray | list[np.ndarray]
+"""Link poses by link index: :meth:`RobotModel.link_pose_stack` (links x 4 x 4) or a list of 4 x 4."""
 
 PLAN_CLEARANCE = 0.03
 """The oracle planner keeps the robot this far from occluders and the ground (m): its shapes are grown.
@@ -256,19 +260,13 @@ class _RobotShapes:
         self.pair_b = np.array([b for _, b in object_pairs], dtype=int)
         self.pair_reach = self.exact_flat.radii[self.pair_a] + self.exact_flat.radii[self.pair_b] + PRUNE_GAP
 
-    def hits(self, stacked: np.ndarray, poses: list[np.ndarray], scene: _SceneGroup) -> bool:
+    def hits(self, stacked: np.ndarray, poses: Poses, scene: _SceneGroup) -> bool:
         """Whether the set at ``poses`` (``stacked``: the same, links x 4 x 4) touches an object of ``scene``.
 
         Only the object pairs whose bounds come within PRUNE_GAP are posed and given to fcl: the
         pairs skipped are ones fcl calls free, so the answer is that of testing every pair.
         """
-        centres = self.grown.centres(stacked)
-        gap = np.linalg.norm(
-            np.maximum(scene.lo[None] - centres[:, None], 0.0)
-            + np.maximum(centres[:, None] - scene.hi[None], 0.0),
-            axis=2,
-        )
-        candidates = np.argwhere(gap <= self.grown.radii[:, None] + PRUNE_GAP)
+        candidates = pruning.box_candidates(self.grown.centres(stacked), self.grown.reach, scene.lo, scene.hi)
         if not len(candidates):
             return False
         request = fcl.CollisionRequest()
@@ -278,7 +276,7 @@ class _RobotShapes:
                 return True
         return False
 
-    def hits_ground(self, stacked: np.ndarray, poses: list[np.ndarray], ground, top: float) -> bool:
+    def hits_ground(self, stacked: np.ndarray, poses: Poses, ground, top: float) -> bool:
         """Whether a moving link at ``poses`` touches ``ground`` (top face at ``top``), as in :meth:`hits`."""
         centres = self.grown.centres(stacked)
         near = self.grown.moving & (centres[:, 2] - self.grown.radii <= top + PRUNE_GAP)
@@ -288,14 +286,13 @@ class _RobotShapes:
                 return True
         return False
 
-    def free_of_self(self, stacked: np.ndarray, poses: list[np.ndarray]) -> bool:
+    def free_of_self(self, stacked: np.ndarray, poses: Poses) -> bool:
         """Whether no non-exempt pair of exact shapes collides at ``poses``, as in :meth:`hits`."""
         if not len(self.pair_a):
             return True
         centres = self.exact_flat.centres(stacked)
-        close = np.linalg.norm(centres[self.pair_a] - centres[self.pair_b], axis=1) <= self.pair_reach
         request = fcl.CollisionRequest()
-        for k in np.flatnonzero(close):
+        for k in pruning.close_pairs(centres, self.pair_a, self.pair_b, self.pair_reach):
             oa = self.exact_flat.pose(int(self.pair_a[k]), poses, stacked)
             ob_ = self.exact_flat.pose(int(self.pair_b[k]), poses, stacked)
             if fcl.collide(oa, ob_, request, fcl.CollisionResult()):
@@ -322,6 +319,8 @@ class _Flat:
         self.rows = np.array(rows, dtype=int)
         self.local_centres = np.array(centres)
         self.radii = np.array(radii)
+        self.reach = self.radii + PRUNE_GAP
+        """How far from a sphere's centre another bound may come before the pair is tested."""
         self.moving = np.array(moving)
         self._posed_for: list[int] = [-1] * len(self.objects)
         self._stamp = 0
@@ -333,11 +332,10 @@ class _Flat:
         if stacked is not self._stacked:
             self._stacked = stacked
             self._stamp += 1
-            rows = stacked[self.rows]
-            self._centres = np.einsum("nij,nj->ni", rows[:, :3, :3], self.local_centres) + rows[:, :3, 3]
+            self._centres = pruning.sphere_centres(stacked, self.rows, self.local_centres)
         return self._centres
 
-    def pose(self, e: int, poses: list[np.ndarray], stacked: np.ndarray) -> fcl.CollisionObject:
+    def pose(self, e: int, poses: Poses, stacked: np.ndarray) -> fcl.CollisionObject:
         """Object ``e`` moved to its pose at ``poses`` (once per configuration)."""
         self.centres(stacked)
         obj = self.objects[e]
@@ -466,8 +464,8 @@ class MeshChecker:
         # Each test poses and asks only the objects whose bounding spheres reach what it tests
         # against (_RobotShapes.hits): most links of most configurations are far from the target,
         # the occluders, the ground and the links they could hit, and posing objects was the cost.
-        poses = self.robot.link_poses(qpos)  # once for every shape set
-        stacked = np.stack(poses)
+        stacked = self.robot.link_pose_stack(qpos)  # once for every shape set
+        poses = stacked  # indexed by link, as the list of link_poses
         out = []
         for group, scene in self.scene.items():
             shapes = self.near_shapes if group == "target" else self.robot_shapes
@@ -519,14 +517,14 @@ class CloudChecker:
         return self.memo.check(qpos, self._valid, self.stats)
 
     def _valid(self, qpos: np.ndarray) -> bool:
-        poses = self.robot.link_poses(qpos)
+        poses = self.robot.link_pose_stack(qpos)
         world = np.concatenate([(poses[i][:3, :3] @ p.T).T + poses[i][:3, 3] for i, p in self.samples])
         ok = not (self.ground and world[:, 2].min() < 0.0)
         if ok:
             dist, _ = self.tree.query(world, k=1, distance_upper_bound=CLOUD_CLEARANCE)
             ok = bool(np.all(np.isinf(dist)))
         if ok:
-            ok = self.robot_shapes.free_of_self(np.stack(poses), poses)
+            ok = self.robot_shapes.free_of_self(poses, poses)
         return ok
 
 

@@ -118,12 +118,18 @@ class RobotModel:
 
     def link_poses(self, qpos: np.ndarray) -> list[np.ndarray]:
         """4x4 world poses of every link at ``qpos``."""
+        return list(self.link_pose_stack(qpos))
+
+    def link_pose_stack(self, qpos: np.ndarray) -> np.ndarray:
+        """(links, 4, 4) world poses of every link at ``qpos``: :meth:`link_poses` as one array.
+
+        One matrix product for all links (the planner's checks call this a few hundred times an
+        attempt); the same bits as a product per link.
+        """
         self.pinocchio.compute_forward_kinematics(np.asarray(qpos, dtype=float))
         root = self.root_pose().to_transformation_matrix()
-        return [
-            root @ self.pinocchio.get_link_pose(i).to_transformation_matrix()
-            for i in range(len(self.link_names))
-        ]
+        pose = self.pinocchio.get_link_pose
+        return root @ np.stack([pose(i).to_transformation_matrix() for i in range(len(self.link_names))])
 
     def tcp_pose(self, qpos: np.ndarray) -> np.ndarray:
         """4x4 world pose of the TCP at ``qpos``."""
