@@ -144,3 +144,19 @@ def test_checkers_of_two_worlds_share_the_robot_shapes(checker_scene):
     second = collision.MeshChecker(interactor.robot, {"target": [], "occluder": []})
     assert second.robot_shapes is first.robot_shapes
     assert collision.robot_shapes(interactor.robot, 0.0) is not first.robot_shapes
+
+
+def test_link_pose_stack_is_the_product_per_link(checker_scene):
+    world, spec = checker_scene
+    interactor = Interactor(world)
+    interactor.reset(spec.robots[0])
+    robot = interactor.robot
+    rng = np.random.default_rng(3)
+    root = robot.root_pose().to_transformation_matrix()
+    for _ in range(50):
+        q = robot.rest.copy()
+        q[robot.arm_index] = rng.uniform(robot.lower[robot.arm_index], robot.upper[robot.arm_index])
+        stacked = robot.link_pose_stack(q)
+        pose = robot.pinocchio.get_link_pose  # at q: link_pose_stack ran the forward kinematics
+        per_link = [root @ pose(i).to_transformation_matrix() for i in range(len(stacked))]
+        assert np.array_equal(stacked, np.stack(per_link))  # the same bits: fcl sees the same poses
