@@ -68,17 +68,22 @@ def learning_curves(
     progress: bool = True,
     min_validation: int = MIN_VALIDATION,
     runs: str | Path = RUNS,
+    write_only: bool = False,
 ) -> dict[str, Any]:
     """Train (or resume) every curve, then write the table, plot and budget; returns the budget summary.
 
     ``min_validation``: the fewest validation samples accepted (the tests' tiny data lower it);
-    ``runs``: the folder of the training states.
+    ``runs``: the folder of the training states; ``write_only`` trains nothing and writes the
+    outputs from the runs as they stand (a run still training contributes its finished epochs).
     """
     from methods.training import train
 
     if step < 1 or doublings < 2:
         raise HarnessError(f"--step must be >= 1 and --doublings >= 2 (got {step}, {doublings})")
     out = Path(out)
+    grid = dict(methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings)
+    if write_only:
+        return write_outputs(out, runs, **grid)
     epochs = 2 ** (doublings - 1)
     for task in tasks:
         for method in methods:
@@ -115,10 +120,8 @@ def learning_curves(
                     )
                 if progress:
                     print(f"{path.name}: val AP {summary['val_ap']} ({time.perf_counter() - started:.0f} s)")
-                write_outputs(
-                    out, runs, methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings
-                )
-    return write_outputs(out, runs, methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings)
+                write_outputs(out, runs, **grid)
+    return write_outputs(out, runs, **grid)
 
 
 def curve_rows(out: str | Path, runs: str | Path, *, methods, tasks, seeds) -> list[dict[str, Any]]:

@@ -541,6 +541,7 @@ def cmd_curves(args: argparse.Namespace) -> int:
         doublings=args.doublings,
         device=args.device,
         progress=not args.quiet,
+        write_only=args.write_only,
     )
     print(json.dumps(budget, indent=1))
     return 0

@@ -140,7 +140,9 @@ samples) after each epoch. Writes `learning_curves.csv`, `.png` and `.json` (the
 doubling, the gain of each doubling, and the budget: the first doubling after which the next adds
 less than 1 AP point for every method, else the largest measured). Each run is a resumable
 training under `runs/curves/` (its state is never committed; the table keeps the curves of runs
-made elsewhere); a later call with more doublings extends the same runs.
+made elsewhere); a later call with more doublings extends the same runs. `--write-only` trains
+nothing and rewrites the three files from the runs as they stand (a run still training gives its
+finished epochs), so progress can be committed while a long curve runs.
 """,
     "run": """\
 The main job. Builds the scenario's scenes, labels the evaluation points once by simulation,

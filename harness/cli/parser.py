@@ -187,6 +187,11 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/reference/learning_curves", help="table, plot and runs")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--write-only",
+        action="store_true",
+        help="train nothing: rewrite the table, plot and budget from the runs so far (to commit progress)",
+    )
     p.set_defaults(func=cmd_curves)
 
     p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")

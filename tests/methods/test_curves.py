@@ -49,6 +49,10 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
     assert [int(r["samples_seen"]) for r in rows] == [30, 60]
     assert (out / "learning_curves.png").stat().st_size > 0
     assert json.loads((out / "learning_curves.json").read_text())["budget_iterations"] in (1, 2)
+    # --write-only trains nothing: the outputs of a larger grid come from the run as it stands.
+    partial = learning_curves(doublings=3, progress=False, min_validation=1, write_only=True, **kwargs)
+    assert [int(r["iterations"]) for r in csv.DictReader(open(out / "learning_curves.csv"))] == [1, 2]
+    assert partial["budgets"] == [1, 2, 4] and not partial["decided"]
     # One more doubling extends the same run (epoch 3 and 4 only).
     budget = learning_curves(doublings=3, progress=False, min_validation=1, **kwargs)
     rows = list(csv.DictReader(open(out / "learning_curves.csv")))
