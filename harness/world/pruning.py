@@ -8,9 +8,11 @@ the check's cost. Written with numpy it was a dozen small-array operations per g
 
 Written by hand because no library does this cheaper: fcl's own broad phase needs every robot
 piece posed before each query (17 pieces, three shape sets), which costs more than the check.
-Every function keeps the arithmetic of the numpy code it replaced (the same products, sums and
-square roots, in the same order), and returns the pairs in numpy's row-major ``argwhere`` order,
-so the pairs given to fcl, and so every answer, are the same.
+The box and pair tests keep the arithmetic of the numpy expressions they replaced and return the
+pairs in ``np.argwhere``'s row-major order. The sphere centres sum in a fixed order where
+``np.einsum`` may not, so they can differ in the last bit: a pair that far inside the 1 cm gap
+is one fcl calls free either way, so every answer is the same (tests/world/test_collision.py
+holds the checks to testing every pair).
 """
 
 from __future__ import annotations
