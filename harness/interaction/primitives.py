@@ -82,7 +82,8 @@ class Interactor:
         self.sim_per_control = SIM_FREQ // CONTROL_FREQ
         self.observers: list = []
         """Callables run after every control step with the simulated time (recording)."""
-        self._oracle: collision.MeshChecker | None = None
+        self._oracle: dict[bool, collision.MeshChecker] = {}
+        """The mesh checkers of this scene, by strictness (see :meth:`oracle_checker`)."""
         self._cloud: tuple[int, collision.CloudChecker] | None = None
         self.sim_steps = 0
         """Physics steps simulated by the current (or last) attempt."""
@@ -157,16 +158,22 @@ class Interactor:
         """Current robot joint positions."""
         return self.env.agent.robot.get_qpos().numpy().ravel().astype(float)
 
-    def oracle_checker(self) -> collision.MeshChecker:
-        """The mesh checker of this scene (built once, at the spec state)."""
-        if self._oracle is None:
+    def oracle_checker(self, *, strict: bool = False) -> collision.MeshChecker:
+        """The mesh checker of this scene (built once, at the spec state).
+
+        ``strict``: the checker of a second plan after a missed start pose (:meth:`run`): it also
+        checks the self-contacts of :data:`harness.world.collision.PHYSX_SELF_CONTACTS`, and keeps
+        the occluders' clearance (PLAN_CLEARANCE) from the target too.
+        """
+        if strict not in self._oracle:
             env = self.env
             comps = {
                 "target": [link._objs[0] for link in env.target.get_links()],
                 "occluder": [actor._objs[0].find_component_by_type(_rigid()) for actor in env.occluders],
             }
-            self._oracle = collision.MeshChecker(self.robot, comps)
-        return self._oracle
+            extra = {"target_margin": collision.PLAN_CLEARANCE} if strict else {}
+            self._oracle[strict] = collision.MeshChecker(self.robot, comps, strict=strict, **extra)
+        return self._oracle[strict]
 
     def cloud_checker(self, cloud_xyz: np.ndarray) -> collision.CloudChecker:
         """The point-cloud checker of an observed cloud (kept while the same cloud is used)."""
@@ -177,7 +184,35 @@ class Interactor:
 
     # -- one interaction -------------------------------------------------------------------------
     def run(self, attempt: Attempt, *, cloud_xyz: np.ndarray | None = None) -> Record:
-        """Simulate one attempt; never raises for a failed interaction (the reason says why)."""
+        """Simulate one attempt; never raises for a failed interaction (the reason says why).
+
+        An oracle attempt whose arm stops short of its start pose (``start_missed``, a harness
+        failure) is planned again from the reset scene with the strict checker
+        (:meth:`oracle_checker`). The misses seen on world 3 had two causes:
+        - The Panda's SRDF exempts panda_link2-panda_link6 from self-collision, yet PhysX can hold
+          the two in contact and jam the arm.
+        - Within 5 mm of the target (TARGET_CLEARANCE) the lagging arm can catch a finger or the
+          hand on a target link.
+        Checking both for every attempt would change which goals and paths are valid everywhere:
+        a world change. Checking them only here leaves every other attempt as it was, bit for bit
+        (an attempt's outcome does not depend on the attempts before it in the same world). The
+        second plan's outcome is the label, for example ``approach_blocked`` when no start
+        configuration stays clear. The record counts the physics steps of both tries and keeps
+        the first one's miss in ``timings["first_missed_by"]``.
+        """
+        record = self._run(attempt, cloud_xyz, strict=False)
+        if record.reason != "start_missed" or self.gripper or attempt.planner != "oracle":
+            return record
+        first = record
+        record = self._run(attempt, cloud_xyz, strict=True)
+        record.sim_steps += first.sim_steps
+        self.sim_steps = record.sim_steps
+        record.timings["first_missed_by"] = float((first.contact or {}).get("missed_by", float("nan")))
+        record.timings["total"] += first.timings.get("total", 0.0)
+        return record
+
+    def _run(self, attempt: Attempt, cloud_xyz: np.ndarray | None, *, strict: bool) -> Record:
+        """One try of :meth:`run`, with the strict checker or not."""
         t_start = time.perf_counter()
         self.sim_steps = 0
         timings: dict[str, float] = {}
@@ -207,7 +242,7 @@ class Interactor:
         ready[self.robot.finger_index] = fingers
         self._set_robot(ready)
         if self.gripper or attempt.planner == "oracle":
-            checker = self.oracle_checker()
+            checker = self.oracle_checker(strict=strict)
         else:
             checker = self.cloud_checker(cloud_xyz)
         start_tcp = p + (START_OFFSET - self.robot.hand_to_tcp) * n

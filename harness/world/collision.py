@@ -49,6 +49,11 @@ GROUND_TOP = -0.001
 """Height of the ground's top face in the checkers (1 mm below z = 0, where the fixed base stands)."""
 SRDF = "robots/panda/panda_v2.srdf"
 """The Panda's SRDF inside ManiSkill's assets: its ``disable_collisions`` pairs are exempt."""
+PHYSX_SELF_CONTACTS = frozenset({frozenset(("panda_link2", "panda_link6"))})
+"""Pairs the SRDF exempts as never in collision that PhysX was seen to hold in contact (the arm
+jammed short of its start pose: tests/interaction/test_self_collision_gap.py). A ``strict`` shape
+set checks them too; the planner uses one only to plan again after a missed start pose
+(:meth:`harness.interaction.primitives.Interactor.run`)."""
 
 
 def _fcl_geometry(shape, margin: float = 0.0) -> fcl.CollisionGeometry | None:
@@ -196,22 +201,23 @@ def _robot_digest(robot: RobotModel) -> bytes:
     return h.digest()
 
 
-_SHAPE_SETS: dict[tuple[bytes, float], _RobotShapes] = {}
-"""The robot shape sets of this process, by (robot digest, margin): see :func:`robot_shapes`."""
+_SHAPE_SETS: dict[tuple[bytes, float, bool], _RobotShapes] = {}
+"""The robot shape sets of this process, by (robot digest, margin, strict): see :func:`robot_shapes`."""
 
 
-def robot_shapes(robot: RobotModel, margin: float = 0.0) -> _RobotShapes:
+def robot_shapes(robot: RobotModel, margin: float = 0.0, *, strict: bool = False) -> _RobotShapes:
     """The robot's shape set grown by ``margin``, built once per process and robot geometry.
 
     Building one costs about 20 ms (fcl BVHs of 17 pieces, twice), paid by every checker of every
     attempt's world before. A set keeps no answer between checks: a check poses the pieces it asks
     about from its own checker's link poses (:class:`_Flat`), so checkers of different worlds (one
-    process, one check at a time) share it and get the same answers.
+    process, one check at a time) share it and get the same answers. ``strict`` also checks the
+    pairs of :data:`PHYSX_SELF_CONTACTS` for self-collision.
     """
-    key = (_robot_digest(robot), float(margin))
+    key = (_robot_digest(robot), float(margin), bool(strict))
     shapes = _SHAPE_SETS.get(key)
     if shapes is None:
-        shapes = _SHAPE_SETS[key] = _RobotShapes(robot, margin)
+        shapes = _SHAPE_SETS[key] = _RobotShapes(robot, margin, strict=strict)
     return shapes
 
 
@@ -227,7 +233,7 @@ class _RobotShapes:
     one path.
     """
 
-    def __init__(self, robot: RobotModel, margin: float = 0.0):
+    def __init__(self, robot: RobotModel, margin: float = 0.0, *, strict: bool = False):
         self.margin = margin
         self.links: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray | None]]]] = []
         self.exact: list[tuple[int, list[tuple[fcl.CollisionObject, np.ndarray | None]]]] = []
@@ -241,7 +247,9 @@ class _RobotShapes:
                 grown_parts.append(parts)
                 exact_parts.append(exact)
         names = robot.link_names
-        exempt = srdf_exempt_pairs() if not robot.gripper else frozenset()
+        exempt = srdf_exempt_pairs() - (PHYSX_SELF_CONTACTS if strict else frozenset())
+        if robot.gripper:
+            exempt = frozenset()
         object_pairs: list[tuple[int, int]] = []
         """The self-collision pairs: positions in the flat list of exact objects, the earlier link first."""
         first = np.cumsum([0] + [len(objects) for _, objects in self.exact])
@@ -407,7 +415,8 @@ class MeshChecker:
     scene (oracle geometry) and itself.
 
     ``scene_components`` maps a group name (``target``, ``occluder``) to its rigid components, so
-    :meth:`blocking` can say what a configuration collides with.
+    :meth:`blocking` can say what a configuration collides with. ``strict`` also checks the
+    self-contacts of :data:`PHYSX_SELF_CONTACTS`.
     """
 
     def __init__(
@@ -418,12 +427,14 @@ class MeshChecker:
         ground: bool = True,
         margin: float = PLAN_CLEARANCE,
         target_margin: float = TARGET_CLEARANCE,
+        strict: bool = False,
     ):
         if not isinstance(scene_components, dict):
             scene_components = {"scene": list(scene_components)}
         self.robot = robot
-        self.robot_shapes = robot_shapes(robot, margin)
-        self.near_shapes = (
+        self.strict = strict
+        self.robot_shapes = robot_shapes(robot, margin, strict=strict)
+        self.near_shapes = (  # asked about the target only, never about self-collision
             robot_shapes(robot, target_margin) if target_margin != margin else self.robot_shapes
         )
         self.scene: dict[str, _SceneGroup] = {}

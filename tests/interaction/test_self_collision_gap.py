@@ -5,9 +5,10 @@ an attempt ends start_missed with and without the occluders, 6.6 cm short of the
 the configuration the arm stops in, PhysX holds panda_link6 against panda_link2, a pair the
 Panda's SRDF marks "Never" in collision, so :func:`harness.world.collision.srdf_exempt_pairs`
 leaves it out of the checker's self-collision pairs and IK and the planner accept a goal the
-simulated arm cannot reach. Checking that pair too changes which attempts are valid in the
-procedural world (a world change), so it waits for the reference data to be collected; this test
-is the regression test of that fix and fails loudly (strict xfail) once the checker sees the pair.
+simulated arm cannot reach. Checking that pair for every attempt changes which attempts are
+valid in the procedural world (a world change), so the checker keeps exempting it (the strict
+xfail below fails loudly once it sees the pair), and an attempt that misses its start pose is
+planned again with the pair checked (``Interactor.run``): the second test.
 """
 
 from __future__ import annotations
@@ -64,5 +65,36 @@ def test_checker_sees_every_self_contact_physx_simulates():
         assert not checker.valid(STOPPED), (
             "the checker calls a configuration PhysX finds in self-contact free"
         )
+    finally:
+        world.close()
+
+
+@pytest.mark.parametrize(
+    ("dataset", "item"),
+    [
+        ("pilot/train_pull", 49),  # jammed on panda_link2-panda_link6
+        ("train_pull", 882),  # the hand caught on a target link within the 5 mm target clearance
+    ],
+)
+def test_a_missed_start_is_planned_again_and_gets_a_label(dataset, item):
+    """The smallest cases: attempts that missed their start pose in free space, planned again."""
+    from harness.data.positives import _attempt
+    from harness.interaction.primitives import REACH_TOLERANCE
+    from harness.interaction.record import HARNESS_REASONS, Attempt
+
+    data = Dataset(ROOT / "data" / "reference" / dataset)
+    row = data.records[(data.records["item"] == item) & (data.records["pair"] == "negative")].iloc[0]
+    assert row.free_reason == "start_missed"  # as collected on world 3, before the second plan
+    world = build_world(free_space_spec(SceneSpec.from_json(data.specs[row.scene_key])))
+    try:
+        interactor = Interactor(world)
+        attempt = Attempt(**_attempt(row))
+        first = interactor._run(attempt, None, strict=False)
+        assert first.reason == "start_missed"  # the checker that exempts the pair plans into the jam
+        record = interactor.run(attempt)
+        # Checked, neither leaves a start configuration (approach_blocked): a label, not a failure.
+        assert record.reason not in HARNESS_REASONS, record.reason
+        assert record.timings["first_missed_by"] > REACH_TOLERANCE
+        assert record.sim_steps >= first.sim_steps  # both tries are counted
     finally:
         world.close()
