@@ -82,7 +82,8 @@ class Record:
     sim_steps: int = 0
     """Physics steps simulated."""
     timings: dict[str, float] = field(default_factory=dict)
-    """Seconds per stage: ik, plan, execute, contacts, total; also plan_checks."""
+    """Seconds per stage: ik, plan, execute, contacts, total; also plan_checks, and first_missed_by (m)
+    when a missed start pose was planned again (:meth:`~harness.interaction.primitives.Interactor.run`)."""
 
     def to_dict(self) -> dict[str, Any]:
         """A flat JSON-friendly dict (attempt fields prefixed by nothing, timings kept nested)."""
