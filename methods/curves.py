@@ -160,7 +160,8 @@ def curve_rows(out: str | Path, runs: str | Path, *, methods, tasks, seeds) -> l
                             "val_ap": h["val_ap"],
                             "val_samples": ckpt["data_info"].get("n_val"),
                             "epoch_seconds": h["seconds"],
-                            "code_version": ckpt.get("code_version"),
+                            # The epoch's own commit; runs made before epochs kept one, the run's.
+                            "code_version": h.get("code_version", ckpt.get("code_version")),
                         }
                     )
     return rows

@@ -281,6 +281,7 @@ def fit_data(
                 "val_ap": val_ap,
                 "iterations": len(batches),
                 "seconds": round(time.perf_counter() - epoch_start, 3),
+                "code_version": code_version(),  # a resumed run's epochs may come from several commits
                 **{f"train_{k}": v / max(1, len(batches)) for k, v in sums.items()},
             }
             history.append(record)

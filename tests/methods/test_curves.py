@@ -47,6 +47,9 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
     rows = list(csv.DictReader(open(out / "learning_curves.csv")))
     assert [int(r["iterations"]) for r in rows] == [1, 2]
     assert [int(r["samples_seen"]) for r in rows] == [30, 60]
+    from harness.provenance import code_version
+
+    assert {r["code_version"] for r in rows} == {code_version()}  # each epoch names its commit
     assert (out / "learning_curves.png").stat().st_size > 0
     assert json.loads((out / "learning_curves.json").read_text())["budget_iterations"] in (1, 2)
     # --write-only trains nothing: the outputs of a larger grid come from the run as it stands.
