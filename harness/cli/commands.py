@@ -435,6 +435,25 @@ def cmd_reference_data(args: argparse.Namespace) -> int:
     if workers is None:
         workers = _cluster_cpus(address) if address else 2
     entries = reference.selected(args.only)
+    if args.redo_failures:
+        from harness.data.collect import redo_harness_failures
+
+        problems = 0
+        for entry in entries:
+            folder = root / entry.name
+            if not (folder / "manifest.json").is_file():
+                continue
+            result = redo_harness_failures(folder, scenarios / entry.scenario)
+            for unit in result["units"]:
+                what = ", ".join(f"item {r['item']} {r['pair']} {r['was']}/{r['free_was']} -> "
+                                 f"{r['now']}/{r['free_now']}" for r in unit["replaced"])  # fmt: skip
+                state = "kept as it was: " + "; ".join(unit["problems"]) if unit["problems"] else "replaced"
+                print(f"{entry.name} unit {unit['unit']}: {what} ({state})")
+                problems += bool(unit["problems"])
+            if not result["units"]:
+                print(f"{entry.name}: no harness failures")
+        reference.write_readme(root, scenarios=scenarios, workers=workers)
+        return 1 if problems else 0
     if args.pilot:
         pilots = reference.collect_pilots(
             root=root,

@@ -101,7 +101,9 @@ filled, records, records/s and the time left; each dataset appends a line per un
 `data/reference/README.md` is rewritten from the shards: counts, wall hours spent (each shard
 records its own), hours left, code versions. With `RAY_ADDRESS` (or `--address`) set it runs on
 that cluster, keeping as many units in flight as the cluster has CPUs. `--status` only prints
-the table (and rewrites it).
+the table (and rewrites it). `--redo-failures` collects again, under this code, each unit whose
+records blame the harness (`start_missed`, ...): its shard is replaced only if every other record
+comes out the same and no anchor changes label (else the unit is named and kept; exit 1).
 
 ```
 make reference-data                  # python -m harness reference-data, both cores

@@ -137,6 +137,12 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
         help="collect each dataset's first 60 anchors under ROOT/pilot/ (the rates the estimates use)",
     )
     p.add_argument("--json", action="store_true", help="with --status: print JSON")
+    p.add_argument(
+        "--redo-failures",
+        action="store_true",
+        help="collect again, under this code, the units whose records blame the harness (every other record "
+        "must come out the same)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reference_data)
 

@@ -572,3 +572,102 @@ def _unit_task(
     # a later commit than the driver, which read its version once at its own start.
     result["worker_code"] = {"code_version": code_version(), "source": source_digest()}
     return result
+
+
+REDO_FIELDS = ("scene_key", "task", "point", "normal", "robot", "link", "handle", "gripper", "seed",
+               "complete")  # fmt: skip
+"""Fields of a record that must come out the same when its unit is collected again (the attempt)."""
+OUTCOME_FIELDS = ("label", "reason", "free_label", "free_reason", "joint_delta", "direction_cosine",
+                  "contact", "sim_steps")  # fmt: skip
+"""Fields that must also be the same, except in a record that was a harness failure."""
+
+
+def _comparable(row: dict[str, Any], name: str) -> Any:
+    """A record field in one form whether it was read from a shard or made by :func:`collect_unit`."""
+    value = row.get(name)
+    if isinstance(value, float) and value != value:  # NaN read back for a None
+        return None
+    if name == "contact":
+        if isinstance(value, str):
+            value = json.loads(value)
+        return None if value is None else json.dumps(value, sort_keys=True)
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if isinstance(value, list | tuple):
+        return tuple(float(v) for v in value)
+    return value
+
+
+def redo_harness_failures(out: Path, scenario_path: str | Path | None = None) -> dict[str, Any]:
+    """Collect again, under this code, every unit of the dataset at ``out`` with a harness failure.
+
+    A record whose reason (or free-space reason) blames the harness (``start_missed``, ...) was
+    made by code that has since been fixed (for example the second plan after a missed start pose,
+    :meth:`harness.interaction.primitives.Interactor.run`). Its unit is simulated again from the
+    same seed streams, and its shard is replaced only when every other record of the unit comes out
+    the same (its attempt and its outcome) and no anchor changes label, so the quotas and counts
+    stay as they were. Otherwise nothing is written and the unit is named. The new shard's
+    ``unit_meta`` keeps the old counts and adds ``redone`` (code version, the items replaced); the
+    manifest's reason counts are recounted from the shards. ``scenario_path`` defaults to the
+    manifest's ``scenario_file`` (relative to the working directory). Returns what was done per unit.
+    """
+    from harness.interaction.record import HARNESS_REASONS
+
+    out = Path(out)
+    manifest_path = out / ds.MANIFEST
+    if not manifest_path.is_file():
+        raise HarnessError(f"{out}: no {ds.MANIFEST}; not a dataset (pass the folder a collection wrote)")
+    manifest = json.loads(manifest_path.read_text())
+    task, gripper = manifest["task"], bool(manifest["gripper"])
+    if scenario_path is None:
+        scenario_path = manifest["scenario_file"]
+    shards = sorted((out / ds.SHARDS).glob("shard-*.parquet"))
+    done: list[dict[str, Any]] = []
+    for shard in shards:
+        frame = ds.read_shard(shard)
+        failed = frame["reason"].isin(HARNESS_REASONS) | frame["free_reason"].isin(HARNESS_REASONS)
+        if not failed.any():
+            continue
+        unit = int(shard.stem.split("-")[1])
+        result = collect_unit(str(scenario_path), task, unit, gripper)
+        fresh = {(int(r["item"]), r["pair"]): r for r in result["rows"] if not r.get("skipped")}
+        rows, replaced, problems = [], [], []
+        for old, was_failure in zip(frame.to_dict("records"), failed.tolist(), strict=True):
+            key = (int(old["item"]), old["pair"])
+            new = fresh.get(key)
+            if new is None:
+                problems.append(f"item {key[0]} {key[1]}: not made again")
+                continue
+            fields = REDO_FIELDS + (() if was_failure else OUTCOME_FIELDS)
+            if old["pair"] == "anchor":
+                fields += ("label",)  # the quotas count anchors by label
+            changed = [f for f in fields if _comparable(old, f) != _comparable(new, f)]
+            if changed:
+                problems.append(f"item {key[0]} {key[1]}: {', '.join(sorted(set(changed)))} changed")
+            if was_failure:
+                replaced.append({"item": key[0], "pair": key[1], "was": old["reason"], "now": new["reason"],
+                                 "free_was": old["free_reason"], "free_now": new["free_reason"]})  # fmt: skip
+            rows.append(new)
+        entry = {"unit": unit, "replaced": replaced, "problems": problems}
+        done.append(entry)
+        if problems:
+            continue
+        specs = {r["scene_key"]: result["specs"][r["scene_key"]] for r in rows}
+        old_specs = dict(zip(frame["scene_key"], frame["spec"], strict=True))
+        if any(old_specs[k] != v for k, v in specs.items()):
+            entry["problems"].append("a scene spec changed")
+            continue
+        meta = {**frame.attrs.get("unit_meta", {})}
+        meta["redone"] = {
+            "code_version": code_version(),
+            "worker_code": {"code_version": code_version(), "source": source_digest()},
+            "items": replaced,
+        }
+        ds.write_shard(out, unit, rows, specs, meta)
+    if any(e["replaced"] and not e["problems"] for e in done):
+        tally = Tally()
+        for shard in shards:
+            _replay(ds.read_shard(shard), tally)
+        manifest["counts"] = tally.as_dict()
+        write_atomic(manifest_path, json.dumps(manifest, indent=1).encode())
+    return {"dataset": str(out), "units": done}
