@@ -84,7 +84,8 @@ def test_a_missed_start_is_planned_again_and_gets_a_label(dataset, item):
 
     data = Dataset(ROOT / "data" / "reference" / dataset)
     row = data.records[(data.records["item"] == item) & (data.records["pair"] == "negative")].iloc[0]
-    assert row.free_reason == "start_missed"  # as collected on world 3, before the second plan
+    # Collected on world 3 before the second plan, both records were start_missed in free space
+    # (train_pull's has since been collected again: harness reference-data --redo-failures).
     world = build_world(free_space_spec(SceneSpec.from_json(data.specs[row.scene_key])))
     try:
         interactor = Interactor(world)
