@@ -607,9 +607,10 @@ def redo_harness_failures(out: Path, scenario_path: str | Path | None = None) ->
     same seed streams, and its shard is replaced only when every other record of the unit comes out
     the same (its attempt and its outcome) and no anchor changes label, so the quotas and counts
     stay as they were. Otherwise nothing is written and the unit is named. The new shard's
-    ``unit_meta`` keeps the old counts and adds ``redone`` (code version, the items replaced); the
-    manifest's reason counts are recounted from the shards. ``scenario_path`` defaults to the
-    manifest's ``scenario_file`` (relative to the working directory). Returns what was done per unit.
+    ``unit_meta`` keeps the old counts and adds ``redone`` (the code, the items replaced); the
+    manifest's reason counts move with the replaced records, after each shard. ``scenario_path``
+    defaults to the manifest's ``scenario_file`` (relative to the working directory). Returns what
+    was done per unit.
     """
     from harness.interaction.record import HARNESS_REASONS
 
@@ -658,16 +659,14 @@ def redo_harness_failures(out: Path, scenario_path: str | Path | None = None) ->
             entry["problems"].append("a scene spec changed")
             continue
         meta = {**frame.attrs.get("unit_meta", {})}
-        meta["redone"] = {
-            "code_version": code_version(),
-            "worker_code": {"code_version": code_version(), "source": source_digest()},
-            "items": replaced,
-        }
+        meta["redone"] = {"worker_code": {"code_version": code_version(), "source": source_digest()},
+                          "items": replaced}  # fmt: skip
         ds.write_shard(out, unit, rows, specs, meta)
-    if any(e["replaced"] and not e["problems"] for e in done):
-        tally = Tally()
-        for shard in shards:
-            _replay(ds.read_shard(shard), tally)
-        manifest["counts"] = tally.as_dict()
+        # Only reasons moved (anchors keep their labels, every record stays): count them over.
+        reasons = Counter(manifest["counts"]["reasons"])
+        for r in replaced:
+            reasons[r["was"]] -= 1
+            reasons[r["now"]] += 1
+        manifest["counts"]["reasons"] = dict(sorted((k, v) for k, v in reasons.items() if v))
         write_atomic(manifest_path, json.dumps(manifest, indent=1).encode())
     return {"dataset": str(out), "units": done}

@@ -8,7 +8,7 @@ import shutil
 import pandas as pd
 import pytest
 
-from harness.data.collect import redo_harness_failures
+from harness.data.collect import Tally, _replay, redo_harness_failures
 from harness.data.dataset import Dataset, read_shard
 from harness.errors import HarnessError
 from tests.conftest import ROOT
@@ -44,6 +44,10 @@ def test_the_failure_is_replaced_and_every_other_record_kept(small_pull):
     assert after.loc[rows, "reason"].iloc[0] == "approach_blocked"
     manifest = json.loads((small_pull / "manifest.json").read_text())
     assert "start_missed" not in manifest["counts"]["reasons"]
+    recount = Tally()
+    for shard in sorted((small_pull / "shards").glob("shard-*.parquet")):
+        _replay(read_shard(shard), recount)
+    assert manifest["counts"] == recount.as_dict()  # the moved reasons are what the shards say
     assert (
         manifest["counts"]["successes"]
         == json.loads((ROOT / "data" / "train_pull" / "manifest.json").read_text())["counts"]["successes"]
