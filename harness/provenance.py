@@ -62,13 +62,14 @@ PRESENTATION = (
     "harness/evaluation/labelled.py",
     "harness/evaluation/tables.py",
     "harness/evaluation/leaderboard.py",
+    "harness/evaluation/claims.py",
     "harness/evaluation/recording.py",
     "harness/evaluation/recheck.py",
     "harness/evaluation/gallery.py",
     "harness/evaluation/page.py",
 )
 """Modules that present or drive results and compute none: the command line, benchmarks,
-tables, leaderboard, the Rerun recording and rechecks. No per-scene work imports them
+tables, leaderboard, the paper's claims, the Rerun recording and rechecks. No per-scene work imports them
 (``tests/evaluation/test_scene_work.py`` checks it in a process that evaluates a scene), so
 :func:`scene_code_digest` leaves them out."""
 

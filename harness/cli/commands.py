@@ -643,6 +643,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_claims(args: argparse.Namespace) -> int:
+    """Check the paper's claims on the given runs and write REPRODUCTION.md."""
+    from harness.evaluation.claims import write
+    from harness.evaluation.report import command_line
+
+    runs = {split: d for split, d in (("test", args.test), ("novel", args.novel)) if d}
+    checked = write(runs, args.out, command_line())
+    for claim in checked["claims"]:
+        n = claim["counts"]
+        counts = ", ".join(f"{n[v]} {v}" for v in n)
+        print(f"{claim['verdict']:>12}  {claim['key']} ({counts})")
+    print(f"wrote {args.out} and claims.json beside it")
+    return 0
+
+
 def cmd_recheck(args: argparse.Namespace) -> int:
     """Simulate scenes of a run again from nothing and compare them with the run's own results."""
     from harness.evaluation.recheck import SCORE_TOLERANCE, recheck

@@ -191,6 +191,18 @@ the labels and only scores and runs the SMA rollouts.
 Regenerates the tables and plots of a run directory from its saved raw data (its cache, else its
 archive); nothing is simulated.
 """,
+    "claims": """\
+Checks the paper's six claims (Ours best on novel push and pull; contrastive learning helps; the
+occlusion field helps; one-occluder training beats O2O-M; robot-aware affordance beats RRT-CA in
+SMA; W2A is worst) on a test-split and a novel-split run directory. Each claim is a list of
+paired comparisons "a scores higher than b in metric on task of split"; a comparison is
+confirmed when its paired 95% bootstrap interval over scenes lies above 0, contradicted when it
+lies below, undecided otherwise, and a claim is confirmed when all its comparisons are and
+contradicted when any is. Writes the Markdown (default `results/reference/REPRODUCTION.md`: the
+runs, the checkpoints, our F-score / AP / SMA beside the paper's Tables 1 and 2, every comparison
+with the paper's difference beside ours) and `claims.json` beside it. A split not given is *not
+run*.
+""",
     "recheck": """\
 Simulates some scenes of a run again from nothing (a fresh directory: no cache, archive or
 cloud) with the run's scenario, methods, checkpoints and seeds, and compares each fresh result

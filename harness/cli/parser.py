@@ -11,6 +11,7 @@ import argparse
 from harness.cli.bench import cmd_bench
 from harness.cli.commands import (
     cmd_assets,
+    cmd_claims,
     cmd_collect,
     cmd_curves,
     cmd_freeze,
@@ -241,6 +242,14 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("dirs", nargs="+", help="run directories (harness run --out)")
     p.add_argument("--out", default="results/LEADERBOARD.md", help="Markdown file (CSV and LaTeX beside it)")
     p.set_defaults(func=cmd_leaderboard)
+
+    p = sub.add_parser("claims", help="the paper's claims checked on test and novel runs; REPRODUCTION.md")
+    p.add_argument("--test", help="run directory of the test split (harness run --out)")
+    p.add_argument("--novel", help="run directory of the novel split")
+    p.add_argument(
+        "--out", default="results/reference/REPRODUCTION.md", help="Markdown file (claims.json beside it)"
+    )
+    p.set_defaults(func=cmd_claims)
 
     p = sub.add_parser("recheck", help="simulate some scenes of a run again and compare with its results")
     p.add_argument("dir", help="run output directory (its cache or committed archive is compared)")

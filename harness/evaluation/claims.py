@@ -1,0 +1,475 @@
+"""``harness claims``: the paper's claims checked one by one on run directories, and REPRODUCTION.md.
+
+The paper (../shared/SPEC.md section 7; its Tables 1 and 2) makes six claims that a benchmark
+run can confirm or contradict. Each is written here as the paired comparisons it rests on, every
+one of the form "method ``a`` scores higher than method ``b`` in ``metric`` on ``task`` of
+``split``". A comparison is
+
+- *confirmed* when the paired 95% bootstrap interval of ``a - b`` (over scenes, the same scenes
+  drawn for both, :func:`harness.evaluation.metrics.paired_bootstrap`) lies above 0,
+- *contradicted* when it lies below 0,
+- *undecided* when it contains 0, and *not run* when the run lacks either method or the split.
+
+A claim is confirmed when all its comparisons are, contradicted when any is, undecided otherwise
+(the counts are printed beside it). The intervals are per comparison, with no correction for the
+number of comparisons a claim makes: a reader who wants one should widen them.
+
+Splits: the paper's "pushing" and "pulling" columns are the multi-occluder scenes of test shapes
+of the training categories (scenarios/test.yaml, our ``test``); the "(novel)" columns are the
+novel categories (scenarios/novel.yaml, our ``novel``). The paper's SMA table has one number per
+task and names no split; its SMA comparisons are checked on every split given.
+
+Each comparison is bootstrapped from the run's ``predictions.parquet`` and ``rollouts.parquet``
+with its own random stream (scenario seed, split, task, metric, pair), so its interval can differ
+from the same pair's in differences.md (which draws all pairs from one stream) in the last digit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness import seeding
+from harness.errors import HarnessError
+from harness.evaluation import metrics
+from harness.evaluation.leaderboard import Run, read_run
+
+SPLITS = ("test", "novel")
+"""Our names of the paper's two test splits (training categories' test shapes; novel categories)."""
+
+TASKS = ("push", "pull")
+
+TITLES = {
+    "w2a": "W2A",
+    "w2a_r": "W2A-R",
+    "o2o": "O2O",
+    "o2o_m": "O2O-M",
+    "ours_no_of": "Ours w/o OF",
+    "ours_no_cl": "Ours w/o CL",
+    "ours": "Ours",
+    "rrt_ca": "RRT-CA",
+}
+"""The paper's methods in its table order, with its names."""
+
+LEARNED = ("w2a", "w2a_r", "o2o", "o2o_m", "ours_no_of", "ours_no_cl", "ours")
+
+PAPER_AFFORDANCE: dict[str, dict[tuple[str, str], tuple[float, float]]] = {
+    "w2a": {("push", "test"): (64.70, 52.97), ("push", "novel"): (62.80, 47.07),
+            ("pull", "test"): (66.42, 37.59), ("pull", "novel"): (60.37, 40.73)},
+    "w2a_r": {("push", "test"): (68.66, 71.31), ("push", "novel"): (64.86, 69.55),
+              ("pull", "test"): (34.06, 72.56), ("pull", "novel"): (26.79, 73.79)},
+    "o2o": {("push", "test"): (65.18, 77.07), ("push", "novel"): (59.04, 72.18),
+            ("pull", "test"): (46.03, 74.06), ("pull", "novel"): (43.42, 73.56)},
+    "o2o_m": {("push", "test"): (61.06, 67.82), ("push", "novel"): (67.43, 68.54),
+              ("pull", "test"): (39.76, 66.42), ("pull", "novel"): (33.29, 61.47)},
+    "ours_no_of": {("push", "test"): (64.28, 69.02), ("push", "novel"): (58.31, 66.94),
+                   ("pull", "test"): (36.36, 67.19), ("pull", "novel"): (33.33, 64.30)},
+    "ours_no_cl": {("push", "test"): (68.59, 74.02), ("push", "novel"): (64.70, 71.62),
+                   ("pull", "test"): (65.74, 75.40), ("pull", "novel"): (55.25, 71.92)},
+    "ours": {("push", "test"): (77.30, 86.11), ("push", "novel"): (76.11, 83.58),
+             ("pull", "test"): (71.28, 75.96), ("pull", "novel"): (61.32, 75.18)},
+}  # fmt: skip
+"""The paper's Table 2: (F-score, AP) in % per method, task and split."""
+
+PAPER_SMA: dict[str, dict[str, float]] = {
+    "push": {"rrt_ca": 23.65, "w2a": 17.80, "o2o": 34.60, "o2o_m": 37.33, "w2a_r": 34.76,
+             "ours_no_of": 39.43, "ours_no_cl": 36.63, "ours": 43.52},
+    "pull": {"rrt_ca": 10.31, "w2a": 3.82, "o2o": 29.93, "o2o_m": 29.36, "w2a_r": 27.55,
+             "ours_no_of": 33.19, "ours_no_cl": 28.02, "ours": 36.19},
+}  # fmt: skip
+"""The paper's Table 1: SMA in % per task (no split named)."""
+
+VERDICTS = ("confirmed", "undecided", "contradicted", "not run")
+"""What a comparison or a claim can come to."""
+
+TARGET_HALF_WIDTH = 0.03
+"""The half-width (fraction) every paired AP difference of a reference table is sized to."""
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One paired comparison a claim rests on: ``a`` is claimed to score higher than ``b``."""
+
+    a: str
+    """The method claimed better (a registry name)."""
+    b: str
+    """The method claimed worse."""
+    metric: str
+    """``f_score``, ``ap`` or ``sma``."""
+    task: str
+    """``push`` or ``pull``."""
+    split: str
+    """``test`` or ``novel``."""
+
+    def paper_delta(self) -> float | None:
+        """The paper's ``a - b`` in points (None where the paper has no number)."""
+        if self.metric == "sma":
+            table = PAPER_SMA[self.task]
+            return round(table[self.a] - table[self.b], 2) if self.a in table and self.b in table else None
+        col = 0 if self.metric == "f_score" else 1
+        pa, pb = PAPER_AFFORDANCE.get(self.a), PAPER_AFFORDANCE.get(self.b)
+        if pa is None or pb is None:
+            return None
+        return round(pa[(self.task, self.split)][col] - pb[(self.task, self.split)][col], 2)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A claim of the paper and the comparisons that decide it."""
+
+    key: str
+    """Short identifier (claims.json)."""
+    text: str
+    """The claim in a sentence, as this benchmark checks it."""
+    source: str
+    """Where the paper makes it."""
+    comparisons: tuple[Comparison, ...]
+
+
+Names = tuple[str, ...]
+
+
+def _all(a: str, bs: Names, metrics_: Names, splits: Names) -> list[Comparison]:
+    """``a`` above each of ``bs`` in every metric, task and split."""
+    return [Comparison(a, b, m, t, s) for s in splits for t in TASKS for m in metrics_ for b in bs if b != a]
+
+
+def _below(a: str, bs: Names, metrics_: Names, splits: Names) -> list[Comparison]:
+    """``a`` below each of ``bs`` in every metric, task and split."""
+    return [Comparison(b, a, m, t, s) for s in splits for t in TASKS for m in metrics_ for b in bs if b != a]
+
+
+CLAIMS: tuple[Claim, ...] = (
+    Claim(
+        "ours_best_novel",
+        "Ours has the highest F-score and AP of the seven learned methods on novel push and pull.",
+        "Table 2, (novel) columns; Sec. 5.3",
+        tuple(_all("ours", LEARNED, ("f_score", "ap"), ("novel",))),
+    ),
+    Claim(
+        "contrastive_learning",
+        "Contrastive learning helps: Ours beats Ours w/o CL in F-score, AP and SMA.",
+        "Tables 1 and 2; Sec. 5.3 (Ours w/o CL)",
+        tuple(_all("ours", ("ours_no_cl",), ("f_score", "ap", "sma"), SPLITS)),
+    ),
+    Claim(
+        "occlusion_field",
+        "The occlusion field helps: Ours beats Ours w/o OF in F-score, AP and SMA.",
+        "Tables 1 and 2; Sec. 5.3 (Ours w/o OF)",
+        tuple(_all("ours", ("ours_no_of",), ("f_score", "ap", "sma"), SPLITS)),
+    ),
+    Claim(
+        "one_occluder_training",
+        "Training on one-occluder scenes (Ours) beats training O2O on multi-occluder scenes (O2O-M) "
+        "with as many interactions, in F-score, AP and SMA.",
+        "Tables 1 and 2; Sec. 5.3 (O2O-M)",
+        tuple(_all("ours", ("o2o_m",), ("f_score", "ap", "sma"), SPLITS)),
+    ),
+    Claim(
+        "affordance_beats_planner",
+        "The robot-aware affordance methods (all but W2A) beat the planner RRT-CA in SMA.",
+        "Table 1; Sec. 5.3 (RRT-CA)",
+        tuple(_below("rrt_ca", tuple(m for m in LEARNED if m != "w2a"), ("sma",), SPLITS)),
+    ),
+    Claim(
+        "flying_gripper_worst",
+        "W2A, trained with a flying gripper, is the worst: lowest AP of the learned methods and "
+        "lowest SMA of all.",
+        "Tables 1 and 2; Sec. 5.3 (W2A)",
+        tuple(
+            _below("w2a", LEARNED, ("ap",), SPLITS) + _below("w2a", (*LEARNED, "rrt_ca"), ("sma",), SPLITS)
+        ),
+    ),
+)
+"""The paper's claims this benchmark checks (the reference issue lists them)."""
+
+
+def paired(
+    run: Run, a: str, b: str, task: str, metric: str, rng: np.random.Generator, *, n: int
+) -> dict[str, Any] | None:
+    """``a - b`` in ``metric`` on ``task`` of one run, bootstrapped over the scenes both are defined on.
+
+    F-score and AP on the balanced labelled points, SMA pooled over the rollouts of the drawn
+    scenes: the definitions of :func:`harness.evaluation.report.differences`. None when either
+    method has no value on the task.
+    """
+    fns = []
+    for name in (a, b):
+        if metric == "sma":
+            r = run.rollouts
+            r = r[(r["method"] == name) & (r["task"] == task)]
+            if r.empty:
+                return None
+            groups, wins = r["scene"].to_numpy(), r["label"].to_numpy(dtype=float)
+            rows = metrics.rows_of(groups)
+            fns.append((groups, lambda d, w=wins, rows=rows: metrics.sma(w[rows(d)])))
+        else:
+            p = run.predictions
+            p = p[(p["method"] == name) & (p["task"] == task) & p["balanced"]]
+            if p.empty:
+                return None
+            groups, y, s = p["scene"].to_numpy(), p["label"].to_numpy(), p["score"].to_numpy(dtype=float)
+            rows = metrics.rows_of(groups)
+            fn = metrics.f_score if metric == "f_score" else metrics.average_precision
+            fns.append((groups, lambda d, y=y, s=s, rows=rows, fn=fn: fn(y[rows(d)], s[rows(d)])))
+    shared = np.intersect1d(fns[0][0], fns[1][0])
+    if shared.size == 0:
+        return None
+    out = metrics.paired_bootstrap(shared, fns[0][1], fns[1][1], n=n, rng=rng)
+    return {**out, "scenes": int(shared.size)} if out["delta"] is not None else None
+
+
+def verdict_of(d: dict[str, Any] | None) -> str:
+    """A comparison's verdict from its paired difference (``a - b``)."""
+    if d is None or not d.get("ci"):
+        return "not run"
+    lo, hi = d["ci"]
+    return "confirmed" if lo > 0 else "contradicted" if hi < 0 else "undecided"
+
+
+def claim_verdict(verdicts: list[str]) -> str:
+    """A claim's verdict from its comparisons': all confirmed, any contradicted, else undecided."""
+    if not verdicts or all(v == "not run" for v in verdicts):
+        return "not run"
+    if "contradicted" in verdicts:
+        return "contradicted"
+    return "confirmed" if all(v == "confirmed" for v in verdicts) else "undecided"
+
+
+def scenes_for(half_width: float, scenes: int, target: float = TARGET_HALF_WIDTH) -> int:
+    """Scenes a set needs for a paired interval of ``half_width`` on ``scenes`` scenes to shrink to
+    ``target``, by the usual 1/sqrt(n) of a bootstrap over independent scenes (an estimate)."""
+    return max(scenes, math.ceil(scenes * (half_width / target) ** 2))
+
+
+def check(runs: dict[str, Run], bootstrap: dict[str, int]) -> dict[str, Any]:
+    """Every claim's comparisons on the runs given per split (``{"test": Run, "novel": Run}``), each
+    bootstrapped with that split's ``bootstrap`` resamples (its scenario's ``evaluation.bootstrap``)."""
+    unknown = sorted(set(runs) - set(SPLITS))
+    if unknown:
+        raise HarnessError(f"unknown split(s) {', '.join(unknown)}: the splits are {', '.join(SPLITS)}")
+    out: dict[str, Any] = {"claims": []}
+    for claim in CLAIMS:
+        found = []
+        for c in claim.comparisons:
+            run = runs.get(c.split)
+            d = None
+            if run is not None:
+                seed = int(run.results["scenario"]["seed"])
+                rng = seeding.rng(seed, f"claims/{c.split}/{c.task}/{c.metric}/{c.a}/{c.b}")
+                d = paired(run, c.a, c.b, c.task, c.metric, rng, n=bootstrap[c.split])
+            found.append(
+                {
+                    "a": c.a,
+                    "b": c.b,
+                    "metric": c.metric,
+                    "task": c.task,
+                    "split": c.split,
+                    "paper_delta": c.paper_delta(),
+                    "delta": None if d is None else d["delta"],
+                    "ci": None if d is None else d["ci"],
+                    "scenes": None if d is None else d["scenes"],
+                    "verdict": verdict_of(d),
+                }
+            )
+        verdicts = [f["verdict"] for f in found]
+        out["claims"].append(
+            {
+                "key": claim.key,
+                "text": claim.text,
+                "source": claim.source,
+                "verdict": claim_verdict(verdicts),
+                "counts": {v: verdicts.count(v) for v in VERDICTS},
+                "comparisons": found,
+            }
+        )
+    return out
+
+
+def _pct(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.2f}"
+
+
+def _pct_ci(m: dict[str, Any] | None, key: str) -> str:
+    if not m or m.get(key) is None:
+        return "–"
+    ci = m.get(f"{key}_ci")
+    return f"{100 * m[key]:.2f}" + (f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]" if ci else "")
+
+
+def _provenance(split: str, run: Run) -> list[str]:
+    from harness.evaluation.tables import resolution
+
+    res = run.results
+    sc = res["scenario"]
+    lines = [
+        f"- **{split}**: `{run.directory}`: scenario `{sc['name']}` v{sc['version']} ({sc['file']}), seed "
+        f"{sc['seed']}, world version {sc.get('world_version')}, {sc['scenes']} scenes, git "
+        f"{str(res.get('git', '?'))[:12]}, command `{res.get('command', '?')}`. Widest paired AP half-width: "
+        f"{resolution(res)}."
+    ]
+    from harness.evaluation.tables import half_widths
+
+    for task, w in half_widths(res).items():
+        if w > TARGET_HALF_WIDTH:
+            lines.append(
+                f"  - {task}: ±{100 * w:.2f} points is wider than the ±{100 * TARGET_HALF_WIDTH:.0f} the "
+                f"reference asks; about {scenes_for(w, int(sc['scenes']))} scenes would bring it there "
+                "(1/sqrt(n) estimate)."
+            )
+    return lines
+
+
+def _training(runs: dict[str, Run]) -> list[str]:
+    """One line per (method, task) checkpoint: profile, iterations, samples, data, validation AP."""
+    lines = []
+    seen: set[tuple[str, str]] = set()
+    for run in runs.values():
+        for name, per_task in run.results.get("checkpoints", {}).items():
+            if not isinstance(per_task, dict) or name == "directory":
+                continue
+            for task, ck in per_task.items():
+                if (name, task) in seen or not isinstance(ck, dict):
+                    continue
+                seen.add((name, task))
+                info = ck.get("data_info") or {}
+                val = ck.get("val_ap") or []
+                cells = [
+                    TITLES.get(name, name),
+                    task,
+                    ck.get("profile", "?"),
+                    ck.get("iterations", "?"),
+                    info.get("n_train", "?"),
+                    ", ".join(ck.get("data", []) or []) or "–",
+                    _pct(val[-1]) if val else "–",
+                    f"`{str(ck.get('sha256', ''))[:12]}`",
+                ]
+                lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    if not lines:
+        return ["No checkpoint information in the runs."]
+    return [
+        "| method | task | profile | iterations | training samples | data | last validation AP | sha256 |",
+        "|---|---|---|---|---|---|---|---|",
+        *lines,
+    ]
+
+
+def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
+    """REPRODUCTION.md: our numbers beside the paper's, then the verdict of every claim."""
+    parts = [
+        "# Reproduction: the paper's tables and claims on this benchmark",
+        "",
+        f"Generated by `{command}`; never edited by hand. Values in %, 95% bootstrap intervals over scenes "
+        "in brackets. Our scenes, assets and simulator are not the paper's, so compare orderings and "
+        "margins, not raw values.",
+        "",
+        "## Runs",
+        "",
+    ]
+    for split in SPLITS:
+        if split in runs:
+            parts += _provenance(split, runs[split])
+        else:
+            parts.append(f"- **{split}**: not given; its comparisons are *not run*.")
+    parts += ["", "## Training", "", *_training(runs), ""]
+    for split in SPLITS:
+        title = "test shapes of the training categories" if split == "test" else "novel categories"
+        parts += [
+            f"## F-score / AP beside the paper's Table 2: {split} ({title})",
+            "",
+            "| method | push: paper F / AP | push: ours F | push: ours AP | pull: paper F / AP "
+            "| pull: ours F | pull: ours AP |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for name in LEARNED:
+            cells = []
+            for t in TASKS:
+                f, ap = PAPER_AFFORDANCE[name][(t, split)]
+                m = runs[split].results["metrics"].get(name, {}).get(t) if split in runs else None
+                cells += [f"{f:.2f} / {ap:.2f}", _pct_ci(m, "f_score"), _pct_ci(m, "ap")]
+            parts.append(f"| {TITLES[name]} | " + " | ".join(cells) + " |")
+        parts.append("")
+    parts += [
+        "## SMA beside the paper's Table 1 (the paper names no split)",
+        "",
+        "| method | push: paper | push: ours test | push: ours novel | pull: paper | pull: ours test "
+        "| pull: ours novel |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name in TITLES:
+        cells = []
+        for t in TASKS:
+            cells.append(f"{PAPER_SMA[t][name]:.2f}")
+            for split in SPLITS:
+                m = runs[split].results["metrics"].get(name, {}).get(t) if split in runs else None
+                cells.append(_pct_ci(m, "sma"))
+        parts.append(f"| {TITLES[name]} | " + " | ".join(cells) + " |")
+    parts += [
+        "",
+        "## The claims",
+        "",
+        "A comparison is *confirmed* when the paired 95% interval of the difference lies above 0, "
+        "*contradicted* when it lies below, *undecided* otherwise; a claim is confirmed when all its "
+        "comparisons are and contradicted when any is. No correction for the number of comparisons.",
+        "",
+        "| claim | verdict | confirmed | undecided | contradicted | not run |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in checked["claims"]:
+        n = c["counts"]
+        parts.append(
+            f"| {c['text']} | **{c['verdict']}** | {n['confirmed']} | {n['undecided']} | {n['contradicted']} "
+            f"| {n['not run']} |"
+        )
+    names = {"f_score": "F", "ap": "AP", "sma": "SMA"}
+    for c in checked["claims"]:
+        parts += [
+            "",
+            f"### {c['text']}",
+            "",
+            f"Verdict: **{c['verdict']}**. Source: {c['source']}.",
+            "",
+            "| comparison | split | task | metric | paper a − b | ours a − b [95%] | scenes | verdict |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for f in c["comparisons"]:
+            ours = "–"
+            if f["delta"] is not None:
+                ours = f"{100 * f['delta']:+.2f}"
+                if f["ci"]:
+                    ours += f" [{100 * f['ci'][0]:+.1f}, {100 * f['ci'][1]:+.1f}]"
+            paper = "–" if f["paper_delta"] is None else f"{f['paper_delta']:+.2f}"
+            pair = f"{TITLES.get(f['a'], f['a'])} − {TITLES.get(f['b'], f['b'])}"
+            cells = [
+                pair,
+                f["split"],
+                f["task"],
+                names[f["metric"]],
+                paper,
+                ours,
+                f["scenes"] or "–",
+                f["verdict"],
+            ]
+            parts.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(parts) + "\n"
+
+
+def write(runs: dict[str, str | Path], out: str | Path, command: str) -> dict[str, Any]:
+    """Check the claims on the run directories given per split; write ``out`` and claims.json beside it."""
+    if not runs:
+        raise HarnessError("no run directory given: pass --test DIR and/or --novel DIR (harness run --out)")
+    from harness.evaluation.report import open_run
+
+    read = {split: read_run(d) for split, d in runs.items()}
+    bootstrap = {split: open_run(d)[2].evaluation.bootstrap for split, d in runs.items()}
+    checked = check(read, bootstrap)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(render(read, checked, command))
+    (out.parent / "claims.json").write_text(json.dumps(checked, indent=1) + "\n")
+    return checked

@@ -1,0 +1,111 @@
+"""The paper's claims: comparisons decided by paired intervals, verdicts, the paper's numbers, the file."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness.errors import HarnessError
+from harness.evaluation import claims
+from harness.evaluation.leaderboard import Run
+
+ROOT = Path(__file__).resolve().parents[2]
+NAMES = ("w2a", "w2a_r", "o2o", "o2o_m", "ours_no_of", "ours_no_cl", "ours", "rrt_ca")
+
+
+def _run(skill: dict[str, float], scenes: int = 30, seed: int = 5) -> Run:
+    """A synthetic run: each method's scores separate the labels by ``skill`` (0: noise), and its
+    rollouts succeed with probability ``skill``; the same labels and scenes for every method."""
+    rng = np.random.default_rng(0)
+    labels = rng.integers(0, 2, size=(scenes, 20))
+    preds, rolls = [], []
+    for name, s in skill.items():
+        noise = np.random.default_rng([ord(ch) for ch in name]).random((scenes, 20))
+        for task in claims.TASKS:
+            for scene in range(scenes):
+                if name != "rrt_ca":
+                    for k in range(20):
+                        score = (1 - s) * noise[scene, k] + s * labels[scene, k]
+                        preds.append((name, task, scene, k, score, int(labels[scene, k]), True))
+                wins = np.random.default_rng([scene, len(name)]).random(4) < s
+                rolls += [(name, task, scene, k, int(w)) for k, w in enumerate(wins)]
+    p = pd.DataFrame(preds, columns=["method", "task", "scene", "k", "score", "label", "balanced"])
+    r = pd.DataFrame(rolls, columns=["method", "task", "scene", "k", "label"])
+    metrics = {n: {t: {"title": n} for t in claims.TASKS} for n in skill}
+    results = {"scenario": {"seed": seed}, "methods": list(skill), "metrics": metrics}
+    return Run(directory=Path("synthetic"), results=results, predictions=p, rollouts=r)
+
+
+def _by_key(checked: dict) -> dict:
+    return {c["key"]: c for c in checked["claims"]}
+
+
+def test_a_method_far_ahead_confirms_and_far_behind_contradicts():
+    ahead = _run({n: (0.9 if n == "ours" else 0.1) for n in NAMES})
+    found = _by_key(claims.check({"novel": ahead, "test": ahead}, {"novel": 200, "test": 200}))
+    assert found["ours_best_novel"]["verdict"] == "confirmed"
+    assert found["ours_best_novel"]["counts"]["confirmed"] == 24
+    assert found["contrastive_learning"]["verdict"] == "confirmed"
+    behind = _run({n: (0.1 if n == "ours" else 0.9) for n in NAMES})
+    found = _by_key(claims.check({"novel": behind}, {"novel": 200}))
+    assert found["ours_best_novel"]["verdict"] == "contradicted"
+    # the test split was not given: its comparisons are not run, and no claim resting on it is confirmed
+    assert found["contrastive_learning"]["counts"]["not run"] == 6
+
+
+def test_equal_methods_are_undecided_and_the_check_repeats():
+    same = _run({n: 0.5 for n in NAMES})
+    checked = claims.check({"novel": same}, {"novel": 200})
+    for c in checked["claims"]:
+        assert c["verdict"] in {"undecided", "not run"}, c["key"]
+    # the same run, the same intervals: each comparison draws from its own seeded stream
+    assert claims.check({"novel": same}, {"novel": 200}) == checked
+
+
+def test_verdict_rules():
+    assert claims.verdict_of({"delta": 0.1, "ci": [0.01, 0.2]}) == "confirmed"
+    assert claims.verdict_of({"delta": -0.1, "ci": [-0.2, -0.01]}) == "contradicted"
+    assert claims.verdict_of({"delta": 0.0, "ci": [0.0, 0.0]}) == "undecided"
+    assert claims.verdict_of(None) == "not run"
+    assert claims.claim_verdict(["confirmed", "not run"]) == "undecided"
+    assert claims.claim_verdict(["confirmed", "contradicted", "undecided"]) == "contradicted"
+    assert claims.claim_verdict(["not run"]) == "not run"
+
+
+def test_the_paper_numbers_are_its_tables():
+    # the paper's Table 2: Ours 76.11 / 83.58, W2A 62.80 / 47.07 on novel push; Table 1: push 43.52, 23.65
+    c = claims.Comparison("ours", "w2a", "f_score", "push", "novel")
+    assert c.paper_delta() == pytest.approx(13.31)
+    assert claims.Comparison("ours", "w2a", "ap", "push", "novel").paper_delta() == pytest.approx(36.51)
+    assert claims.Comparison("ours", "rrt_ca", "sma", "push", "test").paper_delta() == pytest.approx(19.87)
+    assert claims.Comparison("rrt_ca", "w2a", "ap", "push", "test").paper_delta() is None
+    # every claim holds in the paper's own numbers (where the paper has one)
+    for claim in claims.CLAIMS:
+        for comparison in claim.comparisons:
+            delta = comparison.paper_delta()
+            assert delta is None or delta > 0, (claim.key, comparison)
+
+
+def test_scenes_needed_shrink_as_one_over_sqrt_n():
+    assert claims.scenes_for(0.06, 100) == 400
+    assert claims.scenes_for(0.01, 100) == 100
+
+
+def test_unknown_split_is_refused():
+    with pytest.raises(HarnessError, match="unknown split"):
+        claims.check({"val": _run({"ours": 0.5})}, {"val": 10})
+
+
+def test_the_committed_novel_run_gives_a_reproduction_file(tmp_path):
+    out = tmp_path / "REPRODUCTION.md"
+    checked = claims.write({"novel": ROOT / "results" / "novel"}, out, "test")
+    text = out.read_text()
+    assert "## The claims" in text and "novel categories" in text
+    stored = json.loads((tmp_path / "claims.json").read_text())
+    assert stored == json.loads(json.dumps(checked))
+    for claim in stored["claims"]:
+        assert sum(claim["counts"].values()) == len(claim["comparisons"])
