@@ -27,7 +27,6 @@ from the same pair's in differences.md (which draws all pairs from one stream) i
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +37,7 @@ from harness import seeding
 from harness.errors import HarnessError
 from harness.evaluation import metrics
 from harness.evaluation.leaderboard import Run, read_run
+from harness.evaluation.tables import TARGET_HALF_WIDTH, half_widths, resolution, scenes_for
 
 SPLITS = ("test", "novel")
 """Our names of the paper's two test splits (training categories' test shapes; novel categories)."""
@@ -86,9 +86,6 @@ PAPER_SMA: dict[str, dict[str, float]] = {
 
 VERDICTS = ("confirmed", "undecided", "contradicted", "not run")
 """What a comparison or a claim can come to."""
-
-TARGET_HALF_WIDTH = 0.03
-"""The half-width (fraction) every paired AP difference of a reference table is sized to."""
 
 
 @dataclass(frozen=True)
@@ -241,12 +238,6 @@ def claim_verdict(verdicts: list[str]) -> str:
     return "confirmed" if all(v == "confirmed" for v in verdicts) else "undecided"
 
 
-def scenes_for(half_width: float, scenes: int, target: float = TARGET_HALF_WIDTH) -> int:
-    """Scenes a set needs for a paired interval of ``half_width`` on ``scenes`` scenes to shrink to
-    ``target``, by the usual 1/sqrt(n) of a bootstrap over independent scenes (an estimate)."""
-    return max(scenes, math.ceil(scenes * (half_width / target) ** 2))
-
-
 def check(runs: dict[str, Run], bootstrap: dict[str, int]) -> dict[str, Any]:
     """Every claim's comparisons on the runs given per split (``{"test": Run, "novel": Run}``), each
     bootstrapped with that split's ``bootstrap`` resamples (its scenario's ``evaluation.bootstrap``)."""
@@ -303,8 +294,6 @@ def _pct_ci(m: dict[str, Any] | None, key: str) -> str:
 
 
 def _provenance(split: str, run: Run) -> list[str]:
-    from harness.evaluation.tables import resolution
-
     res = run.results
     sc = res["scenario"]
     lines = [
@@ -313,8 +302,6 @@ def _provenance(split: str, run: Run) -> list[str]:
         f"{str(res.get('git', '?'))[:12]}, command `{res.get('command', '?')}`. Widest paired AP half-width: "
         f"{resolution(res)}."
     ]
-    from harness.evaluation.tables import half_widths
-
     for task, w in half_widths(res).items():
         if w > TARGET_HALF_WIDTH:
             lines.append(

@@ -8,6 +8,7 @@ checkpoints made them; the precision-recall curves and the SMA bars as PNG.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -209,6 +210,27 @@ def difference_table(results: dict[str, Any]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+TARGET_HALF_WIDTH = 0.03
+"""The half-width (fraction) every paired AP difference of a reference table is sized to."""
+
+
+def scenes_for(half_width: float, scenes: int, target: float = TARGET_HALF_WIDTH) -> int:
+    """Scenes a set needs for a paired interval of ``half_width`` on ``scenes`` scenes to shrink to
+    ``target``, by the usual 1/sqrt(n) of a bootstrap over independent scenes (an estimate)."""
+    # rounded to 1e-9 first: a half-width of 0.06 read back from an interval is 0.06000000000000001
+    return max(scenes, math.ceil(round(scenes * (half_width / target) ** 2, 9)))
+
+
+def sizing(results: dict[str, Any]) -> str:
+    """Per task wider than :data:`TARGET_HALF_WIDTH`, the scenes that would bring it there, e.g.
+    ``push: about 420 scenes for ±3``; empty when every task is within it."""
+    scenes = int(results["scenario"]["scenes"])
+    wide = [(t, w) for t, w in half_widths(results).items() if w > TARGET_HALF_WIDTH]
+    return ", ".join(
+        f"{t}: about {scenes_for(w, scenes)} scenes for ±{100 * TARGET_HALF_WIDTH:.0f}" for t, w in wide
+    )
+
+
 def resolution(results: dict[str, Any]) -> str:
     """Each task's widest paired AP half-width in points, e.g. ``push ±2.87, pull ±3.04``.
 
@@ -235,7 +257,17 @@ def write_tables(results: dict[str, Any], out: Path) -> None:
         + "\n"
         + "> Cells: method minus the other method, in points, with the paired 95% bootstrap interval over "
         "scenes and its half-width; * where the interval excludes 0. Widest AP half-width among these "
-        f"pairs: {widest}.\n\n" + diff.to_markdown(index=False) + "\n" + notes + "\n"
+        f"pairs: {widest}"
+        + (
+            f" ({sizing(results)}: the 1/sqrt(n) estimate of a bootstrap over scenes)"
+            if sizing(results)
+            else ""
+        )
+        + ".\n\n"
+        + diff.to_markdown(index=False)
+        + "\n"
+        + notes
+        + "\n"
     )
     diff.to_csv(out / "differences.csv", index=False)
     (out / "differences.tex").write_text(diff.to_latex(index=False, escape=True))

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from harness.errors import HarnessError
-from harness.evaluation import claims
+from harness.evaluation import claims, tables
 from harness.evaluation.leaderboard import Run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -91,8 +91,20 @@ def test_the_paper_numbers_are_its_tables():
 
 
 def test_scenes_needed_shrink_as_one_over_sqrt_n():
-    assert claims.scenes_for(0.06, 100) == 400
-    assert claims.scenes_for(0.01, 100) == 100
+    assert tables.scenes_for(0.06, 100) == 400
+    assert tables.scenes_for(0.01, 100) == 100
+    wide = {"low": -0.07, "high": 0.05}  # half-width 0.06 on push, 0.02 on pull
+    narrow = {"low": -0.01, "high": 0.03}
+    results = {
+        "scenario": {"scenes": 100},
+        "differences": {
+            "ours": {
+                "push": {"ap": {"ci": list(wide.values())}},
+                "pull": {"ap": {"ci": list(narrow.values())}},
+            }
+        },
+    }
+    assert tables.sizing(results) == "push: about 400 scenes for ±3"
 
 
 def test_unknown_split_is_refused():
