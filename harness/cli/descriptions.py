@@ -194,7 +194,8 @@ archive); nothing is simulated.
     "claims": """\
 Checks the paper's six claims (Ours best on novel push and pull; contrastive learning helps; the
 occlusion field helps; one-occluder training beats O2O-M; robot-aware affordance beats RRT-CA in
-SMA; W2A is worst) on a test-split and a novel-split run directory. Each claim is a list of
+SMA; W2A is worst), and O2O against O2O-M (the same network on one-occluder and on
+multi-occluder data), on a test-split and a novel-split run directory. Each claim is a list of
 paired comparisons "a scores higher than b in metric on task of split"; a comparison is
 confirmed when its paired 95% bootstrap interval over scenes lies above 0, contradicted when it
 lies below, undecided otherwise, and a claim is confirmed when all its comparisons are and

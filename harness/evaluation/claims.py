@@ -1,9 +1,10 @@
 """``harness claims``: the paper's claims checked one by one on run directories, and REPRODUCTION.md.
 
-The paper (../shared/SPEC.md section 7; its Tables 1 and 2) makes six claims that a benchmark
-run can confirm or contradict. Each is written here as the paired comparisons it rests on, every
-one of the form "method ``a`` scores higher than method ``b`` in ``metric`` on ``task`` of
-``split``". A comparison is
+The paper (its Tables 1 and 2 and the analysis of its Sec. 5.3) makes six claims that a
+benchmark run can confirm or contradict; a seventh check isolates the data effect behind one of
+them (O2O against O2O-M: the same network, one-occluder against multi-occluder data). Each is
+written here as the paired comparisons it rests on, every one of the form "method ``a`` scores
+higher than method ``b`` in ``metric`` on ``task`` of ``split``". A comparison is
 
 - *confirmed* when the paired 95% bootstrap interval of ``a - b`` (over scenes, the same scenes
   drawn for both, :func:`harness.evaluation.metrics.paired_bootstrap`) lies above 0,
@@ -166,6 +167,13 @@ CLAIMS: tuple[Claim, ...] = (
         "with as many interactions, in F-score, AP and SMA.",
         "Tables 1 and 2; Sec. 5.3 (O2O-M)",
         tuple(_all("ours", ("o2o_m",), ("f_score", "ap", "sma"), SPLITS)),
+    ),
+    Claim(
+        "one_occluder_data",
+        "With the same network, one-occluder data beats multi-occluder data: O2O beats O2O-M in AP "
+        "(the paper's F-scores of the two are mixed, so only AP is claimed).",
+        "Table 2 (O2O and O2O-M rows)",
+        tuple(_all("o2o", ("o2o_m",), ("ap",), SPLITS)),
     ),
     Claim(
         "affordance_beats_planner",
