@@ -226,6 +226,8 @@ def write_outputs(
     budget |= {
         "step": step,
         "doublings": doublings,
+        "methods": list(methods),
+        "tasks": list(tasks),
         "seeds": list(seeds),
         "runs_finished": f"{len(finished)} of {expected}",
         "decided": len(finished) == expected,
@@ -233,6 +235,82 @@ def write_outputs(
     (out / "learning_curves.json").write_text(json.dumps(budget, indent=1) + "\n")
     _plot(rows, tasks, out / "learning_curves.png")
     return budget
+
+
+REFERENCE_PROFILE = "reference"
+"""The :data:`methods.training.PROFILES` entry of the reference checkpoints: defined once the
+curves have chosen the budget, as that budget in epochs of ``step`` batches."""
+
+
+def export_reference(
+    out: str | Path, checkpoints: str | Path, *, runs: str | Path = RUNS, seed: int = 0
+) -> list[Path]:
+    """Ship the seed-``seed`` runs of a decided budget as reference checkpoints in ``checkpoints``.
+
+    Each (method, task) of the curves' grid has left a weights-only snapshot at every doubling
+    (:func:`methods.training.snapshot_path`); the one at the chosen budget is the checkpoint a
+    training of that budget ends with, bit for bit. It is copied to
+    ``checkpoints/<method>_<task>.pt`` in float16 (``export_weights``), named profile
+    :data:`REFERENCE_PROFILE` once its training config equals that profile's (``trained_as``
+    keeps the profile it was trained under). HarnessError, naming the fix, when the budget is not
+    decided, the profile is not defined or differs, or a snapshot is missing.
+    """
+    import dataclasses
+    import shutil
+
+    from methods.checkpoints import atomic_save, export_weights, read_checkpoint
+    from methods.training import PROFILES, snapshot_path
+
+    path = Path(out) / "learning_curves.json"
+    if not path.is_file():
+        raise HarnessError(f"{path}: no budget; run `harness curves` first")
+    budget = json.loads(path.read_text())
+    if not budget.get("decided"):
+        raise HarnessError(
+            f"{path}: the budget is not decided ({budget.get('runs_finished')} runs finished); finish the "
+            "curves (`harness curves` with the same grid) before exporting"
+        )
+    if "methods" not in budget or "tasks" not in budget:
+        raise HarnessError(
+            f"{path}: written by an older harness (no grid); rewrite it with `harness curves --write-only` "
+            "and the grid of the curves"
+        )
+    iterations, step = int(budget["budget_iterations"]), int(budget["step"])
+    epochs = iterations // step
+    if REFERENCE_PROFILE not in PROFILES:
+        raise HarnessError(
+            f"methods.training.PROFILES has no '{REFERENCE_PROFILE}' entry: define it as the budget of "
+            f"{path} (epochs={epochs}, iterations_per_epoch={step}, the rest as the profile the curves "
+            "trained with) and say in its docstring why, then export"
+        )
+    wanted = PROFILES[REFERENCE_PROFILE]
+    written = []
+    for task in budget["tasks"]:
+        for method in budget["methods"]:
+            snap = snapshot_path(run_path(method, task, seed, runs), epochs)
+            if not snap.is_file():
+                raise HarnessError(
+                    f"{snap}: no snapshot of {method} {task} seed {seed} at {iterations} iterations on this "
+                    "machine; the curves' training states are not committed, so export where they ran"
+                )
+            ckpt = read_checkpoint(snap)
+            trained = ckpt["config"]["train"]
+            expected = dataclasses.replace(wanted, seed=seed).to_dict()
+            if trained != expected:
+                diff = {k: (trained.get(k), v) for k, v in expected.items() if trained.get(k) != v}
+                raise HarnessError(
+                    f"{snap}: trained with {diff} (found, expected) against profile '{REFERENCE_PROFILE}'; "
+                    "the profile must be the config the curves trained with at the chosen budget"
+                )
+            target = Path(checkpoints) / f"{method}_{task}.pt"
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(snap, target)
+            ckpt = read_checkpoint(target)
+            ckpt["trained_as"] = {"profile": ckpt.get("profile"), "run": snap.name, "budget": str(path)}
+            ckpt["profile"] = REFERENCE_PROFILE
+            atomic_save(ckpt, target)
+            written.append(export_weights(target))
+    return written
 
 
 def _plot(rows: list[dict[str, Any]], tasks: Sequence[str], path: Path) -> None:

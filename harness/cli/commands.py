@@ -544,8 +544,12 @@ def cmd_stats(args: argparse.Namespace) -> int:
 
 def cmd_curves(args: argparse.Namespace) -> int:
     """Learning curves of learned methods on the reference data, and the budget they choose."""
-    from methods.curves import learning_curves
+    from methods.curves import export_reference, learning_curves
 
+    if args.export:
+        for path in export_reference(args.out, args.export):
+            print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+        return 0
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
     except ValueError as exc:

@@ -199,6 +199,12 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
         action="store_true",
         help="train nothing: rewrite the table, plot and budget from the runs so far (to commit progress)",
     )
+    p.add_argument(
+        "--export",
+        metavar="DIR",
+        help="train nothing: copy the seed-0 runs at the decided budget to DIR as reference checkpoints "
+        "(weights only, float16)",
+    )
     p.set_defaults(func=cmd_curves)
 
     p = sub.add_parser("run", help="evaluate methods on a scenario (the main job)")

@@ -35,7 +35,7 @@ def test_one_method_still_learning_keeps_the_budget_growing():
     assert not budget["flattened"] and budget["budget_iterations"] == 2000  # the largest measured
 
 
-def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
+def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path, monkeypatch):
     """Two epochs of one batch on the demo data (whose split is far below the 300 a real curve needs)."""
     out = tmp_path / "curves"
     kwargs = dict(methods=["ours"], tasks=["push"], seeds=[0], data_root=ROOT / "data", out=out, step=1)
@@ -52,6 +52,7 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
     assert {r["code_version"] for r in rows} == {code_version()}  # each epoch names its commit
     assert (out / "learning_curves.png").stat().st_size > 0
     assert json.loads((out / "learning_curves.json").read_text())["budget_iterations"] in (1, 2)
+    _exports_the_decided_budget(out, tmp_path, monkeypatch)
     # --write-only trains nothing: the outputs of a larger grid come from the run as it stands.
     partial = learning_curves(doublings=3, progress=False, min_validation=1, write_only=True, **kwargs)
     assert [int(r["iterations"]) for r in csv.DictReader(open(out / "learning_curves.csv"))] == [1, 2]
@@ -88,6 +89,42 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path):
         out, tmp_path / "runs", methods=["ours"], tasks=["push"], seeds=[0], step=1, doublings=3
     )
     assert list(csv.DictReader(open(out / "learning_curves.csv"))) == rows and again["decided"]
+
+
+def _exports_the_decided_budget(out, tmp_path, monkeypatch):
+    """The seed-0 snapshot at the decided budget ships as a reference checkpoint once the profile says so."""
+    import dataclasses
+
+    import torch
+
+    from methods import training
+    from methods.checkpoints import read_checkpoint
+    from methods.curves import REFERENCE_PROFILE, export_reference
+    from methods.registry import method_class
+
+    shipped = tmp_path / "shipped"
+    runs = tmp_path / "runs"
+    with pytest.raises(HarnessError, match="no 'reference' entry"):
+        export_reference(out, shipped, runs=runs)
+    budget = json.loads((out / "learning_curves.json").read_text())
+    epochs = budget["budget_iterations"] // budget["step"]
+    as_trained = dataclasses.replace(training.PROFILES["cpu"], epochs=epochs, iterations_per_epoch=1)
+    profiles = {**training.PROFILES, REFERENCE_PROFILE: dataclasses.replace(as_trained, epochs=epochs + 1)}
+    monkeypatch.setattr(training, "PROFILES", profiles)
+    with pytest.raises(HarnessError, match="trained with"):  # a profile that is not what was trained
+        export_reference(out, shipped, runs=runs)
+    monkeypatch.setitem(profiles, REFERENCE_PROFILE, as_trained)
+    [path] = export_reference(out, shipped, runs=runs)
+    assert path == shipped / "ours_push.pt"
+    ckpt = read_checkpoint(path)
+    assert ckpt["profile"] == REFERENCE_PROFILE and ckpt["trained_as"]["profile"] == "cpu"
+    assert ckpt["exported"]["dtype"] == "float16" and "optimizer" not in ckpt["state"]
+    snap = read_checkpoint(training.snapshot_path(runs / "ours_push_s0.pt", epochs))
+    for k, v in snap["state"]["model"].items():
+        assert torch.equal(ckpt["state"]["model"][k], v.half() if torch.is_floating_point(v) else v)
+    method_class("ours").load(
+        path, task="push", device="cpu"
+    )  # it loads: the harness loads it as any shipped checkpoint
 
 
 def test_a_missing_dataset_is_named_before_anything_trains(tmp_path):
