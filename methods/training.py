@@ -97,6 +97,13 @@ on one thread, plus ~20 s of validation per epoch at the full data's 10 % split.
 """
 
 
+SAVE_EVERY_S = 600.0
+"""Seconds of training between saves of the state inside an epoch (and at every epoch's end): an
+interrupted run loses at most this much. The resumed run skips the epoch's batches already done
+(they depend on the seed and the epoch alone; nothing else in a step draws random numbers), so it
+ends with the same weights, bit for bit, as a run never interrupted."""
+
+
 def predict_rows(
     net: AffordanceNet, data: TrainingData, rows: np.ndarray, device: torch.device, *, batch: int = 30
 ) -> np.ndarray:
@@ -198,6 +205,8 @@ def fit_data(
     history: list[dict[str, Any]] = []
     iteration = 0
     start_epoch = 0
+    # A state saved inside an epoch: its batches done, their loss sums and seconds (see SAVE_EVERY_S).
+    skip, carried = 0, {"sums": {}, "seconds": 0.0}
     resumed_from = None
     if state is not None:
         if state.get("exported"):
@@ -212,10 +221,14 @@ def fit_data(
         iteration = int(state.get("iteration", 0))
         start_epoch = int(state.get("epochs_done", len(history)))
         resumed_from = start_epoch
+        partial = state.get("epoch_progress")
+        if partial is not None and int(partial["epoch"]) == start_epoch:
+            skip, carried = int(partial["done"]), dict(partial)
         if start_epoch >= tc.epochs:
             _note(progress, f"{out}: run already finished ({start_epoch} epochs); nothing to train")
             return _summary(header, history, out, resumed_from, 0.0, 0, 0.0)
-        _note(progress, f"{out}: resuming '{method_name}' at epoch {start_epoch + 1} of {tc.epochs}")
+        within = f", batch {skip + 1}" if skip else ""
+        _note(progress, f"{out}: resuming '{method_name}' at epoch {start_epoch + 1} of {tc.epochs}{within}")
 
     # Every method draws whole triplets when the data has them, so all methods see the same
     # batches (and a triplet's anchor and negative share one backbone pass); plain samples otherwise.
@@ -242,7 +255,7 @@ def fit_data(
 
         bar = tqdm(
             total=per_epoch * tc.epochs,
-            initial=per_epoch * start_epoch,
+            initial=per_epoch * start_epoch + skip,
             desc=f"train {method_name}",
             unit="it",
             file=sys.stderr,
@@ -251,13 +264,33 @@ def fit_data(
     started = time.perf_counter()
     samples_seen = 0
     train_seconds = 0.0
+    last_save = time.perf_counter()
+
+    def state_now(**extra: Any) -> dict[str, Any]:
+        return {
+            **header,
+            "iteration": iteration,
+            "history": history,
+            "val_ap": [h["val_ap"] for h in history],
+            **extra,
+            "state": {
+                "model": net.state_dict(),
+                "optimizer": optimiser.state_dict(),
+                "scheduler": scheduler.state_dict(),
+            },
+        }
+
     try:
         for epoch in range(start_epoch, tc.epochs):
             net.train()
             epoch_start = time.perf_counter()
-            sums: dict[str, float] = {}
+            resumed = epoch == start_epoch and skip > 0
+            sums: dict[str, float] = dict(carried["sums"]) if resumed else {}
+            before = float(carried["seconds"]) if resumed else 0.0
             batches = batches_of(epoch)
-            for rows in batches:
+            for done, rows in enumerate(batches):
+                if resumed and done < skip:
+                    continue  # trained before the interruption (the batches depend on seed and epoch only)
                 scene, samples = collate(data, rows, dev, triplets=by_triplet)
                 output = net(scene, samples)
                 loss, parts = net.loss(output, samples)
@@ -273,6 +306,17 @@ def fit_data(
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix(epoch=epoch + 1, loss=f"{parts['loss']:.3f}")
+                if done + 1 < len(batches) and time.perf_counter() - last_save >= SAVE_EVERY_S:
+                    progress_now = {
+                        "epoch": epoch,
+                        "done": done + 1,
+                        "sums": sums,
+                        "seconds": before + time.perf_counter() - epoch_start,
+                    }
+                    atomic_save(
+                        state_now(epochs_done=epoch, finished=False, epoch_progress=progress_now), out
+                    )
+                    last_save = time.perf_counter()
             train_seconds += time.perf_counter() - epoch_start
             val_scores = predict_rows(net, data, data.val, dev)
             val_ap = average_precision(data.samples.label[data.val], val_scores)
@@ -280,7 +324,7 @@ def fit_data(
                 "epoch": epoch + 1,
                 "val_ap": val_ap,
                 "iterations": len(batches),
-                "seconds": round(time.perf_counter() - epoch_start, 3),
+                "seconds": round(before + time.perf_counter() - epoch_start, 3),
                 "code_version": code_version(),  # a resumed run's epochs may come from several commits
                 **{f"train_{k}": v / max(1, len(batches)) for k, v in sums.items()},
             }
@@ -288,20 +332,9 @@ def fit_data(
             if bar is not None:
                 ap_text = "n/a" if val_ap is None else f"{val_ap:.3f}"
                 bar.write(f"epoch {epoch + 1}/{tc.epochs}: loss {record['train_loss']:.4f}, val AP {ap_text}")
-            ckpt = {
-                **header,
-                "epochs_done": epoch + 1,
-                "finished": epoch + 1 >= tc.epochs,
-                "iteration": iteration,
-                "history": history,
-                "val_ap": [h["val_ap"] for h in history],
-                "state": {
-                    "model": net.state_dict(),
-                    "optimizer": optimiser.state_dict(),
-                    "scheduler": scheduler.state_dict(),
-                },
-            }
+            ckpt = state_now(epochs_done=epoch + 1, finished=epoch + 1 >= tc.epochs)
             atomic_save(ckpt, out)
+            last_save = time.perf_counter()
             if epoch + 1 in snapshots:
                 _write_snapshot(ckpt, out, tc, epoch + 1)
     finally:

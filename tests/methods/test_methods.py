@@ -228,6 +228,49 @@ def test_same_data_and_seed_give_the_same_weights_and_resuming_does_not_restart(
         )
 
 
+def test_a_run_killed_inside_an_epoch_resumes_there_with_the_same_weights(tmp_path, monkeypatch):
+    """Saved every batch (SAVE_EVERY_S = 0) and killed in the middle of epoch 2, the run resumes at
+    that batch and ends as the run never interrupted: the same weights, losses and validation AP."""
+    from methods import training
+
+    data = synthetic_data(n_scenes=3, per_scene=4)
+    config = TrainConfig(num_points=224, batch_triplets=2, epochs=2, iterations_per_epoch=5)
+    model = tiny_model_config("ours")
+    kwargs = dict(task="push", train_config=config, model_config=model, progress=False)
+    straight = fit_data("ours", data, out=tmp_path / "a.pt", **kwargs)
+    monkeypatch.setattr(training, "SAVE_EVERY_S", 0.0)
+    real = training.collate
+    calls = []
+
+    validation = -(-len(data.val) // 30)  # predict_rows' batches of 30
+
+    def killed(*args, **kw):
+        calls.append(1)
+        # epoch 1's 5 batches and its validation, then epoch 2's third batch
+        if len(calls) == 5 + validation + 3:
+            raise KeyboardInterrupt
+        return real(*args, **kw)
+
+    monkeypatch.setattr(training, "collate", killed)
+    with pytest.raises(KeyboardInterrupt):
+        fit_data("ours", data, out=tmp_path / "b.pt", **kwargs)
+    saved = torch.load(tmp_path / "b.pt", weights_only=True)
+    assert saved["epochs_done"] == 1 and saved["epoch_progress"]["done"] == 2 and not saved["finished"]
+    monkeypatch.setattr(training, "collate", real)
+    resumed = fit_data("ours", data, out=tmp_path / "b.pt", **kwargs)
+    assert resumed["resumed_from"] == 1 and resumed["epochs_done"] == 2
+    a = torch.load(tmp_path / "a.pt", weights_only=True)
+    b = torch.load(tmp_path / "b.pt", weights_only=True)
+    assert "epoch_progress" not in b and b["iteration"] == a["iteration"] == 10
+    for key, value in a["state"]["model"].items():
+        assert torch.equal(value, b["state"]["model"][key]), key
+    for ha, hb in zip(a["history"], b["history"], strict=True):
+        assert {k: v for k, v in ha.items() if k != "seconds"} == {
+            k: v for k, v in hb.items() if k != "seconds"
+        }
+    assert straight["epochs_done"] == 2
+
+
 def test_brute_force_and_kdtree_neighbours_of_the_robot_agree():
     """O2O's GPU 3-NN (cdist + topk) and its CPU KD-tree give the same neighbours and weights."""
     from methods.data import scene_batch
