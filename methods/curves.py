@@ -243,7 +243,13 @@ curves have chosen the budget, as that budget in epochs of ``step`` batches."""
 
 
 def export_reference(
-    out: str | Path, checkpoints: str | Path, *, runs: str | Path = RUNS, seed: int = 0
+    out: str | Path,
+    checkpoints: str | Path,
+    *,
+    runs: str | Path = RUNS,
+    seed: int = 0,
+    tasks: Sequence[str] = ("push", "pull"),
+    min_seeds: int = 2,
 ) -> list[Path]:
     """Ship the seed-``seed`` runs of a decided budget as reference checkpoints in ``checkpoints``.
 
@@ -252,8 +258,10 @@ def export_reference(
     training of that budget ends with, bit for bit. It is copied to
     ``checkpoints/<method>_<task>.pt`` in float16 (``export_weights``), named profile
     :data:`REFERENCE_PROFILE` once its training config equals that profile's (``trained_as``
-    keeps the profile it was trained under). HarnessError, naming the fix, when the budget is not
-    decided, the profile is not defined or differs, or a snapshot is missing.
+    keeps the profile it was trained under). The budget must have been decided on ``tasks`` and
+    at least ``min_seeds`` seeds (the reference: both tasks, two seeds; one budget for all).
+    HarnessError, naming the fix, when it was not, when the profile is not defined or differs, or
+    when a snapshot is missing.
     """
     import dataclasses
     import shutil
@@ -274,6 +282,12 @@ def export_reference(
         raise HarnessError(
             f"{path}: written by an older harness (no grid); rewrite it with `harness curves --write-only` "
             "and the grid of the curves"
+        )
+    if not set(tasks) <= set(budget["tasks"]) or len(budget["seeds"]) < min_seeds:
+        raise HarnessError(
+            f"{path}: decided on tasks {budget['tasks']} and seeds {budget['seeds']}; the reference budget "
+            f"is decided on {', '.join(tasks)} with at least {min_seeds} seeds: rewrite it with `harness "
+            "curves --write-only` and the whole grid once those runs are done"
         )
     iterations, step = int(budget["budget_iterations"]), int(budget["step"])
     epochs = iterations // step

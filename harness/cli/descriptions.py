@@ -131,8 +131,8 @@ figures for its own labelled points in `results.json` (`influence`).
 Trains a learned method (Adam 1e-3, weight decay 1e-5, lr x0.9 every 5000 iterations, minority
 class oversampled, validation AP per epoch on a split of the training data), saving its state
 at every epoch's end and every 10 minutes inside an epoch; an interrupted run resumes at the batch
-it had reached and ends with the weights of a run never interrupted. Profiles: `demo` (40 iterations: the shipped
-checkpoints, minutes), `cpu` (480 iterations on 14 400 samples), `paper`
+it had reached and ends with the weights of a run never interrupted. Profiles: `demo` (40
+iterations: the shipped checkpoints, minutes), `cpu` (480 iterations on 14 400 samples), `paper`
 (the released schedule: 100 epochs over the whole dataset; a GPU).
 """,
     "curves": """\

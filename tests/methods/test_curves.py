@@ -104,17 +104,20 @@ def _exports_the_decided_budget(out, tmp_path, monkeypatch):
 
     shipped = tmp_path / "shipped"
     runs = tmp_path / "runs"
+    with pytest.raises(HarnessError, match="decided on push, pull with at least 2 seeds"):
+        export_reference(out, shipped, runs=runs)  # one task and one seed decide no reference budget
+    small = dict(runs=runs, tasks=("push",), min_seeds=1)  # this tiny grid stands for the reference one
     with pytest.raises(HarnessError, match="no 'reference' entry"):
-        export_reference(out, shipped, runs=runs)
+        export_reference(out, shipped, **small)
     budget = json.loads((out / "learning_curves.json").read_text())
     epochs = budget["budget_iterations"] // budget["step"]
     as_trained = dataclasses.replace(training.PROFILES["cpu"], epochs=epochs, iterations_per_epoch=1)
     profiles = {**training.PROFILES, REFERENCE_PROFILE: dataclasses.replace(as_trained, epochs=epochs + 1)}
     monkeypatch.setattr(training, "PROFILES", profiles)
     with pytest.raises(HarnessError, match="trained with"):  # a profile that is not what was trained
-        export_reference(out, shipped, runs=runs)
+        export_reference(out, shipped, **small)
     monkeypatch.setitem(profiles, REFERENCE_PROFILE, as_trained)
-    [path] = export_reference(out, shipped, runs=runs)
+    [path] = export_reference(out, shipped, **small)
     assert path == shipped / "ours_push.pt"
     ckpt = read_checkpoint(path)
     assert ckpt["profile"] == REFERENCE_PROFILE and ckpt["trained_as"]["profile"] == "cpu"
