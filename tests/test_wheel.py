@@ -7,6 +7,7 @@ only that target on the path (the dependencies come from this environment).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -16,6 +17,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+import torch
 
 from tests.conftest import ROOT
 
@@ -109,7 +111,12 @@ def test_smoke_run_from_the_wheel(installed, tmp_path):
         assert (out / name).is_file()
     results = json.loads((out / "results.json").read_text())
     assert "_shipped/checkpoints" in results["checkpoints"]["directory"]
-    assert results["checkpoints"]["ours"]["push"]["profile"] == "demo"  # the shipped checkpoint loaded
+    shipped = torch.load(ROOT / "checkpoints" / "ours_push.pt", map_location="cpu", weights_only=True)
+    assert (
+        results["checkpoints"]["ours"]["push"]["sha256"]
+        == hashlib.sha256((ROOT / "checkpoints" / "ours_push.pt").read_bytes()).hexdigest()
+    )  # the shipped checkpoint loaded, whichever profile it was trained with
+    assert results["checkpoints"]["ours"]["push"]["profile"] == shipped["profile"]
     assert _files(installed) == before  # nothing written into the installed package
     assert (tmp_path / "user-cache").is_dir()  # the asset cache went to ENVAWARE_CACHE
 
