@@ -284,6 +284,8 @@ def check(runs: dict[str, Run], bootstrap: dict[str, int]) -> dict[str, Any]:
                 "source": claim.source,
                 "verdict": claim_verdict(verdicts),
                 "counts": {v: verdicts.count(v) for v in VERDICTS},
+                # Point estimates on the paper's side of 0, intervals aside: how an undecided claim leans.
+                "paper_direction": sum(1 for f in found if f["delta"] is not None and f["delta"] > 0),
                 "comparisons": found,
             }
         )
@@ -412,15 +414,23 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
         "*contradicted* when it lies below, *undecided* otherwise; a claim is confirmed when all its "
         "comparisons are and contradicted when any is. No correction for the number of comparisons.",
         "",
-        "| claim | verdict | confirmed | undecided | contradicted | not run |",
-        "|---|---|---|---|---|---|",
+        "*Point estimate on the paper's side* counts the comparisons whose difference is above 0, "
+        "whatever its interval: how an undecided claim leans.",
+        "",
+        "| claim | verdict | confirmed | undecided | contradicted | not run "
+        "| point estimate on the paper's side |",
+        "|---|---|---|---|---|---|---|",
     ]
     for c in checked["claims"]:
         n = c["counts"]
-        parts.append(
-            f"| {c['text']} | **{c['verdict']}** | {n['confirmed']} | {n['undecided']} | {n['contradicted']} "
-            f"| {n['not run']} |"
-        )
+        run = len(c["comparisons"]) - n["not run"]
+        cells = [
+            c["text"],
+            f"**{c['verdict']}**",
+            *(n[v] for v in VERDICTS),
+            f"{c['paper_direction']} of {run}",
+        ]
+        parts.append("| " + " | ".join(str(x) for x in cells) + " |")
     names = {"f_score": "F", "ap": "AP", "sma": "SMA"}
     for c in checked["claims"]:
         parts += [

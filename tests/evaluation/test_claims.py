@@ -48,11 +48,16 @@ def test_a_method_far_ahead_confirms_and_far_behind_contradicts():
     ahead = _run({n: (0.9 if n == "ours" else 0.1) for n in NAMES})
     found = _by_key(claims.check({"novel": ahead, "test": ahead}, {"novel": 200, "test": 200}))
     assert found["ours_best_novel"]["verdict"] == "confirmed"
-    assert found["ours_best_novel"]["counts"]["confirmed"] == 24
+    assert (
+        found["ours_best_novel"]["counts"]["confirmed"] == 24 == found["ours_best_novel"]["paper_direction"]
+    )
     assert found["contrastive_learning"]["verdict"] == "confirmed"
     behind = _run({n: (0.1 if n == "ours" else 0.9) for n in NAMES})
     found = _by_key(claims.check({"novel": behind}, {"novel": 200}))
-    assert found["ours_best_novel"]["verdict"] == "contradicted"
+    assert (
+        found["ours_best_novel"]["verdict"] == "contradicted"
+        and found["ours_best_novel"]["paper_direction"] == 0
+    )
     # the test split was not given: its comparisons are not run, and no claim resting on it is confirmed
     assert found["contrastive_learning"]["counts"]["not run"] == 6
 
