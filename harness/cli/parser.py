@@ -171,9 +171,9 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="checkpoint file")
     p.add_argument(
         "--profile",
-        choices=["cpu", "paper", "demo"],
         default="cpu",
-        help="training scale (methods.training.PROFILES)",
+        help="training scale: a methods.training.PROFILES name (demo, cpu, paper; reference once the "
+        "learning curves have chosen its budget)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of initialisation, split and batch order")
     p.add_argument("--epochs", type=int, help="epochs (default: the profile's)")
