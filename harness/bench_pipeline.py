@@ -12,7 +12,8 @@ reference-data --status`: hours spent, and hours left estimated from each datase
 The pipeline table multiplies these by the paper's quotas and the set sizes: the six datasets,
 the 14 checkpoints at the reference budget (``results/reference/learning_curves`` once its
 curves are decided, else the largest budget they will measure) and at the paper's schedule,
-freezing (labelling) and running (scoring and SMA) a 250- and a 720-scene set, on 2 cores and
+freezing (labelling; a set beyond 250 scenes gets free-space labels on its first 250 only) and
+running (scoring and SMA) a 250- and a 720-scene set, on 2 cores and
 on a Ray cluster of N such machines. The cluster figure assumes every machine keeps the
 per-worker rate measured here (units are independent scenes; Ray's scheduling was measured at
 2.05x for 2 workers, results/BENCHMARKS.md "Collection"): an extrapolation, said so in the table.
@@ -33,6 +34,9 @@ SCENARIO = "scenarios/novel.yaml"
 the timings)."""
 SET_SIZES = (250, 720)
 """Frozen-set sizes of the table (scenes)."""
+FREE_SPACE_SCENES = 250
+"""Scenes of a larger set that get free-space labels (``harness freeze --free-space-scenes``): a set
+grows from its first 250 scenes, whose occluder influence it keeps, at a third of the cost."""
 CLUSTER_MACHINES = (1, 4, 16)
 """Ray cluster sizes of the table (machines of 2 workers each)."""
 CURVES = Path("results/reference/learning_curves/learning_curves.json")
@@ -136,6 +140,8 @@ def pipeline(split: dict[str, Any], rates: dict[str, float], data: list[dict[str
     """Hours of every stage on 2 workers, from the measured split, rates and dataset status."""
     per = split["per_scene_task"]
     freeze_s = per.get("spec_s", 0.0) + per.get("world_s", 0.0) + per.get("label_s", 0.0)
+    free = split["attempt_s"]["without"]
+    lean_s = freeze_s - (free["mean"] or 0.0) * free["per_scene_task"]  # no free-space labels
     run_s = per.get("world_s", 0.0) + sum(m["total_s"] for m in split["methods"].values())
     budget = reference_budget()
     checkpoints = [(m, t) for m in rates for t in ("push", "pull")]
@@ -172,13 +178,19 @@ def pipeline(split: dict[str, Any], rates: dict[str, float], data: list[dict[str
         }
     )
     for scenes in SET_SIZES:
+        full = min(scenes, FREE_SPACE_SCENES)
+        basis = f"{freeze_s:.1f} s per scene and task (draft, settle, labels with and without occluders)"
+        if scenes > full:
+            basis += (
+                f"; the {scenes - full} beyond the first {full} without free-space labels "
+                f"(`--free-space-scenes {full}`): {lean_s:.1f} s"
+            )
         rows.append(
             {
                 "stage": f"freeze a {scenes}-scene set",
                 "work": f"{scenes} scenes x 2 tasks",
-                "hours": round(scenes * 2 * freeze_s / 3600 / WORKERS, 1),
-                "basis": f"{freeze_s:.1f} s per scene and task (draft, settle, labels with and without "
-                "occluders)",
+                "hours": round((full * freeze_s + (scenes - full) * lean_s) * 2 / 3600 / WORKERS, 1),
+                "basis": basis,
             }
         )
         rows.append(

@@ -60,8 +60,12 @@ def test_hours_follow_rates_quotas_and_set_sizes(monkeypatch, tmp_path):
     # Two trainings at a time: (2000 x 30 / 15 + 2000 x 30 / 10) x 2 tasks / 3600 / 2.
     expected = (2000 * 30 / 15 + 2000 * 30 / 10) * 2 / 3600 / 2
     assert rows["training: 14 checkpoints, reference budget"]["hours"] == pytest.approx(expected, abs=0.05)
-    # Freezing: draft, world and labels (25 s) per scene and task; running: world and methods (11 s).
-    assert rows["freeze a 720-scene set"]["hours"] == pytest.approx(720 * 2 * 25 / 3600 / 2, abs=0.05)
+    # Freezing: draft, world and labels (25 s) per scene and task, less the free-space attempts
+    # (30 of 0.3 s) beyond the first 250 scenes; running: world and methods (11 s).
+    assert rows["freeze a 250-scene set"]["hours"] == pytest.approx(250 * 2 * 25 / 3600 / 2, abs=0.05)
+    lean = 250 * 25 + 470 * (25 - 30 * 0.3)
+    assert rows["freeze a 720-scene set"]["hours"] == pytest.approx(lean * 2 / 3600 / 2, abs=0.05)
+    assert "--free-space-scenes 250" in rows["freeze a 720-scene set"]["basis"]
     assert rows["run the nine methods on the 720-scene set"]["hours"] == pytest.approx(
         720 * 2 * 11 / 3600 / 2, abs=0.05
     )

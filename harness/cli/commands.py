@@ -706,12 +706,18 @@ def cmd_freeze(args: argparse.Namespace) -> int:
     from harness.evaluation.frozen import freeze
 
     manifest = freeze(
-        args.scenario, args.out, workers=args.workers, address=args.address, progress=not args.quiet
+        args.scenario,
+        args.out,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.quiet,
+        free_space_scenes=args.free_space_scenes,
     )
     for task, counts in manifest["counts"].items():
         print(
             f"{task}: {counts['scenes']} scenes ({counts['failed_scenes']} failed), {counts['labelled']} "
-            f"labelled points, {counts['positives']} positive"
+            f"labelled points, {counts['positives']} positive, free-space labels on "
+            f"{counts['free_space_scenes']} scenes"
         )
     print(
         f"wrote {args.out}/manifest.json and {len(manifest['shards'])} shards in {manifest['seconds']:.0f}s"

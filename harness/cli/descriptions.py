@@ -189,7 +189,12 @@ shard, adds the new scenes and records in the manifest (`grown_from`) what it gr
 other difference, fewer scenes or another world version exits 2. `harness run
 benchmarks/NAME` then takes the scenario from the manifest, checks every shard's checksum and
 the world version (a changed shard or another world version exits 2 naming the file), reuses
-the labels and only scores and runs the SMA rollouts.
+the labels and only scores and runs the SMA rollouts. `--free-space-scenes N` gives free-space
+labels (each point simulated again without the occluders: the occluder influence, two thirds of a
+scene's labelling time) only to the scenes below index N that this call labels; the labels with the
+occluders, which the scores and tables use, are the same either way, and the manifest counts the
+scenes that have free-space labels. A set grown from N scenes with `--free-space-scenes N` keeps
+the influence of its first N.
 """,
     "report": """\
 Regenerates the tables and plots of a run directory from its saved raw data (its cache, else its

@@ -242,6 +242,13 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="local Ray workers")
     p.add_argument("--address", help="Ray cluster address")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--free-space-scenes",
+        type=int,
+        metavar="N",
+        help="free-space labels (the occluder influence) only for scenes below index N; scenes labelled "
+        "now at or above it cost a third (default: every scene)",
+    )
     p.set_defaults(func=cmd_freeze)
 
     p = sub.add_parser("leaderboard", help="merge run directories of one benchmark into one table per task")

@@ -1,8 +1,8 @@
 """Frozen benchmark sets: a scenario's scenes and labelled points simulated once, then reused.
 
 ``harness freeze SCENARIO --out benchmarks/<name>/`` labels every scene of the scenario for each
-of its tasks (the settled spec, the labelled points with label, reason, free-space label, robot
-index, link and handle flag) and writes::
+of its tasks (the settled spec, the labelled points with label, reason, free-space label (for
+the scenes below ``--free-space-scenes`` when given), robot index, link and handle flag) and writes::
 
     benchmarks/<name>/manifest.json        format, the scenario itself (every field), its digest,
                                            seed, world and code version (and the commits that
@@ -107,8 +107,11 @@ def read_shard(path: Path) -> dict[str, Any]:
     return {**head, "labels": labels, "methods": {}, "timings": {}}
 
 
-def freeze_scene(scenario_path: str, task: str, out: str, index: int) -> dict[str, Any]:
-    """Label scene ``index`` for ``task`` and write its shard (kept if it already exists and reads)."""
+def freeze_scene(
+    scenario_path: str, task: str, out: str, free_space_scenes: int | None, index: int
+) -> dict[str, Any]:
+    """Label scene ``index`` for ``task`` and write its shard (kept if it already exists and reads);
+    with free-space labels when ``free_space_scenes`` is None or above ``index``."""
     from harness.provenance import code_version, source_digest
 
     code_version(), source_digest()  # pinned before the labelling code is imported (write_shard)
@@ -126,7 +129,8 @@ def freeze_scene(scenario_path: str, task: str, out: str, index: int) -> dict[st
     t0 = time.perf_counter()
     scene = base_result(scenario, task, index)
     if not scene.get("failed"):
-        world, obs = label_scene(scenario, scene, task, index)
+        free_space = free_space_scenes is None or index < free_space_scenes
+        world, obs = label_scene(scenario, scene, task, index, free_space=free_space)
         world.close()
     write_shard(path, scene)
     return {"scene": index, "kept": False, "seconds": time.perf_counter() - t0, "failed": scene.get("failed")}
@@ -139,8 +143,19 @@ def freeze(
     workers: int = 1,
     address: str | None = None,
     progress: bool = True,
+    free_space_scenes: int | None = None,
 ) -> dict[str, Any]:
-    """Freeze every scene of the scenario for each of its tasks into ``out``; returns the manifest."""
+    """Freeze every scene of the scenario for each of its tasks into ``out``; returns the manifest.
+
+    ``free_space_scenes``: scenes labelled now get their free-space labels (every point simulated
+    again without the occluders, two thirds of a scene's labelling time) only when their index is
+    below it; None: every scene. A set grown from N scenes with ``free_space_scenes=N`` keeps its
+    occluder influence measured on its first N scenes and labels the rest at a third of the
+    cost; the scores and the tables never read the free-space labels. Shards already written
+    are kept as they are, and the manifest counts the scenes that have them.
+    """
+    if free_space_scenes is not None and free_space_scenes < 0:
+        raise HarnessError(f"--free-space-scenes must be 0 or more, got {free_space_scenes}")
     from harness.parallel import OrderedRunner
     from harness.provenance import code_version, display_path
     from harness.scenario import load_scenario
@@ -166,7 +181,7 @@ def freeze(
         for task in scenario.tasks():
             runner = OrderedRunner(
                 freeze_scene,
-                (str(Path(scenario_path).resolve()), task, str(out)),
+                (str(Path(scenario_path).resolve()), task, str(out), free_space_scenes),
                 workers=workers,
                 address=address,
             )
@@ -187,10 +202,11 @@ def freeze(
             bar.close()
     shards, counts, versions, digests = {}, {}, {}, {}
     for task in scenario.tasks():
-        labelled = positives = failed = 0
+        labelled = positives = failed = free_scenes = 0
         for index in range(scenario.scenes):
             path = shard_path(out, task, index)
             scene = read_shard(path)
+            free_scenes += any("free_label" in r for r in scene.get("labels", []))
             shards[str(path.relative_to(out))] = _sha256(path)
             failed += bool(scene.get("failed"))
             versions[scene.get("code_version", "?")] = versions.get(scene.get("code_version", "?"), 0) + 1
@@ -202,6 +218,7 @@ def freeze(
             "failed_scenes": failed,
             "labelled": labelled,
             "positives": positives,
+            "free_space_scenes": free_scenes,
         }
     manifest = {
         "format": FORMAT,

@@ -177,6 +177,8 @@ def summarize(scenes: list[dict[str, Any]]) -> dict[str, Any]:
         "scenes": len(scenes),
         "failed_scenes": [{"scene": s["scene"], "reason": s["failed"]} for s in scenes if s.get("failed")],
         "attempts": n,
+        # Scenes whose points have free-space labels (a grown frozen set may measure only its first ones).
+        "free_space_scenes": len({s["scene"] for s, _ in rows}),
         "influence": frac(s2f + f2s, n),
         "success_to_failure": frac(s2f, n),
         "failure_to_success": frac(f2s, n),

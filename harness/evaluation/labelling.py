@@ -33,11 +33,13 @@ def base_result(scenario, task: str, index: int) -> dict[str, Any]:
     }
 
 
-def label_scene(scenario, result: dict[str, Any], task: str, index: int):
+def label_scene(scenario, result: dict[str, Any], task: str, index: int, *, free_space: bool = True):
     """(World, Observation) of a base result, labelling its points first if it has none.
 
     The labels: ``points_per_scene`` points simulated with the Panda at R and the oracle
-    planner, and again without the occluders (:func:`harness.interaction.labels.label_points`).
+    planner, and again without the occluders (:func:`harness.interaction.labels.label_points`)
+    unless ``free_space`` is False (the rows then carry no free-space label; the labels with the
+    occluders are the same either way).
     """
     from harness.interaction.labels import FreeSpace, label_points
     from harness.interaction.primitives import Interactor
@@ -51,14 +53,15 @@ def label_scene(scenario, result: dict[str, Any], task: str, index: int):
     timings = result.setdefault("timings", {})
     timings["world_s"] = round(time.perf_counter() - t0, 4)
     if "labels" not in result:
-        free = FreeSpace(spec)
+        free = FreeSpace(spec) if free_space else None
         split: dict[str, float] = {}
         try:
             result["labels"] = label_points(
                 scenario, spec, obs, Interactor(world), task, index, free=free, timings=split
             )
         finally:
-            free.close()
+            if free is not None:
+                free.close()
         timings.update(split)
     if "occluder_tops" not in result:
         from harness.evaluation.influence import movable_visible_share

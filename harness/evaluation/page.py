@@ -90,6 +90,7 @@ def _influence(results: dict[str, Any]) -> str:
             {
                 "task": task,
                 "labelled attempts": s.get("attempts"),
+                "scenes": s.get("free_space_scenes"),
                 "influence": s.get("influence"),
                 "success -> failure": s.get("success_to_failure"),
                 "failure -> success": s.get("failure_to_success"),

@@ -393,6 +393,20 @@ def test_a_frozen_set_grows_but_never_changes_or_shrinks(frozen, tmp_path):
         {"scenario_file": before["scenario_file"], "digest": before["scenario_digest"], "scenes": 2}
     ]
     assert json.loads(read_shard_spec(grown / "pull" / "scene_0002.parquet"))["scenario"] == "smoke_3"
+    assert all(c["free_space_scenes"] == c["scenes"] - c["failed_scenes"] for c in after["counts"].values())
+    # Grown with free-space labels for the first 2 scenes only: scene 2 has the same labels with the
+    # occluders (label, reason, point, robot) and no free-space label; the manifest counts it.
+    lean = tmp_path / "lean"
+    shutil.copytree(frozen, lean)
+    proc = _run_cli("freeze", str(bigger), "--out", str(lean), "--quiet", "--free-space-scenes", "2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    counts = json.loads((lean / "manifest.json").read_text())["counts"]
+    for task in ("push", "pull"):
+        full = pd.read_parquet(grown / task / "scene_0002.parquet")
+        part = pd.read_parquet(lean / task / "scene_0002.parquet")
+        assert "free_label" in full and "free_label" not in part and "free_reason" not in part
+        assert part.equals(full[part.columns])
+        assert counts[task]["free_space_scenes"] == after["counts"][task]["free_space_scenes"] - 1
     other = smoke_variant(tmp_path, "other", "seed: 8\nscenes: 3\n")
     smaller = smoke_variant(tmp_path, "smaller", "scenes: 1\n")
     for path, why in ((other, "another scenario"), (smaller, "only grows")):
