@@ -356,6 +356,50 @@ def _training(runs: dict[str, Run]) -> list[str]:
     ]
 
 
+def _data(runs: dict[str, Run]) -> list[str]:
+    """One line per dataset the checkpoints trained on, from its manifest where it is on this disk."""
+    from harness.provenance import ROOT
+
+    dirs = sorted(
+        {
+            d
+            for run in runs.values()
+            for name, per_task in run.results.get("checkpoints", {}).items()
+            if isinstance(per_task, dict) and name != "directory"
+            for ck in per_task.values()
+            if isinstance(ck, dict)
+            for d in ck.get("data", []) or []
+        }
+    )
+    lines = []
+    for d in dirs:
+        path = Path(d) if Path(d).is_absolute() else ROOT / d
+        if not (path / "manifest.json").is_file():
+            lines.append(f"| `{d}` | not on this disk | | | | |")
+            continue
+        m = json.loads((path / "manifest.json").read_text())
+        c, q = m.get("counts", {}), m.get("quotas", {})
+        agent = "flying gripper" if m.get("gripper") else "Panda at R"
+        cells = [
+            f"`{d}`",
+            f"{m.get('scenario_file', '?')}, {m.get('task', '?')}, {agent}",
+            f"{c.get('successes', '?')} / {q.get('successes', '?')}",
+            f"{c.get('failures', '?')} / {q.get('failures', '?')}",
+            c.get("records", "?"),
+            m.get("units_done", "?"),
+        ]
+        if m.get("limit"):
+            cells[1] += f"; stopped at {m['limit']} anchors (--limit)"
+        lines.append("| " + " | ".join(str(x) for x in cells) + " |")
+    if not lines:
+        return ["No dataset named by the checkpoints."]
+    return [
+        "| dataset | scenario, task, agent | successes / quota | failures / quota | records | scenes |",
+        "|---|---|---|---|---|---|",
+        *lines,
+    ]
+
+
 def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
     """REPRODUCTION.md: our numbers beside the paper's, then the verdict of every claim."""
     parts = [
@@ -373,7 +417,7 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
             parts += _provenance(split, runs[split])
         else:
             parts.append(f"- **{split}**: not given; its comparisons are *not run*.")
-    parts += ["", "## Training", "", *_training(runs), ""]
+    parts += ["", "## Data", "", *_data(runs), "", "## Training", "", *_training(runs), ""]
     for split in SPLITS:
         title = "test shapes of the training categories" if split == "test" else "novel categories"
         parts += [
