@@ -356,6 +356,32 @@ def _training(runs: dict[str, Run]) -> list[str]:
     ]
 
 
+CURVES = Path("results/reference/learning_curves/learning_curves.json")
+"""The learning curves' budget (``harness curves``), relative to the repository."""
+
+
+def _budget() -> list[str]:
+    """What the learning curves decided, in a sentence (the checkpoints' budget comes from there)."""
+    from harness.provenance import ROOT
+
+    path = ROOT / CURVES
+    if not path.is_file():
+        return [f"No learning curves (`{CURVES}`): the budget was not chosen by measurement."]
+    b = json.loads(path.read_text())
+    gains = "; ".join(
+        f"{key}: " + ", ".join(f"{step} {100 * g:+.1f}" for step, g in per.items())
+        for key, per in (b.get("gain_per_doubling") or {}).items()
+    )
+    state = "decided" if b.get("decided") else f"not decided ({b.get('runs_finished')} runs finished)"
+    how = "the first doubling that added under 1 AP point" if b.get("flattened") else "the largest measured"
+    return [
+        f"Budget ({CURVES}, {state}): {b.get('budget_iterations')} iterations of 30 samples, {how}, on the "
+        f"grid {', '.join(b.get('methods', []))} x {', '.join(b.get('tasks', []))} x seeds "
+        f"{', '.join(str(s) for s in b.get('seeds', []))}. Validation AP gained per doubling, in points: "
+        f"{gains or '–'}. The paper trained 100 epochs."
+    ]
+
+
 def _data(runs: dict[str, Run]) -> list[str]:
     """One line per dataset the checkpoints trained on, from its manifest where it is on this disk."""
     from harness.provenance import ROOT
@@ -417,7 +443,7 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
             parts += _provenance(split, runs[split])
         else:
             parts.append(f"- **{split}**: not given; its comparisons are *not run*.")
-    parts += ["", "## Data", "", *_data(runs), "", "## Training", "", *_training(runs), ""]
+    parts += ["", "## Data", "", *_data(runs), "", "## Training", "", *_budget(), "", *_training(runs), ""]
     for split in SPLITS:
         title = "test shapes of the training categories" if split == "test" else "novel categories"
         parts += [
