@@ -233,7 +233,14 @@ def write_outputs(
         "decided": len(finished) == expected,
     }
     (out / "learning_curves.json").write_text(json.dumps(budget, indent=1) + "\n")
-    _plot(rows, tasks, out / "learning_curves.png")
+    _plot(
+        rows,
+        tasks,
+        out / "learning_curves.png",
+        budgets=budget["budgets"],
+        chosen=budget["budget_iterations"],
+        decided=budget["decided"],
+    )
     return budget
 
 
@@ -327,7 +334,17 @@ def export_reference(
     return written
 
 
-def _plot(rows: list[dict[str, Any]], tasks: Sequence[str], path: Path) -> None:
+def _plot(
+    rows: list[dict[str, Any]],
+    tasks: Sequence[str],
+    path: Path,
+    *,
+    budgets: Sequence[int] = (),
+    chosen: int | None = None,
+    decided: bool = False,
+) -> None:
+    """Validation AP against samples seen per task; dotted lines at the doubling budgets (the
+    chosen one solid), labelled in iterations."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -349,10 +366,17 @@ def _plot(rows: list[dict[str, Any]], tasks: Sequence[str], path: Path) -> None:
                 by_x.setdefault(r["samples_seen"], []).append(r["val_ap"])
             xs = sorted(by_x)
             ax.plot(xs, [np.mean(by_x[x]) for x in xs], color=colour, lw=2, marker="o", ms=3, label=method)
+        per_iteration = next((r["samples_seen"] // r["iterations"] for r in rows if r["iterations"]), 30)
+        for b in budgets:
+            x = b * per_iteration
+            ax.axvline(x, color="0.5", lw=1 if b == chosen else 0.6, ls="-" if b == chosen else ":")
+            text = f"{b} it" + ("" if b != chosen else " (budget)" if decided else " (so far)")
+            ax.annotate(text, (x, 1), xycoords=("data", "axes fraction"), fontsize=7, color="0.4",
+                        ha="center", va="bottom")  # fmt: skip
         ax.set_xscale("log", base=2)
         ax.set_xlabel("training samples seen")
         ax.set_ylabel("validation AP")
-        ax.set_title(f"{task}: mean over seeds (thin: each seed)")
+        ax.set_title(f"{task}: mean over seeds (thin: each seed)", pad=14)
         ax.grid(alpha=0.3)
         ax.legend()
     fig.tight_layout()
