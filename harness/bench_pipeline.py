@@ -29,6 +29,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from methods.curves import BUDGET
+
 SCENARIO = "scenarios/novel.yaml"
 """The scenario whose scenes are timed (world 3, test-like multi-occluder scenes; nothing is tuned on
 the timings)."""
@@ -39,8 +41,8 @@ FREE_SPACE_SCENES = 250
 grows from its first 250 scenes, whose occluder influence it keeps, at a third of the cost."""
 CLUSTER_MACHINES = (1, 4, 16)
 """Ray cluster sizes of the table (machines of 2 workers each)."""
-CURVES = Path("results/reference/learning_curves/learning_curves.json")
-"""The learning curves' budget (``harness curves``)."""
+CURVES = BUDGET
+"""The learning curves' budget (``harness curves``; :data:`methods.curves.BUDGET`)."""
 PROVISIONAL_BUDGET = 2000
 """Iterations assumed while the curves are undecided (their largest default budget)."""
 PAPER_ITERATIONS = {"push": 16_000, "pull": 45_000}

@@ -45,6 +45,9 @@ def dataset_for(method: str, task: str, data_root: str | Path) -> Path:
     return Path(data_root) / DATASET.get(method, "train_{task}").format(task=task)
 
 
+BUDGET = Path("results/reference/learning_curves/learning_curves.json")
+"""The reference curves' budget file (``harness curves``' default ``--out`` and its JSON), from the
+repository root."""
 RUNS = Path("runs/curves")
 """Where the curves' training states live (ignored by git)."""
 
@@ -271,7 +274,6 @@ def export_reference(
     when a snapshot is missing.
     """
     import dataclasses
-    import shutil
 
     from methods.checkpoints import atomic_save, export_weights, read_checkpoint
     from methods.training import PROFILES, snapshot_path
@@ -325,8 +327,6 @@ def export_reference(
                 )
             target = Path(checkpoints) / f"{method}_{task}.pt"
             target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(snap, target)
-            ckpt = read_checkpoint(target)
             ckpt["trained_as"] = {"profile": ckpt.get("profile"), "run": snap.name, "budget": str(path)}
             ckpt["profile"] = REFERENCE_PROFILE
             atomic_save(ckpt, target)

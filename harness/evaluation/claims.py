@@ -38,24 +38,23 @@ from harness import seeding
 from harness.errors import HarnessError
 from harness.evaluation import metrics
 from harness.evaluation.leaderboard import Run, read_run
-from harness.evaluation.tables import TARGET_HALF_WIDTH, half_widths, resolution, scenes_for
+from harness.evaluation.tables import _pct, resolution, sizing
+from methods.curves import BUDGET
+from methods.registry import METHODS
+
+
+def _title(name: str) -> str:
+    """A method's name in the paper's tables (the registry's title; the name itself for a plugin)."""
+    return METHODS[name].title if name in METHODS else name
+
 
 SPLITS = ("test", "novel")
 """Our names of the paper's two test splits (training categories' test shapes; novel categories)."""
 
 TASKS = ("push", "pull")
 
-TITLES = {
-    "w2a": "W2A",
-    "w2a_r": "W2A-R",
-    "o2o": "O2O",
-    "o2o_m": "O2O-M",
-    "ours_no_of": "Ours w/o OF",
-    "ours_no_cl": "Ours w/o CL",
-    "ours": "Ours",
-    "rrt_ca": "RRT-CA",
-}
-"""The paper's methods in its table order, with its names."""
+PAPER_METHODS = ("w2a", "w2a_r", "o2o", "o2o_m", "ours_no_of", "ours_no_cl", "ours", "rrt_ca")
+"""The paper's methods in its table order (their names: :data:`methods.registry.METHODS` titles)."""
 
 LEARNED = ("w2a", "w2a_r", "o2o", "o2o_m", "ours_no_of", "ours_no_cl", "ours")
 
@@ -292,15 +291,9 @@ def check(runs: dict[str, Run], bootstrap: dict[str, int]) -> dict[str, Any]:
     return out
 
 
-def _pct(x: float | None) -> str:
-    return "–" if x is None else f"{100 * x:.2f}"
-
-
 def _pct_ci(m: dict[str, Any] | None, key: str) -> str:
-    if not m or m.get(key) is None:
-        return "–"
-    ci = m.get(f"{key}_ci")
-    return f"{100 * m[key]:.2f}" + (f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]" if ci else "")
+    """``m[key]`` in % with its interval ``m[key + "_ci"]`` (a run's metrics entry)."""
+    return _pct(m.get(key), m.get(f"{key}_ci")) if m else "–"
 
 
 def _provenance(split: str, run: Run) -> list[str]:
@@ -312,41 +305,41 @@ def _provenance(split: str, run: Run) -> list[str]:
         f"{str(res.get('git', '?'))[:12]}, command `{res.get('command', '?')}`. Widest paired AP half-width: "
         f"{resolution(res)}."
     ]
-    for task, w in half_widths(res).items():
-        if w > TARGET_HALF_WIDTH:
-            lines.append(
-                f"  - {task}: ±{100 * w:.2f} points is wider than the ±{100 * TARGET_HALF_WIDTH:.0f} the "
-                f"reference asks; about {scenes_for(w, int(sc['scenes']))} scenes would bring it there "
-                "(1/sqrt(n) estimate)."
-            )
+    needed = sizing(res)
+    if needed:
+        lines.append(f"  - Wider than the reference's ±3 points: {needed} (1/sqrt(n) estimate).")
     return lines
+
+
+def _checkpoints(runs: dict[str, Run]) -> dict[tuple[str, str], dict[str, Any]]:
+    """Every (method, task) checkpoint entry the runs record (the first run's where several do)."""
+    found: dict[tuple[str, str], dict[str, Any]] = {}
+    for run in runs.values():
+        for name, per_task in run.results.get("checkpoints", {}).items():
+            if name == "directory" or not isinstance(per_task, dict):
+                continue
+            for task, ck in per_task.items():
+                if isinstance(ck, dict):
+                    found.setdefault((name, task), ck)
+    return found
 
 
 def _training(runs: dict[str, Run]) -> list[str]:
     """One line per (method, task) checkpoint: profile, iterations, samples, data, validation AP."""
     lines = []
-    seen: set[tuple[str, str]] = set()
-    for run in runs.values():
-        for name, per_task in run.results.get("checkpoints", {}).items():
-            if not isinstance(per_task, dict) or name == "directory":
-                continue
-            for task, ck in per_task.items():
-                if (name, task) in seen or not isinstance(ck, dict):
-                    continue
-                seen.add((name, task))
-                info = ck.get("data_info") or {}
-                val = ck.get("val_ap") or []
-                cells = [
-                    TITLES.get(name, name),
-                    task,
-                    ck.get("profile", "?"),
-                    ck.get("iterations", "?"),
-                    info.get("n_train", "?"),
-                    ", ".join(ck.get("data", []) or []) or "–",
-                    _pct(val[-1]) if val else "–",
-                    f"`{str(ck.get('sha256', ''))[:12]}`",
-                ]
-                lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    for (name, task), ck in _checkpoints(runs).items():
+        val = ck.get("val_ap") or []
+        cells = [
+            _title(name),
+            task,
+            ck.get("profile", "?"),
+            ck.get("iterations", "?"),
+            (ck.get("data_info") or {}).get("n_train", "?"),
+            ", ".join(ck.get("data", []) or []) or "–",
+            _pct(val[-1] if val else None),
+            f"`{str(ck.get('sha256', ''))[:12]}`",
+        ]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     if not lines:
         return ["No checkpoint information in the runs."]
     return [
@@ -356,17 +349,13 @@ def _training(runs: dict[str, Run]) -> list[str]:
     ]
 
 
-CURVES = Path("results/reference/learning_curves/learning_curves.json")
-"""The learning curves' budget (``harness curves``), relative to the repository."""
-
-
 def _budget() -> list[str]:
     """What the learning curves decided, in a sentence (the checkpoints' budget comes from there)."""
     from harness.provenance import ROOT
 
-    path = ROOT / CURVES
+    path = ROOT / BUDGET
     if not path.is_file():
-        return [f"No learning curves (`{CURVES}`): the budget was not chosen by measurement."]
+        return [f"No learning curves (`{BUDGET}`): the budget was not chosen by measurement."]
     b = json.loads(path.read_text())
     gains = "; ".join(
         f"{key}: " + ", ".join(f"{step} {100 * g:+.1f}" for step, g in per.items())
@@ -375,7 +364,7 @@ def _budget() -> list[str]:
     state = "decided" if b.get("decided") else f"not decided ({b.get('runs_finished')} runs finished)"
     how = "the first doubling that added under 1 AP point" if b.get("flattened") else "the largest measured"
     return [
-        f"Budget ({CURVES}, {state}): {b.get('budget_iterations')} iterations of 30 samples, {how}, on the "
+        f"Budget ({BUDGET}, {state}): {b.get('budget_iterations')} iterations of 30 samples, {how}, on the "
         f"grid {', '.join(b.get('methods', []))} x {', '.join(b.get('tasks', []))} x seeds "
         f"{', '.join(str(s) for s in b.get('seeds', []))}. Validation AP gained per doubling, in points: "
         f"{gains or '–'}. The paper trained 100 epochs."
@@ -386,17 +375,7 @@ def _data(runs: dict[str, Run]) -> list[str]:
     """One line per dataset the checkpoints trained on, from its manifest where it is on this disk."""
     from harness.provenance import ROOT
 
-    dirs = sorted(
-        {
-            d
-            for run in runs.values()
-            for name, per_task in run.results.get("checkpoints", {}).items()
-            if isinstance(per_task, dict) and name != "directory"
-            for ck in per_task.values()
-            if isinstance(ck, dict)
-            for d in ck.get("data", []) or []
-        }
-    )
+    dirs = sorted({d for ck in _checkpoints(runs).values() for d in ck.get("data", []) or []})
     lines = []
     for d in dirs:
         path = Path(d) if Path(d).is_absolute() else ROOT / d
@@ -459,7 +438,7 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
                 f, ap = PAPER_AFFORDANCE[name][(t, split)]
                 m = runs[split].results["metrics"].get(name, {}).get(t) if split in runs else None
                 cells += [f"{f:.2f} / {ap:.2f}", _pct_ci(m, "f_score"), _pct_ci(m, "ap")]
-            parts.append(f"| {TITLES[name]} | " + " | ".join(cells) + " |")
+            parts.append(f"| {_title(name)} | " + " | ".join(cells) + " |")
         parts.append("")
     parts += [
         "## SMA beside the paper's Table 1 (the paper names no split)",
@@ -468,14 +447,14 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
         "| pull: ours novel |",
         "|---|---|---|---|---|---|---|",
     ]
-    for name in TITLES:
+    for name in PAPER_METHODS:
         cells = []
         for t in TASKS:
             cells.append(f"{PAPER_SMA[t][name]:.2f}")
             for split in SPLITS:
                 m = runs[split].results["metrics"].get(name, {}).get(t) if split in runs else None
                 cells.append(_pct_ci(m, "sma"))
-        parts.append(f"| {TITLES[name]} | " + " | ".join(cells) + " |")
+        parts.append(f"| {_title(name)} | " + " | ".join(cells) + " |")
     parts += [
         "",
         "## The claims",
@@ -519,7 +498,7 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
                 if f["ci"]:
                     ours += f" [{100 * f['ci'][0]:+.1f}, {100 * f['ci'][1]:+.1f}]"
             paper = "–" if f["paper_delta"] is None else f"{f['paper_delta']:+.2f}"
-            pair = f"{TITLES.get(f['a'], f['a'])} − {TITLES.get(f['b'], f['b'])}"
+            pair = f"{_title(f['a'])} − {_title(f['b'])}"
             cells = [
                 pair,
                 f["split"],

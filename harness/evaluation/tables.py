@@ -252,17 +252,14 @@ def write_tables(results: dict[str, Any], out: Path) -> None:
         frame.to_csv(out / f"{name}.csv", index=False)
         (out / f"{name}.tex").write_text(frame.to_latex(index=False, escape=True))
     diff = difference_table(results)
+    needed = sizing(results)
     (out / "differences.md").write_text(
         _header(results, "Paired differences")
         + "\n"
         + "> Cells: method minus the other method, in points, with the paired 95% bootstrap interval over "
         "scenes and its half-width; * where the interval excludes 0. Widest AP half-width among these "
         f"pairs: {widest}"
-        + (
-            f" ({sizing(results)}: the 1/sqrt(n) estimate of a bootstrap over scenes)"
-            if sizing(results)
-            else ""
-        )
+        + (f" ({needed}: the 1/sqrt(n) estimate of a bootstrap over scenes)" if needed else "")
         + ".\n\n"
         + diff.to_markdown(index=False)
         + "\n"
