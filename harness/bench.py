@@ -539,14 +539,29 @@ def methods_markdown(m: dict[str, Any]) -> list[str]:
         "",
     ]
     speeds = m["training_samples_per_s"]
+    compiled = m.get("training_samples_per_s_compiled") or {}
     threads = list(next(iter(speeds.values())).keys())
-    lines += [
-        "Training samples per second:",
-        "",
-        "| method | " + " | ".join(f"{t} thread{'s' if t != '1' else ''}" for t in threads) + " |",
-        "|---|" + "---|" * len(threads),
-    ]
-    lines += [f"| {name} | " + " | ".join(str(v[t]) for t in threads) + " |" for name, v in speeds.items()]
+    if compiled:
+        lines += [
+            "Training samples per second, eager and through `torch.compile` (what `harness train` uses "
+            "where a C++ compiler is found), measured one after the other in this run, compiling "
+            "excluded; the ratio is compiled over eager step time:",
+            "",
+            "| method | " + " | ".join(f"eager {t}t | compiled {t}t | ratio {t}t" for t in threads) + " |",
+            "|---|" + "---|---|---|" * len(threads),
+        ]
+        for name, v in speeds.items():
+            c = compiled[name]
+            cells = " | ".join(f"{v[t]} | {c[t]} | {v[t] / c[t]:.2f}x" for t in threads)
+            lines.append(f"| {name} | {cells} |")
+    else:
+        lines += [
+            "Training samples per second (eager; no C++ compiler found for `torch.compile`):",
+            "",
+            "| method | " + " | ".join(f"{t} thread{'s' if t != '1' else ''}" for t in threads) + " |",
+            "|---|" + "---|" * len(threads),
+        ]
+        lines += [f"| {n} | " + " | ".join(str(v[t]) for t in threads) + " |" for n, v in speeds.items()]
     dense = m["dense_scoring"]
     threads = list(next(iter(dense.values())).keys())
     lines += [

@@ -116,12 +116,19 @@ def time_split(out: Path, scenes: int) -> dict[str, Any]:
 
 
 def training_rates(iterations: int = 3) -> dict[str, float]:
-    """Training samples per second of each learned method at one thread (synthetic 10 000-point data)."""
+    """Training samples per second of each learned method at one thread (synthetic 10 000-point data),
+    run as a reference run trains: through ``torch.compile`` where a compiler is found."""
+    import torch
+
     from methods import bench as method_bench
+    from methods.training import compiler_found
 
     data = method_bench.synthetic_training_data(n_scenes=8)
+    compiled = compiler_found(torch.device("cpu"))
     return {
-        name: round(method_bench.training_speed(name, data, threads=1, iterations=iterations), 2)
+        name: round(
+            method_bench.training_speed(name, data, threads=1, iterations=iterations, compiled=compiled), 2
+        )
         for name in method_bench.LEARNED
     }
 
@@ -221,8 +228,11 @@ def _or_unknown(value) -> str:
 
 def bench_pipeline(scenes: int = 2) -> dict[str, Any]:
     """Measure the split and the rates in one call and compute the table."""
+    import torch
+
     from harness.data import reference
     from harness.provenance import machine
+    from methods.training import compiler_found
 
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="envaware-pipeline-") as tmp:
@@ -235,6 +245,7 @@ def bench_pipeline(scenes: int = 2) -> dict[str, Any]:
         "niceness": os.nice(0),
         "split": split,
         "training_samples_per_second": rates,
+        "training_compiled": compiler_found(torch.device("cpu")),
         "pipeline": pipeline(split, rates, data),
     }
 
@@ -286,8 +297,8 @@ def pipeline_markdown(r: dict[str, Any], command: str) -> str:
     p = r["pipeline"]
     lines += [
         "",
-        "Training samples per second (one thread, synthetic 10 000-point clouds, the paper's batch): "
-        f"{rates}.",
+        "Training samples per second (one thread, synthetic 10 000-point clouds, the paper's batch, "
+        f"{'through torch.compile' if r.get('training_compiled') else 'eager'}): {rates}.",
         "",
         "| stage | work | hours on 2 cores | "
         + " | ".join(f"{n} machines" for n in CLUSTER_MACHINES[1:])

@@ -3,7 +3,8 @@
 Measures, on synthetic scenes of 10 000 points (no simulation):
 
 - training samples per second of each learned method at the ``cpu`` profile's scale (paper
-  architecture, batches of 10 triplets / 30 samples), on 1 and on 2 threads;
+  architecture, batches of 10 triplets / 30 samples), on 1 and on 2 threads, eager and through
+  ``torch.compile`` (:func:`methods.training.compile_wanted`) in the same run, compiling excluded;
 - dense scoring time of one scene of 10 000 points (every point scored, one call) per method,
   on the evaluation path from before the speed-up and on today's, side by side;
 - the speed-up of the cached grouping over a deliberately naive PointNet++ (python FPS loop and
@@ -254,9 +255,20 @@ def _robot_surface_note() -> str:
 
 
 def training_speed(
-    method_name: str, data, *, threads: int, iterations: int, batch_triplets: int = 10, device: str = "cpu"
+    method_name: str,
+    data,
+    *,
+    threads: int,
+    iterations: int,
+    batch_triplets: int = 10,
+    device: str = "cpu",
+    compiled: bool = False,
 ) -> float:
-    """Training samples per second of one method (a full step: collate, forward, loss, backward, Adam)."""
+    """Training samples per second of one method (a full step: collate, forward, loss, backward, Adam).
+
+    ``compiled``: the network runs through ``torch.compile`` as :func:`methods.training.fit_data`
+    runs it; the two warm-up steps, where it compiles, are not timed.
+    """
     from methods.data import collate, epoch_batches
     from methods.registry import method_class
 
@@ -265,22 +277,25 @@ def training_speed(
     torch.manual_seed(0)
     net = cls.net_class.build(cls.default_model_config(), fresh=True).to(device)
     optimiser = torch.optim.Adam(net.parameters(), lr=1e-3, weight_decay=1e-5)
+    warm_up = 2 if compiled else 1
     batches = epoch_batches(
-        data, triplets=True, batch_triplets=batch_triplets, epoch=0, seed=0, iterations=iterations + 1
+        data, triplets=True, batch_triplets=batch_triplets, epoch=0, seed=0, iterations=iterations + warm_up
     )
+    module = torch.compile(net, dynamic=True) if compiled else net
 
     def step(rows: np.ndarray) -> None:
         scene, samples = collate(data, rows, device, triplets=True)
-        loss, _ = net.loss(net(scene, samples), samples)
+        loss, _ = net.loss(module(scene, samples), samples)
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
 
     net.train()
-    step(batches[0])
+    for rows in batches[:warm_up]:
+        step(rows)
     start = time.perf_counter()
     count = 0
-    for rows in batches[1:]:
+    for rows in batches[warm_up:]:
         step(rows)
         count += len(rows)
     if device.startswith("cuda"):
@@ -351,6 +366,8 @@ def run(
     device: str = "cpu",
 ) -> dict[str, Any]:
     """Measure everything (module docstring); print a table (or JSON) and return the numbers."""
+    from methods.training import compiler_found
+
     previous_threads = torch.get_num_threads()
     result: dict[str, Any] = {"device": device, "torch": torch.__version__, "iterations": iterations}
     try:
@@ -358,13 +375,21 @@ def run(
         result["robot_surface"] = _robot_surface_note()
         result["grouping"] = grouping_speedup()
         data = synthetic_training_data()
-        result["training_samples_per_s"] = {
-            m: {
-                str(t): round(training_speed(m, data, threads=t, iterations=iterations, device=device), 3)
-                for t in threads
-            }
-            for m in methods
-        }
+        result["training_samples_per_s"], result["training_samples_per_s_compiled"] = {}, {}
+        with_compiler = compiler_found(torch.device(device))
+        for m in methods:
+            for key, compiled in (("", False), ("_compiled", True)):
+                if compiled and not with_compiler:
+                    continue
+                result["training_samples_per_s" + key][m] = {
+                    str(t): round(
+                        training_speed(
+                            m, data, threads=t, iterations=iterations, device=device, compiled=compiled
+                        ),
+                        3,
+                    )
+                    for t in threads
+                }
         obs = synthetic_observation(99)
         result["dense_scoring"] = dense_scoring(obs, methods, threads, device)
         result["max_rss_mib"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)

@@ -72,12 +72,14 @@ def learning_curves(
     min_validation: int = MIN_VALIDATION,
     runs: str | Path = RUNS,
     write_only: bool = False,
+    compile_mode: str = "auto",
 ) -> dict[str, Any]:
     """Train (or resume) every curve, then write the table, plot and budget; returns the budget summary.
 
     ``min_validation``: the fewest validation samples accepted (the tests' tiny data lower it);
     ``runs``: the folder of the training states; ``write_only`` trains nothing and writes the
-    outputs from the runs as they stand (a run still training contributes its finished epochs).
+    outputs from the runs as they stand (a run still training contributes its finished epochs);
+    ``compile_mode`` as in :func:`methods.training.fit_data`.
     """
     from methods.training import train
 
@@ -114,6 +116,7 @@ def learning_curves(
                     device=device,
                     progress=progress,
                     snapshots={2**i for i in range(doublings)},
+                    compile_mode=compile_mode,
                 )
                 n_val = int(summary["data_info"].get("n_val", 0))
                 if n_val < min_validation:

@@ -11,7 +11,8 @@ The network contract lives in :mod:`methods.network`, the learned-method base cl
 
 Determinism: torch is seeded from the ``init`` seed stream, batches come from the
 ``epoch_order`` stream per epoch, so the same data and seed give the same weights on the CPU
-(with the same thread count), and a resumed run equals an uninterrupted one.
+(with the same thread count and the same ``--compile`` decision, :func:`compile_wanted`), and a
+resumed run equals an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -104,6 +105,44 @@ interrupted run loses at most this much. The resumed run skips the epoch's batch
 ends with the same weights, bit for bit, as a run never interrupted."""
 
 
+COMPILE_MODES = ("auto", "on", "off")
+"""``--compile`` values: whether a training step runs the network through ``torch.compile``."""
+
+COMPILE_MIN_ITERATIONS = 200
+"""Iterations left below which ``auto`` trains eagerly: compiling costs about 80-120 s once per
+process (less from the inductor cache), which a run this short would not earn back."""
+
+
+def compile_wanted(mode: str, device: torch.device, iterations_left: int) -> bool:
+    """Whether a run of ``iterations_left`` steps on ``device`` compiles its network (mode: auto, on, off).
+
+    ``torch.compile`` (TorchInductor) fuses each layer's BatchNorm, ReLU and their backward into
+    generated kernels; the model, the data and the optimiser are the same, and the losses agree
+    with eager training to float32 rounding (rounding that a long run amplifies like any change of
+    kernels, such as another CPU generation's). Measured on the reference push data, one thread,
+    the full step (``harness bench --only methods``): about 0.7-0.8x the eager step's time.
+    ``auto`` compiles runs of at least :data:`COMPILE_MIN_ITERATIONS` steps where a compiler is
+    found: a C++ compiler on the CPU, Triton on CUDA.
+    """
+    if mode not in COMPILE_MODES:
+        from harness.errors import unknown
+
+        raise HarnessError(unknown("--compile", mode, COMPILE_MODES))
+    if mode != "auto":
+        return mode == "on"
+    return iterations_left >= COMPILE_MIN_ITERATIONS and compiler_found(device)
+
+
+def compiler_found(device: torch.device) -> bool:
+    """Whether TorchInductor can build kernels for ``device`` here (C++ compiler; Triton on CUDA)."""
+    import importlib.util
+    import shutil
+
+    if device.type == "cuda":
+        return importlib.util.find_spec("triton") is not None
+    return any(shutil.which(cc) for cc in ("g++", "c++", "clang++"))
+
+
 def predict_rows(
     net: AffordanceNet, data: TrainingData, rows: np.ndarray, device: torch.device, *, batch: int = 30
 ) -> np.ndarray:
@@ -145,6 +184,7 @@ def fit_data(
     device: str | torch.device = "auto",
     progress: bool = True,
     snapshots: Collection[int] = (),
+    compile_mode: str = "auto",
 ) -> dict[str, Any]:
     """Train ``method_name`` on prepared :class:`TrainingData`; checkpoint each epoch to ``out``.
 
@@ -156,6 +196,10 @@ def fit_data(
     iterations and each epoch's batches depend on the seed and the epoch alone, so the snapshot
     after ``e`` epochs holds the weights a run of ``e`` epochs would end with: a learning curve's
     run yields the checkpoint of every budget it passes.
+
+    ``compile_mode``: :data:`COMPILE_MODES`, decided by :func:`compile_wanted`; each epoch's record
+    says whether its steps ran compiled (``True``, ``False``, or ``"partly"`` for an epoch resumed
+    under the other setting). It is not part of what a resumed run must match.
     """
     from methods.registry import canonical_name, method_class
 
@@ -249,6 +293,37 @@ def fit_data(
         )
 
     per_epoch = len(batches_of(0)) if tc.iterations_per_epoch is None else tc.iterations_per_epoch
+    compiled = compile_wanted(compile_mode, dev, per_epoch * (tc.epochs - start_epoch) - skip)
+    step_net: torch.nn.Module = torch.compile(net, dynamic=True) if compiled else net
+    first_step = True
+
+    def backward(rows: np.ndarray) -> tuple[torch.Tensor, dict[str, float]]:
+        """Forward, loss and backward of one batch (the optimiser steps outside)."""
+        scene, samples = collate(data, rows, dev, triplets=by_triplet)
+        output = step_net(scene, samples)
+        loss, parts = net.loss(output, samples)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        return loss, parts
+
+    def first_backward(rows: np.ndarray) -> tuple[torch.Tensor, dict[str, float]]:
+        """:func:`backward`, where a failure to compile falls back to eager (``auto``) before any update."""
+        nonlocal step_net, compiled
+        if not compiled:
+            return backward(rows)
+        buffers = {k: b.detach().clone() for k, b in net.named_buffers()}
+        try:
+            return backward(rows)
+        except Exception as exc:  # what fails to compile varies by backend; the step is redone eagerly
+            if compile_mode == "on":
+                raise HarnessError(f"torch.compile failed ({exc!r}); pass --compile off") from exc
+            with torch.no_grad():
+                for k, b in net.named_buffers():
+                    b.copy_(buffers[k])  # BatchNorm statistics the failed forward may have moved
+            _note(progress, f"torch.compile failed ({type(exc).__name__}); training eagerly")
+            step_net, compiled = net, False
+            return backward(rows)
+
     bar = None
     if progress:
         from tqdm import tqdm
@@ -287,15 +362,15 @@ def fit_data(
             resumed = epoch == start_epoch and skip > 0
             sums: dict[str, float] = dict(carried["sums"]) if resumed else {}
             before = float(carried["seconds"]) if resumed else 0.0
+            earlier = (
+                carried.get("compiled") if resumed else None
+            )  # how the epoch's batches before a stop ran
             batches = batches_of(epoch)
             for done, rows in enumerate(batches):
                 if resumed and done < skip:
                     continue  # trained before the interruption (the batches depend on seed and epoch only)
-                scene, samples = collate(data, rows, dev, triplets=by_triplet)
-                output = net(scene, samples)
-                loss, parts = net.loss(output, samples)
-                optimiser.zero_grad(set_to_none=True)
-                loss.backward()
+                loss, parts = (first_backward if first_step else backward)(rows)
+                first_step = False
                 optimiser.step()
                 scheduler.step()
                 iteration += 1
@@ -312,6 +387,7 @@ def fit_data(
                         "done": done + 1,
                         "sums": sums,
                         "seconds": before + time.perf_counter() - epoch_start,
+                        "compiled": compiled if earlier in (None, compiled) else "partly",
                     }
                     atomic_save(
                         state_now(epochs_done=epoch, finished=False, epoch_progress=progress_now), out
@@ -326,6 +402,7 @@ def fit_data(
                 "iterations": len(batches),
                 "seconds": round(before + time.perf_counter() - epoch_start, 3),
                 "code_version": code_version(),  # a resumed run's epochs may come from several commits
+                "compiled": compiled if earlier in (None, compiled) else "partly",
                 **{f"train_{k}": v / max(1, len(batches)) for k, v in sums.items()},
             }
             history.append(record)
@@ -412,12 +489,13 @@ def train(
     seed: int | None = None,
     iterations: int | None = None,
     snapshots: Collection[int] = (),
+    compile_mode: str = "auto",
 ) -> dict[str, Any]:
     """Train a learned method on dataset directories; write the checkpoint ``out`` (CLI ``harness train``).
 
     ``profile`` picks a :data:`PROFILES` entry; ``epochs``, ``iterations`` (batches per epoch) and
-    ``seed`` override it; ``snapshots`` as in :func:`fit_data`. Returns the summary (method, task,
-    profile, config, data, code version, validation AP per epoch, ...).
+    ``seed`` override it; ``snapshots`` and ``compile_mode`` as in :func:`fit_data`. Returns the summary
+    (method, task, profile, config, data, code version, validation AP per epoch, ...).
     """
     from methods.registry import canonical_name, entry
 
@@ -430,6 +508,10 @@ def train(
         from harness.errors import unknown
 
         raise HarnessError(unknown("profile", profile, PROFILES))
+    if compile_mode not in COMPILE_MODES:
+        from harness.errors import unknown
+
+        raise HarnessError(unknown("--compile", compile_mode, COMPILE_MODES))
     tc = PROFILES[profile]
     if epochs is not None:
         if epochs < 1:
@@ -468,4 +550,5 @@ def train(
         device=device,
         progress=progress,
         snapshots=snapshots,
+        compile_mode=compile_mode,
     )

@@ -565,6 +565,7 @@ def cmd_curves(args: argparse.Namespace) -> int:
         device=args.device,
         progress=not args.quiet,
         write_only=args.write_only,
+        compile_mode=args.compile,
     )
     print(json.dumps(budget, indent=1))
     return 0
@@ -596,11 +597,14 @@ def cmd_train(args: argparse.Namespace) -> int:
             out=args.out,
             seed=args.seed,
             iterations=args.iterations,
+            compile_mode=args.compile,
             **options,
         )
     else:
         if args.iterations is not None:
             raise HarnessError(f"--iterations: method '{name}' trains itself; it takes --epochs only")
+        if args.compile != "auto":
+            raise HarnessError(f"--compile: method '{name}' trains itself; leave --compile at auto")
         method = cls()
         summary = method.fit(
             [Path(d) for d in args.data], task=args.task, out=args.out, seed=args.seed, **options

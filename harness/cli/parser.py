@@ -181,6 +181,7 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
         "--iterations", type=int, help="batches per epoch (default: the profile's; paper: one balanced pass)"
     )
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
+    _compile_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 
@@ -194,6 +195,7 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/reference/learning_curves", help="table, plot and runs")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _compile_argument(p)
     p.add_argument(
         "--write-only",
         action="store_true",
@@ -344,3 +346,14 @@ def _version() -> str:
         return metadata.version("envaware-bench")
     except metadata.PackageNotFoundError:
         return "unknown"
+
+
+def _compile_argument(p: argparse.ArgumentParser) -> None:
+    """``--compile`` of the commands that train (methods.training.compile_wanted decides ``auto``)."""
+    p.add_argument(
+        "--compile",
+        choices=["auto", "on", "off"],
+        default="auto",
+        help="run the training step through torch.compile (same model, about 0.7-0.8x the time; auto: "
+        "runs of 200+ iterations where a C++ compiler, or Triton on CUDA, is found)",
+    )
