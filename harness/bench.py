@@ -197,8 +197,6 @@ INFLUENCE_CASES = (
 """(scenario, scenes, positives) of the influence table; each scene labels INFLUENCE_POINTS points
 per task. The positive pair's agreement is a property of the training data: train only."""
 INFLUENCE_POINTS = 10
-SECTIONS = ("influence", "agreement", "assets", "settle", "world", "outside", "pipeline", "dense")
-"""Sections of BENCHMARKS.md made by ``--only NAME`` and kept when the full benchmark rewrites the file."""
 
 
 def markers(name: str) -> tuple[str, str]:
@@ -207,6 +205,7 @@ def markers(name: str) -> tuple[str, str]:
 
 
 INFLUENCE_BEGIN, INFLUENCE_END = markers("influence")
+TRAINING_BEGIN, TRAINING_END = markers("training")
 
 
 def bench_influence(*, workers: int = 2, quick: bool = False) -> list[dict[str, Any]]:
@@ -291,8 +290,11 @@ def splice(text: str, name: str, section: str) -> str:
 
 
 def kept_sections(old: str, new: str) -> str:
-    """``new`` with every ``--only`` section of ``old`` carried over (they are made separately)."""
-    for name in SECTIONS:
+    """``new`` with every ``--only`` section of ``old`` (any between markers) carried over: they are made
+    separately, and the full benchmark does not remake them."""
+    import re
+
+    for name in re.findall(r"<!-- ([a-z_]+):begin -->", old):
         begin, end = markers(name)
         if begin in old and end in old:
             kept = old.split(begin, 1)[1].split(end, 1)[0]
@@ -538,6 +540,33 @@ def methods_markdown(m: dict[str, Any]) -> list[str]:
         f"Peak RSS {m['max_rss_mib']} MiB.",
         "",
     ]
+    lines += training_table(m)
+    dense = m["dense_scoring"]
+    threads = list(next(iter(dense.values())).keys())
+    lines += [
+        "",
+        "Dense scoring of every point of one 10 000-point scene, one call: the evaluation path from "
+        "before the speed-up (`methods.backbone.reference_eval`) and today's, the same weights, in "
+        "the same run; the last column is the largest difference between their scores.",
+        "",
+        "| method | "
+        + " | ".join(f"before {t}t | after {t}t | ratio {t}t" for t in threads)
+        + " | max diff |",
+        "|---|" + "---|---|---|" * len(threads) + "---|",
+    ]
+    for name, row in dense.items():
+        cells = " | ".join(
+            f"{row[t]['before_s']:.2f} s | {row[t]['after_s']:.2f} s | {row[t]['ratio']:.2f}x"
+            for t in threads
+        )
+        diff = max(row[t]["max_score_difference"] for t in threads)
+        lines.append(f"| {name} | {cells} | {diff:.1e} |")
+    return [*lines, ""]
+
+
+def training_table(m: dict[str, Any]) -> list[str]:
+    """Training samples/s per method and thread count, eager and compiled side by side when measured."""
+    lines: list[str] = []
     speeds = m["training_samples_per_s"]
     compiled = m.get("training_samples_per_s_compiled") or {}
     threads = list(next(iter(speeds.values())).keys())
@@ -562,27 +591,27 @@ def methods_markdown(m: dict[str, Any]) -> list[str]:
             "|---|" + "---|" * len(threads),
         ]
         lines += [f"| {n} | " + " | ".join(str(v[t]) for t in threads) + " |" for n, v in speeds.items()]
-    dense = m["dense_scoring"]
-    threads = list(next(iter(dense.values())).keys())
-    lines += [
+    return lines
+
+
+def training_markdown(m: dict[str, Any], command: str) -> str:
+    """The BENCHMARKS.md section of ``--only training``: the training step, eager and compiled."""
+    lines = [
+        TRAINING_BEGIN,
+        "## Training step: eager and torch.compile",
         "",
-        "Dense scoring of every point of one 10 000-point scene, one call: the evaluation path from "
-        "before the speed-up (`methods.backbone.reference_eval`) and today's, the same weights, in "
-        "the same run; the last column is the largest difference between their scores.",
+        f"Command: `{command}`  ",
+        f"Machine: {machine()}; torch {m['torch']}; load average {m['load_average']} (before, after); "
+        f"generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
         "",
-        "| method | "
-        + " | ".join(f"before {t}t | after {t}t | ratio {t}t" for t in threads)
-        + " | max diff |",
-        "|---|" + "---|---|---|" * len(threads) + "---|",
+        f"Synthetic training data of 10 000-point clouds, the paper's batch (10 triplets, 30 samples), "
+        f"{m['iterations']} timed steps per cell after the warm-up.",
+        "",
+        *training_table(m),
+        "",
+        TRAINING_END,
     ]
-    for name, row in dense.items():
-        cells = " | ".join(
-            f"{row[t]['before_s']:.2f} s | {row[t]['after_s']:.2f} s | {row[t]['ratio']:.2f}x"
-            for t in threads
-        )
-        diff = max(row[t]["max_score_difference"] for t in threads)
-        lines.append(f"| {name} | {cells} | {diff:.1e} |")
-    return [*lines, ""]
+    return "\n".join(lines)
 
 
 def markdown(report: dict[str, Any], command: str) -> str:

@@ -357,6 +357,35 @@ def dense_scoring(obs: Observation, methods: tuple[str, ...], threads: tuple[int
     return out
 
 
+def training_comparison(
+    methods: tuple[str, ...], threads: tuple[int, ...], *, iterations: int, device: str = "cpu"
+) -> dict[str, Any]:
+    """Training samples/s of each method and thread count, eager then compiled, one after the other.
+
+    ``training_samples_per_s`` (eager) and ``training_samples_per_s_compiled`` (empty when no
+    compiler is found, :func:`methods.training.compiler_found`): {method: {threads: samples/s}}.
+    """
+    from methods.training import compiler_found
+
+    data = synthetic_training_data()
+    out: dict[str, Any] = {"training_samples_per_s": {}, "training_samples_per_s_compiled": {}}
+    with_compiler = compiler_found(torch.device(device))
+    for m in methods:
+        for key, compiled in (("", False), ("_compiled", True)):
+            if compiled and not with_compiler:
+                continue
+            out["training_samples_per_s" + key][m] = {
+                str(t): round(
+                    training_speed(
+                        m, data, threads=t, iterations=iterations, device=device, compiled=compiled
+                    ),
+                    3,
+                )
+                for t in threads
+            }
+    return out
+
+
 def run(
     json: bool = False,
     *,
@@ -366,30 +395,13 @@ def run(
     device: str = "cpu",
 ) -> dict[str, Any]:
     """Measure everything (module docstring); print a table (or JSON) and return the numbers."""
-    from methods.training import compiler_found
-
     previous_threads = torch.get_num_threads()
     result: dict[str, Any] = {"device": device, "torch": torch.__version__, "iterations": iterations}
     try:
         torch.set_num_threads(1)
         result["robot_surface"] = _robot_surface_note()
         result["grouping"] = grouping_speedup()
-        data = synthetic_training_data()
-        result["training_samples_per_s"], result["training_samples_per_s_compiled"] = {}, {}
-        with_compiler = compiler_found(torch.device(device))
-        for m in methods:
-            for key, compiled in (("", False), ("_compiled", True)):
-                if compiled and not with_compiler:
-                    continue
-                result["training_samples_per_s" + key][m] = {
-                    str(t): round(
-                        training_speed(
-                            m, data, threads=t, iterations=iterations, device=device, compiled=compiled
-                        ),
-                        3,
-                    )
-                    for t in threads
-                }
+        result.update(training_comparison(methods, threads, iterations=iterations, device=device))
         obs = synthetic_observation(99)
         result["dense_scoring"] = dense_scoring(obs, methods, threads, device)
         result["max_rss_mib"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)

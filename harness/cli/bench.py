@@ -47,17 +47,34 @@ def cmd_bench(args: argparse.Namespace) -> int:
             _splice_benchmarks(args.only, section)
         print(json.dumps(result, default=str) if args.json else section)
         return 0
+    if args.only == "training":
+        import os
+
+        import torch
+
+        from methods import bench as method_bench
+
+        threads, load = _threads(args), os.getloadavg()
+        methods = ("w2a_r",) if args.quick else method_bench.LEARNED
+        result = method_bench.training_comparison(methods, threads, iterations=args.repeats)
+        result.update(
+            torch=torch.__version__,
+            iterations=args.repeats,
+            load_average=[round(x, 2) for x in (*load[:1], *os.getloadavg()[:1])],
+        )
+        command = f"python -m harness bench --only training --threads {args.threads} --repeats {args.repeats}"
+        command += " --quick" if args.quick else ""
+        section = bench.training_markdown(result, command)
+        if not args.quick:
+            _splice_benchmarks("training", section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
     if args.only == "dense":
         from harness import bench_dense
 
         if not args.base:
             raise HarnessError("--only dense needs --base COMMIT (the code whose dense scoring is compared)")
-        try:
-            threads = tuple(int(t) for t in str(args.threads).split(","))
-        except ValueError as exc:
-            raise HarnessError(f"--threads {args.threads}: give comma-separated integers, e.g. 1,2") from exc
-        if args.repeats < 1:
-            raise HarnessError(f"--repeats {args.repeats}: give at least 1 (processes per side)")
+        threads = _threads(args)
         result = bench_dense.bench_dense(args.base, threads=threads, repeats=args.repeats)
         command = (
             f"python -m harness bench --only dense --base {args.base} --threads {args.threads} "
@@ -107,6 +124,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
         target.write_text(bench.kept_sections(target.read_text() if target.is_file() else "", text))
     print(json.dumps(report, default=str) if args.json else text)
     return 0
+
+
+def _threads(args: argparse.Namespace) -> tuple[int, ...]:
+    """``--threads`` as integers, and ``--repeats`` checked (both of --only dense and training)."""
+    try:
+        threads = tuple(int(t) for t in str(args.threads).split(","))
+    except ValueError as exc:
+        raise HarnessError(f"--threads {args.threads}: give comma-separated integers, e.g. 1,2") from exc
+    if args.repeats < 1:
+        raise HarnessError(f"--repeats {args.repeats}: give at least 1")
+    return threads
 
 
 def _splice_benchmarks(name: str, section: str) -> None:

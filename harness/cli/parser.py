@@ -31,6 +31,19 @@ from harness.cli.commands import (
 )
 from harness.cli.descriptions import DESCRIPTIONS
 
+BENCH_SECTIONS = (
+    "influence",
+    "agreement",
+    "assets",
+    "settle",
+    "world",
+    "outside",
+    "pipeline",
+    "dense",
+    "training",
+)
+"""``bench --only`` names: the sections of results/BENCHMARKS.md made one at a time (between markers)."""
+
 
 def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     """The argument parser with every subcommand; ``prog`` is how usage lines name the program."""
@@ -288,14 +301,15 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="small samples, nothing written (a smoke check)")
     p.add_argument(
         "--only",
-        choices=["influence", "agreement", "assets", "settle", "world", "outside", "pipeline", "dense"],
+        choices=BENCH_SECTIONS,
         help="only one section, spliced into the file: influence (train, test, novel x push, pull), "
         "agreement (the fixed attempt list, labelled; compared with --before), assets (an outside "
         "mesh folder, --folder), settle (the settling rule against the released 5 000 steps) or world "
         "(scene and attempt cost of commit --base against this checkout) or outside (push influence "
         "with an outside occluder folder against the same scenes' own occluders; --folder, or one written) "
         "or pipeline (a frozen scene's time split on --scenes novel scenes, and the reference pipeline "
-        "in hours) or dense (dense scoring of one 10 000-point scene by commit --base against this checkout)",
+        "in hours) or dense (dense scoring of one 10 000-point scene by commit --base against this checkout) "
+        "or training (each learned method's training step, eager and through torch.compile, --threads)",
     )
     p.add_argument(
         "--scenario", default="scenarios/train_multi.yaml", help="--only settle/world: the scenario measured"
@@ -307,10 +321,15 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
         "--base", help="--only world/dense: the commit whose world or scoring is compared (git archive)"
     )
     p.add_argument(
-        "--repeats", type=int, default=2, help="--only dense: fresh processes per side, method and threads"
+        "--repeats",
+        type=int,
+        default=2,
+        help="--only dense: fresh processes per side, method and threads; --only training: timed steps",
     )
     p.add_argument(
-        "--threads", default="2", help="--only dense: comma-separated torch thread counts (default 2)"
+        "--threads",
+        default="2",
+        help="--only dense/training: comma-separated torch thread counts (default 2)",
     )
     p.add_argument("--folder", help="--only assets: the outside mesh folder to measure")
     p.add_argument("--workers", type=int, default=2, help="Ray workers for --only influence/agreement")

@@ -117,7 +117,7 @@ def test_a_failure_to_compile_trains_eagerly_from_the_same_state_or_stops(tmp_pa
 
 
 def test_the_methods_section_shows_eager_and_compiled_side_by_side():
-    from harness.bench import methods_markdown
+    from harness.bench import methods_markdown, training_markdown
 
     section = {
         "device": "cpu",
@@ -133,5 +133,9 @@ def test_the_methods_section_shows_eager_and_compiled_side_by_side():
     section["grouping"]["precompute_grouping_s_per_cloud"] = 0.1
     text = "\n".join(methods_markdown(section))
     assert "| ours | 10.0 | 12.5 | 0.80x | 16.0 | 20.0 | 0.80x |" in text
+    section.update(iterations=4, load_average=[1.0, 1.1])
+    spliced = training_markdown(section, "python -m harness bench --only training")
+    assert spliced.startswith("<!-- training:begin -->") and spliced.endswith("<!-- training:end -->")
+    assert "| ours | 10.0 | 12.5 | 0.80x | 16.0 | 20.0 | 0.80x |" in spliced
     del section["training_samples_per_s_compiled"]
     assert "| ours | 10.0 | 16.0 |" in "\n".join(methods_markdown(section))
