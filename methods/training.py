@@ -362,9 +362,8 @@ def fit_data(
             resumed = epoch == start_epoch and skip > 0
             sums: dict[str, float] = dict(carried["sums"]) if resumed else {}
             before = float(carried["seconds"]) if resumed else 0.0
-            earlier = (
-                carried.get("compiled") if resumed else None
-            )  # how the epoch's batches before a stop ran
+            # How the epoch's batches before a stop ran (saved without the flag: by code that never compiled).
+            earlier = carried.get("compiled", False) if resumed else None
             batches = batches_of(epoch)
             for done, rows in enumerate(batches):
                 if resumed and done < skip:

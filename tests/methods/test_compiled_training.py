@@ -139,3 +139,31 @@ def test_the_methods_section_shows_eager_and_compiled_side_by_side():
     assert "| ours | 10.0 | 12.5 | 0.80x | 16.0 | 20.0 | 0.80x |" in spliced
     del section["training_samples_per_s_compiled"]
     assert "| ours | 10.0 | 16.0 |" in "\n".join(methods_markdown(section))
+
+
+def test_an_epoch_resumed_under_the_other_setting_says_partly(tmp_path, monkeypatch):
+    """Stopped inside epoch 1 eager, resumed compiled: epoch 1 ran 'partly' compiled, epoch 2 all of it.
+    (torch.compile is the identity here: what is tested is the record, not the compiler.)"""
+    data = synthetic_data(n_scenes=3, per_scene=4)
+    config = TrainConfig(num_points=224, batch_triplets=2, epochs=2, iterations_per_epoch=4)
+    kwargs = dict(task="push", train_config=config, model_config=tiny_model_config("w2a_r"), progress=False)
+    monkeypatch.setattr(training, "SAVE_EVERY_S", 0.0)
+    real, calls = training.collate, []
+
+    def stopped(*args, **kw):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kw)
+
+    monkeypatch.setattr(training, "collate", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        fit_data("w2a_r", data, out=tmp_path / "run.pt", compile_mode="off", **kwargs)
+    state = torch.load(tmp_path / "run.pt", weights_only=True)
+    assert state["epoch_progress"]["compiled"] is False
+    del state["epoch_progress"]["compiled"]  # as the code before the flag saved it: it never compiled
+    torch.save(state, tmp_path / "run.pt")
+    monkeypatch.setattr(training, "collate", real)
+    monkeypatch.setattr(torch, "compile", lambda net, **kw: net)
+    summary = fit_data("w2a_r", data, out=tmp_path / "run.pt", compile_mode="on", **kwargs)
+    assert [h["compiled"] for h in summary["history"]] == ["partly", True]
