@@ -137,7 +137,7 @@ def reference_budget() -> dict[str, Any]:
     """The reference training budget: the learning curves' when decided, else the provisional one."""
     if CURVES.is_file():
         curves = json.loads(CURVES.read_text())
-        if curves.get("decided") and curves.get("budget_iterations"):
+        if curves.get("decided") and curves.get("reference_grid") and curves.get("budget_iterations"):
             return {"iterations": int(curves["budget_iterations"]), "source": str(CURVES)}
     return {
         "iterations": PROVISIONAL_BUDGET,

@@ -18,7 +18,11 @@ checkpoint a run of that budget would end with, so the seed-0 curves of the chos
 already reference checkpoints (exported with ``methods.checkpoints.export_weights``). The
 table (``OUT/learning_curves.csv``), the plot (``.png``) and the budget (``.json``) are
 rewritten after every run, from the runs on this machine and, for a curve whose run is not here
-(another machine made it), the rows the committed table already holds.
+(another machine made it), the rows the committed table already holds. The budget says
+``decided`` once every run of its grid has finished, and ``reference_grid`` when that grid holds
+the reference one (:data:`REFERENCE_METHODS` x :data:`REFERENCE_TASKS` x at least
+:data:`REFERENCE_SEEDS` seeds); only both make it the reference budget (``--export``, the
+pipeline's hours and REPRODUCTION.md read it so).
 """
 
 from __future__ import annotations
@@ -36,6 +40,11 @@ FLAT_GAIN = 0.01
 """A doubling that adds less validation AP than this (1 point) has flattened."""
 MIN_VALIDATION = 300
 """Fewest validation samples a curve may rest on (with 60, AP moved by +-0.1 from epoch to epoch)."""
+REFERENCE_METHODS = ("ours", "w2a_r", "o2o")
+REFERENCE_TASKS = ("push", "pull")
+REFERENCE_SEEDS = 2
+"""The grid the reference budget is decided on: these methods and tasks, at least this many seeds
+(a budget decided on a smaller grid is that grid's, not the reference one: ``reference_grid``)."""
 DATASET = {"w2a": "train_{task}_gripper", "o2o_m": "train_multi_{task}"}
 """Dataset folder of a method, by name; every other method trains on ``train_{task}``."""
 
@@ -237,6 +246,9 @@ def write_outputs(
         "seeds": list(seeds),
         "runs_finished": f"{len(finished)} of {expected}",
         "decided": len(finished) == expected,
+        "reference_grid": set(REFERENCE_METHODS) <= set(methods)
+        and set(REFERENCE_TASKS) <= set(tasks)
+        and len(set(seeds)) >= REFERENCE_SEEDS,
     }
     (out / "learning_curves.json").write_text(json.dumps(budget, indent=1) + "\n")
     _plot(
@@ -261,8 +273,8 @@ def export_reference(
     *,
     runs: str | Path = RUNS,
     seed: int = 0,
-    tasks: Sequence[str] = ("push", "pull"),
-    min_seeds: int = 2,
+    tasks: Sequence[str] = REFERENCE_TASKS,
+    min_seeds: int = REFERENCE_SEEDS,
 ) -> list[Path]:
     """Ship the seed-``seed`` runs of a decided budget as reference checkpoints in ``checkpoints``.
 

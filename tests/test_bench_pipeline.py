@@ -79,9 +79,12 @@ def test_hours_follow_rates_quotas_and_set_sizes(monkeypatch, tmp_path):
 
 def test_a_decided_curve_sets_the_budget(monkeypatch, tmp_path):
     curves = tmp_path / "learning_curves.json"
-    curves.write_text('{"decided": true, "budget_iterations": 1000}')
+    curves.write_text('{"decided": true, "reference_grid": true, "budget_iterations": 1000}')
     monkeypatch.setattr(bp, "CURVES", curves)
     assert bp.reference_budget() == {"iterations": 1000, "source": str(curves)}
+    # Decided on part of the grid (one task, one seed): not the reference budget.
+    curves.write_text('{"decided": true, "reference_grid": false, "budget_iterations": 1000}')
+    assert bp.reference_budget()["source"].startswith("provisional")
 
 
 def test_the_section_names_every_stage_and_the_load(monkeypatch, tmp_path):

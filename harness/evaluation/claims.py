@@ -361,7 +361,10 @@ def _budget() -> list[str]:
         f"{key}: " + ", ".join(f"{step} {100 * g:+.1f}" for step, g in per.items())
         for key, per in (b.get("gain_per_doubling") or {}).items()
     )
-    state = "decided" if b.get("decided") else f"not decided ({b.get('runs_finished')} runs finished)"
+    if not b.get("decided"):
+        state = f"not decided ({b.get('runs_finished')} runs finished)"
+    else:
+        state = "decided" if b.get("reference_grid") else "decided on a grid smaller than the reference one"
     how = "the first doubling that added under 1 AP point" if b.get("flattened") else "the largest measured"
     return [
         f"Budget ({BUDGET}, {state}): {b.get('budget_iterations')} iterations of 30 samples, {how}, on the "

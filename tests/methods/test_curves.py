@@ -44,6 +44,7 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path, monkeypat
         learning_curves(doublings=2, progress=False, **kwargs)
     budget = learning_curves(doublings=2, progress=False, min_validation=1, **kwargs)
     assert budget["decided"] and budget["runs_finished"] == "1 of 1"
+    assert not budget["reference_grid"]  # one method, task and seed: that grid's budget, not the reference
     rows = list(csv.DictReader(open(out / "learning_curves.csv")))
     assert [int(r["iterations"]) for r in rows] == [1, 2]
     assert [int(r["samples_seen"]) for r in rows] == [30, 60]
@@ -135,3 +136,12 @@ def test_a_missing_dataset_is_named_before_anything_trains(tmp_path):
         learning_curves(
             methods=["ours"], tasks=["pull"], seeds=[0], data_root=tmp_path, out=tmp_path / "c", runs=tmp_path
         )
+
+
+def test_only_the_whole_grid_decides_the_reference_budget(tmp_path):
+    """Every run of a grid finished decides that grid; the reference needs ours, w2a_r, o2o x push, pull
+    x two seeds (a sitting that finished the push curves of seed 0 has not decided it)."""
+    grid = dict(methods=["ours", "w2a_r", "o2o"], step=1, doublings=2)
+    part = write_outputs(tmp_path / "a", tmp_path / "runs", tasks=["push"], seeds=[0], **grid)
+    whole = write_outputs(tmp_path / "b", tmp_path / "runs", tasks=["push", "pull"], seeds=[0, 1], **grid)
+    assert not part["reference_grid"] and whole["reference_grid"]
