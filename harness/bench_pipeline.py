@@ -10,8 +10,10 @@ clouds); the reference datasets' hours are read from their committed shards (`ha
 reference-data --status`: hours spent, and hours left estimated from each dataset's yields).
 
 The pipeline table multiplies these by the paper's quotas and the set sizes: the six datasets,
-the 14 checkpoints at the reference budget (``results/reference/learning_curves`` once its
-curves are decided, else the largest budget they will measure) and at the paper's schedule,
+the learning curves (three methods x two tasks x two seeds, each to the largest budget; their
+seed-0 snapshots are six of the checkpoints), the other eight checkpoints at the reference budget
+(``results/reference/learning_curves`` once its curves are decided, else the largest budget they
+measure), the 14 at the paper's schedule (for comparison),
 freezing (labelling; a set beyond 250 scenes gets free-space labels on its first 250 only) and
 running (scoring and SMA) a 250- and a 720-scene set, on 2 cores and
 on a Ray cluster of N such machines. The cluster figure assumes every machine keeps the
@@ -29,7 +31,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from methods.curves import BUDGET
+from methods.curves import BUDGET, REFERENCE_METHODS, REFERENCE_SEEDS, REFERENCE_TASKS
 
 SCENARIO = "scenarios/novel.yaml"
 """The scenario whose scenes are timed (world 3, test-like multi-occluder scenes; nothing is tuned on
@@ -44,7 +46,8 @@ CLUSTER_MACHINES = (1, 4, 16)
 CURVES = BUDGET
 """The learning curves' budget (``harness curves``; :data:`methods.curves.BUDGET`)."""
 PROVISIONAL_BUDGET = 2000
-"""Iterations assumed while the curves are undecided (their largest default budget)."""
+"""The curves' largest default budget (250 x 2**3): every curve run trains this far, and the reference
+budget is assumed to be it while the curves are undecided."""
 PAPER_ITERATIONS = {"push": 16_000, "pull": 45_000}
 """The paper's schedule (100 balanced epochs) on the reference quotas (methods.training.PROFILES)."""
 BATCH = 30
@@ -154,10 +157,12 @@ def pipeline(split: dict[str, Any], rates: dict[str, float], data: list[dict[str
     run_s = per.get("world_s", 0.0) + sum(m["total_s"] for m in split["methods"].values())
     budget = reference_budget()
     checkpoints = [(m, t) for m in rates for t in ("push", "pull")]
+    curves = [m for m in rates if m in REFERENCE_METHODS]
+    others = [(m, t) for m, t in checkpoints if m not in curves]
 
-    def train_hours(iterations_of) -> float:
+    def train_hours(iterations_of, runs=checkpoints) -> float:
         # Two trainings at a time, one thread each, on the two cores.
-        return sum(iterations_of(t) * BATCH / rates[m] for m, t in checkpoints) / 3600 / WORKERS
+        return sum(iterations_of(t) * BATCH / rates[m] for m, t in runs) / 3600 / WORKERS
 
     rows = [
         {
@@ -172,9 +177,25 @@ def pipeline(split: dict[str, Any], rates: dict[str, float], data: list[dict[str
     ]
     rows.append(
         {
-            "stage": "training: 14 checkpoints, reference budget",
+            "stage": "training: learning curves",
+            "work": f"{', '.join(curves)} x {', '.join(REFERENCE_TASKS)} x {REFERENCE_SEEDS} seeds, "
+            f"{PROVISIONAL_BUDGET} iterations x 30 samples each",
+            "hours": round(
+                REFERENCE_SEEDS
+                * train_hours(
+                    lambda t: PROVISIONAL_BUDGET, [(m, t) for m in curves for t in REFERENCE_TASKS]
+                ),
+                1,
+            ),
+            "basis": "every curve run trains to the largest budget; its seed-0 snapshots at the budget are "
+            f"{2 * len(curves)} of the 14 checkpoints",
+        }
+    )
+    rows.append(
+        {
+            "stage": f"training: the other {len(others)} checkpoints, reference budget",
             "work": f"{budget['iterations']} iterations x 30 samples each",
-            "hours": round(train_hours(lambda t: budget["iterations"]), 1),
+            "hours": round(train_hours(lambda t: budget["iterations"], others), 1),
             "basis": budget["source"],
         }
     )
@@ -215,9 +236,13 @@ def pipeline(split: dict[str, Any], rates: dict[str, float], data: list[dict[str
 
 
 def _reference_count(stage: str) -> int:
-    """How often the reference results take a stage: each dataset and the reference training once,
+    """How often the reference results take a stage: each dataset, the curves and the other checkpoints once,
     freezing and running a 720-scene set twice (test and novel), the rest not at all."""
-    if stage.startswith("data:") or stage == "training: 14 checkpoints, reference budget":
+    if (
+        stage.startswith("data:")
+        or stage == "training: learning curves"
+        or stage.endswith("reference budget")
+    ):
         return 1
     return 2 if "720-scene" in stage else 0
 
@@ -311,8 +336,9 @@ def pipeline_markdown(r: dict[str, Any], command: str) -> str:
     total = p["total_hours_2_cores"]
     cluster = " | ".join(f"**{total / n:.1f}**" for n in CLUSTER_MACHINES[1:])
     lines += [
-        f"| **reference results** | the six datasets, training at the reference budget, freezing and "
-        f"running two 720-scene sets (test and novel) | **{total:.1f}** | {cluster} | |",
+        f"| **reference results** | the six datasets, the learning curves, the other checkpoints at the "
+        f"reference budget, freezing and running two 720-scene sets (test and novel) | **{total:.1f}** | "
+        f"{cluster} | |",
         "",
         "The reference row counts each 720-scene stage twice (test and novel). A cluster of N machines "
         "divides each stage by N at the per-worker rate measured here (independent scenes; not measured "

@@ -51,15 +51,20 @@ def _dataset(name: str, spent: float, left: float | None) -> dict:
 
 def test_hours_follow_rates_quotas_and_set_sizes(monkeypatch, tmp_path):
     monkeypatch.setattr(bp, "CURVES", tmp_path / "none.json")  # undecided: the provisional budget
-    rates = {"ours": 15.0, "o2o": 10.0}
+    rates = {"ours": 15.0, "o2o": 10.0, "w2a": 12.0}
     result = bp.pipeline(
         _split(), rates, [_dataset("train_push", 2.0, 1.0), _dataset("train_pull", 0.0, 3.0)]
     )
     rows = {r["stage"]: r for r in result["rows"]}
     assert rows["data: train_push"]["hours"] == 3.0 and rows["data: train_pull"]["hours"] == 3.0
-    # Two trainings at a time: (2000 x 30 / 15 + 2000 x 30 / 10) x 2 tasks / 3600 / 2.
-    expected = (2000 * 30 / 15 + 2000 * 30 / 10) * 2 / 3600 / 2
-    assert rows["training: 14 checkpoints, reference budget"]["hours"] == pytest.approx(expected, abs=0.05)
+    # Two trainings at a time. The curves (ours, o2o here) train 2 seeds x 2 tasks x 2000 iterations;
+    # the other checkpoints (w2a) 2 tasks at the budget (2000 while undecided).
+    curves = (2000 * 30 / 15 + 2000 * 30 / 10) * 2 * 2 / 3600 / 2
+    assert rows["training: learning curves"]["hours"] == pytest.approx(curves, abs=0.05)
+    others = 2000 * 30 / 12 * 2 / 3600 / 2
+    assert rows["training: the other 2 checkpoints, reference budget"]["hours"] == pytest.approx(
+        others, abs=0.05
+    )
     # Freezing: draft, world and labels (25 s) per scene and task, less the free-space attempts
     # (30 of 0.3 s) beyond the first 250 scenes; running: world and methods (11 s).
     assert rows["freeze a 250-scene set"]["hours"] == pytest.approx(250 * 2 * 25 / 3600 / 2, abs=0.05)
@@ -69,7 +74,8 @@ def test_hours_follow_rates_quotas_and_set_sizes(monkeypatch, tmp_path):
     assert rows["run the nine methods on the 720-scene set"]["hours"] == pytest.approx(
         720 * 2 * 11 / 3600 / 2, abs=0.05
     )
-    reference = 6.0 + rows["training: 14 checkpoints, reference budget"]["hours"]
+    reference = 6.0 + rows["training: learning curves"]["hours"]
+    reference += rows["training: the other 2 checkpoints, reference budget"]["hours"]
     reference += 2 * (
         rows["freeze a 720-scene set"]["hours"] + rows["run the nine methods on the 720-scene set"]["hours"]
     )
