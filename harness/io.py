@@ -1,15 +1,20 @@
 """Atomic file writes, shared by every stage that leaves files behind (data, evaluation, assets, methods).
 
 A file is written under a temporary name beside it and renamed over the target, so a reader (a
-resumed job, another worker) sees the old file or the new one, never half of one.
+resumed job, another worker) sees the old file or the new one, never half of one. A job that
+rewrites one file for hours (a training run) holds it with :func:`held`, so a second process
+started on the same file stops at once instead of interleaving its saves with the first's.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+
+from harness.errors import HarnessError
 
 
 @contextlib.contextmanager
@@ -32,3 +37,55 @@ def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename (never a half file)."""
     with replacing(path) as tmp:
         tmp.write_bytes(data)
+
+
+@contextlib.contextmanager
+def held(path: str | os.PathLike[str], what: str) -> Iterator[None]:
+    """Hold ``path`` for this process while the block runs: another process holding it is an error.
+
+    An advisory lock (``fcntl.flock``, released by the kernel when the process dies, so a killed
+    job never leaves it stuck) on ``.<name>.lock`` beside ``path``, which records the holder's pid
+    and is removed on release. ``what`` names the job in the error. Where ``fcntl`` does not exist
+    (Windows) the block runs unguarded.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on the platforms the harness runs on
+        yield
+        return
+    path = Path(path)
+    lock = path.with_name(f".{path.name}.lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "?"
+            raise HarnessError(
+                f"{path}: another process (pid {holder}) is {what} it; wait for it to finish or stop it, "
+                "then run again (it resumes)"
+            ) from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        try:
+            yield
+        finally:
+            lock.unlink(missing_ok=True)
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def holding_out(what: str) -> Callable[[Callable], Callable]:
+    """Decorate a job whose keyword argument ``out`` is the file it rewrites: it runs :func:`held`."""
+
+    def decorate(job: Callable) -> Callable:
+        @functools.wraps(job)
+        def run(*args, out, **kwargs):
+            with held(out, what):
+                return job(*args, out=out, **kwargs)
+
+        return run
+
+    return decorate

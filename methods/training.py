@@ -30,6 +30,7 @@ import numpy as np
 import torch
 
 from harness.errors import HarnessError
+from harness.io import holding_out
 from harness.provenance import code_version
 from harness.seeding import int_seed
 from methods.checkpoints import (
@@ -172,6 +173,7 @@ def _seed_for(method_name: str, seed: int) -> int:
     return int_seed(seed, "init", zlib.crc32(method_name.encode()))
 
 
+@holding_out("training")
 def fit_data(
     method_name: str,
     data: TrainingData,
@@ -200,6 +202,9 @@ def fit_data(
     ``compile_mode``: :data:`COMPILE_MODES`, decided by :func:`compile_wanted`; each epoch's record
     says whether its steps ran compiled (``True``, ``False``, or ``"partly"`` for an epoch resumed
     under the other setting). It is not part of what a resumed run must match.
+
+    While it trains, the run holds ``out`` (:func:`harness.io.holding_out`): a second process started
+    on the same file stops with an error instead of interleaving its saves with this one's.
     """
     from methods.registry import canonical_name, method_class
 

@@ -314,3 +314,18 @@ def test_training_runs_on_cuda(tmp_path, fake_robot):
             progress=False,
         )
         assert summary["epochs_done"] == 1
+
+
+def test_a_second_training_of_the_same_file_stops_before_touching_it(tmp_path):
+    data = synthetic_data(n_scenes=3, per_scene=4)
+    config = TrainConfig(num_points=224, batch_triplets=2, epochs=1, iterations_per_epoch=2)
+    kwargs = dict(task="push", train_config=config, model_config=tiny_model_config("w2a_r"), progress=False)
+    out = tmp_path / "run.pt"
+    fit_data("w2a_r", data, out=out, **kwargs)
+    before = out.read_bytes()
+    from harness.io import held
+
+    with held(out, "training"), pytest.raises(HarnessError, match="another process"):
+        fit_data("w2a_r", data, out=out, **kwargs)
+    assert out.read_bytes() == before
+    assert torch.load(out, weights_only=True)["finished"]
