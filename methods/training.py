@@ -121,7 +121,7 @@ def compile_wanted(mode: str, device: torch.device, iterations_left: int) -> boo
     generated kernels; the model, the data and the optimiser are the same, and the losses agree
     with eager training to float32 rounding (rounding that a long run amplifies like any change of
     kernels, such as another CPU generation's). Measured on the reference push data, one thread,
-    the full step (``harness bench --only methods``): about 0.7-0.8x the eager step's time.
+    the full step (``harness bench --only training``): about 0.6-0.95x the eager step's time.
     ``auto`` compiles runs of at least :data:`COMPILE_MIN_ITERATIONS` steps where a compiler is
     found: a C++ compiler on the CPU, Triton on CUDA.
     """
