@@ -373,6 +373,6 @@ def _compile_argument(p: argparse.ArgumentParser) -> None:
         "--compile",
         choices=["auto", "on", "off"],
         default="auto",
-        help="run the training step through torch.compile (same model, about 0.7-0.8x the time; auto: "
+        help="run the training step through torch.compile (same model, 0.6-0.95x the time; auto: "
         "runs of 200+ iterations where a C++ compiler, or Triton on CUDA, is found)",
     )
