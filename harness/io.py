@@ -56,16 +56,7 @@ def held(path: str | os.PathLike[str], what: str) -> Iterator[None]:
     path = Path(path)
     lock = path.with_name(f".{path.name}.lock")
     lock.parent.mkdir(parents=True, exist_ok=True)
-    with open(lock, "a+") as f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            f.seek(0)
-            holder = f.read().strip() or "?"
-            raise HarnessError(
-                f"{path}: another process (pid {holder}) is {what} it; wait for it to finish or stop it, "
-                "then run again (it resumes)"
-            ) from None
+    with _locked(lock, path, what) as f:
         f.seek(0)
         f.truncate()
         f.write(str(os.getpid()))
@@ -73,8 +64,29 @@ def held(path: str | os.PathLike[str], what: str) -> Iterator[None]:
         try:
             yield
         finally:
-            lock.unlink(missing_ok=True)
+            lock.unlink(missing_ok=True)  # before the unlock: a newcomer then finds no file, or its own
             fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _locked(lock: Path, path: Path, what: str):
+    """``lock`` opened and flocked, the file still at that path (a holder may remove it on release)."""
+    import fcntl
+
+    while True:
+        f = open(lock, "a+")  # noqa: SIM115 - the caller's with-block closes it
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "?"
+            f.close()
+            raise HarnessError(
+                f"{path}: another process (pid {holder}) is {what} it; wait for it to finish or stop it, "
+                "then run again (it resumes)"
+            ) from None
+        if lock.exists() and os.stat(lock).st_ino == os.fstat(f.fileno()).st_ino:
+            return f
+        f.close()  # the holder before us removed this file after we opened it: lock the one there now
 
 
 def holding_out(what: str) -> Callable[[Callable], Callable]:

@@ -29,3 +29,26 @@ def test_a_killed_holder_leaves_no_hold(tmp_path):
     assert (tmp_path / ".run.pt.lock").exists()  # killed: the file stays, the lock went with the process
     with held(target, "training"):
         pass
+
+
+def test_a_lock_file_removed_between_open_and_lock_is_not_the_one_held(tmp_path, monkeypatch):
+    """The holder before us may remove its lock file just after we opened it: we must hold the file
+    now at the path, or a third process could create and hold another one beside us."""
+    import fcntl
+    import os
+
+    target = tmp_path / "run.pt"
+    lock = tmp_path / ".run.pt.lock"
+    real, calls = fcntl.flock, []
+
+    def flock(f, op):
+        real(f, op)
+        if op & fcntl.LOCK_EX and not calls:
+            calls.append(1)
+            lock.unlink()  # the previous holder's release, between our open and our lock
+            lock.write_text("")
+
+    monkeypatch.setattr(fcntl, "flock", flock)
+    with held(target, "training"):
+        assert lock.read_text() == str(os.getpid())  # written into the file at the path
+    assert calls == [1] and not lock.exists()
