@@ -118,16 +118,12 @@ def time_split(out: Path, scenes: int) -> dict[str, Any]:
     }
 
 
-def training_rates(iterations: int = 3) -> dict[str, float]:
+def training_rates(compiled: bool, iterations: int = 3) -> dict[str, float]:
     """Training samples per second of each learned method at one thread (synthetic 10 000-point data),
-    run as a reference run trains: through ``torch.compile`` where a compiler is found."""
-    import torch
-
+    ``compiled`` as a reference run trains: through ``torch.compile`` where a compiler is found."""
     from methods import bench as method_bench
-    from methods.training import compiler_found
 
     data = method_bench.synthetic_training_data(n_scenes=8)
-    compiled = compiler_found(torch.device("cpu"))
     return {
         name: round(
             method_bench.training_speed(name, data, threads=1, iterations=iterations, compiled=compiled), 2
@@ -188,7 +184,7 @@ def pipeline(split: dict[str, Any], rates: dict[str, float], data: list[dict[str
                 1,
             ),
             "basis": "every curve run trains to the largest budget; its seed-0 snapshots at the budget are "
-            f"{2 * len(curves)} of the 14 checkpoints",
+            f"{2 * len(curves)} of the {len(checkpoints)} checkpoints",
         }
     )
     rows.append(
@@ -262,7 +258,8 @@ def bench_pipeline(scenes: int = 2) -> dict[str, Any]:
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="envaware-pipeline-") as tmp:
         split = time_split(Path(tmp), scenes)
-    rates = training_rates()
+    compiled = compiler_found(torch.device("cpu"))
+    rates = training_rates(compiled)
     data = [reference.status(entry) for entry in reference.REFERENCE]
     return {
         "machine": machine(),
@@ -270,7 +267,7 @@ def bench_pipeline(scenes: int = 2) -> dict[str, Any]:
         "niceness": os.nice(0),
         "split": split,
         "training_samples_per_second": rates,
-        "training_compiled": compiler_found(torch.device("cpu")),
+        "training_compiled": compiled,
         "pipeline": pipeline(split, rates, data),
     }
 

@@ -269,6 +269,7 @@ def training_speed(
     ``compiled``: the network runs through ``torch.compile`` as :func:`methods.training.fit_data`
     runs it; the two warm-up steps, where it compiles, are not timed.
     """
+    from methods import training
     from methods.data import collate, epoch_batches
     from methods.registry import method_class
 
@@ -281,7 +282,7 @@ def training_speed(
     batches = epoch_batches(
         data, triplets=True, batch_triplets=batch_triplets, epoch=0, seed=0, iterations=iterations + warm_up
     )
-    module = torch.compile(net, dynamic=True) if compiled else net
+    module = training.compiled(net) if compiled else net
 
     def step(rows: np.ndarray) -> None:
         scene, samples = collate(data, rows, device, triplets=True)

@@ -49,6 +49,21 @@ DATASET = {"w2a": "train_{task}_gripper", "o2o_m": "train_multi_{task}"}
 """Dataset folder of a method, by name; every other method trains on ``train_{task}``."""
 
 
+def covers_reference(
+    grid_methods: Sequence[str],
+    grid_tasks: Sequence[str],
+    grid_seeds: Sequence[int],
+    *,
+    methods: Sequence[str] = REFERENCE_METHODS,
+    tasks: Sequence[str] = REFERENCE_TASKS,
+    min_seeds: int = REFERENCE_SEEDS,
+) -> bool:
+    """Whether a curve grid holds the one the reference budget is decided on (``methods`` x ``tasks``
+    x at least ``min_seeds`` seeds; the defaults are the reference's)."""
+    enough_seeds = len(set(grid_seeds)) >= min_seeds
+    return set(methods) <= set(grid_methods) and set(tasks) <= set(grid_tasks) and enough_seeds
+
+
 def dataset_for(method: str, task: str, data_root: str | Path) -> Path:
     """The dataset a method trains on for ``task`` under ``data_root`` (the reference layout)."""
     return Path(data_root) / DATASET.get(method, "train_{task}").format(task=task)
@@ -246,9 +261,7 @@ def write_outputs(
         "seeds": list(seeds),
         "runs_finished": f"{len(finished)} of {expected}",
         "decided": len(finished) == expected,
-        "reference_grid": set(REFERENCE_METHODS) <= set(methods)
-        and set(REFERENCE_TASKS) <= set(tasks)
-        and len(set(seeds)) >= REFERENCE_SEEDS,
+        "reference_grid": covers_reference(methods, tasks, seeds),
     }
     (out / "learning_curves.json").write_text(json.dumps(budget, indent=1) + "\n")
     _plot(
@@ -273,6 +286,7 @@ def export_reference(
     *,
     runs: str | Path = RUNS,
     seed: int = 0,
+    methods: Sequence[str] = REFERENCE_METHODS,
     tasks: Sequence[str] = REFERENCE_TASKS,
     min_seeds: int = REFERENCE_SEEDS,
 ) -> list[Path]:
@@ -283,8 +297,9 @@ def export_reference(
     training of that budget ends with, bit for bit. It is copied to
     ``checkpoints/<method>_<task>.pt`` in float16 (``export_weights``), named profile
     :data:`REFERENCE_PROFILE` once its training config equals that profile's (``trained_as``
-    keeps the profile it was trained under). The budget must have been decided on ``tasks`` and
-    at least ``min_seeds`` seeds (the reference: both tasks, two seeds; one budget for all).
+    keeps the profile it was trained under). The budget must have been decided on ``methods`` x
+    ``tasks`` x at least ``min_seeds`` seeds (:func:`covers_reference`; the reference: ours, w2a_r,
+    o2o x both tasks x two seeds; one budget for all).
     HarnessError, naming the fix, when it was not, when the profile is not defined or differs, or
     when a snapshot is missing.
     """
@@ -307,11 +322,13 @@ def export_reference(
             f"{path}: written by an older harness (no grid); rewrite it with `harness curves --write-only` "
             "and the grid of the curves"
         )
-    if not set(tasks) <= set(budget["tasks"]) or len(budget["seeds"]) < min_seeds:
+    grid = (budget["methods"], budget["tasks"], budget["seeds"])
+    if not covers_reference(*grid, methods=methods, tasks=tasks, min_seeds=min_seeds):
         raise HarnessError(
-            f"{path}: decided on tasks {budget['tasks']} and seeds {budget['seeds']}; the reference budget "
-            f"is decided on {', '.join(tasks)} with at least {min_seeds} seeds: rewrite it with `harness "
-            "curves --write-only` and the whole grid once those runs are done"
+            f"{path}: decided on methods {budget['methods']}, tasks {budget['tasks']} and seeds "
+            f"{budget['seeds']}; the reference budget is decided on {', '.join(methods)} x "
+            f"{', '.join(tasks)} with at least {min_seeds} seeds: rewrite it with `harness curves "
+            "--write-only` and the whole grid once those runs are done"
         )
     iterations, step = int(budget["budget_iterations"]), int(budget["step"])
     epochs = iterations // step

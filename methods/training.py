@@ -125,13 +125,23 @@ def compile_wanted(mode: str, device: torch.device, iterations_left: int) -> boo
     ``auto`` compiles runs of at least :data:`COMPILE_MIN_ITERATIONS` steps where a compiler is
     found: a C++ compiler on the CPU, Triton on CUDA.
     """
+    check_compile_mode(mode)
+    if mode != "auto":
+        return mode == "on"
+    return iterations_left >= COMPILE_MIN_ITERATIONS and compiler_found(device)
+
+
+def check_compile_mode(mode: str) -> None:
+    """HarnessError naming the allowed values unless ``mode`` is one of :data:`COMPILE_MODES`."""
     if mode not in COMPILE_MODES:
         from harness.errors import unknown
 
         raise HarnessError(unknown("--compile", mode, COMPILE_MODES))
-    if mode != "auto":
-        return mode == "on"
-    return iterations_left >= COMPILE_MIN_ITERATIONS and compiler_found(device)
+
+
+def compiled(net: torch.nn.Module) -> torch.nn.Module:
+    """``net`` through ``torch.compile`` as training runs it (dynamic shapes: batches' query counts vary)."""
+    return torch.compile(net, dynamic=True)
 
 
 def compiler_found(device: torch.device) -> bool:
@@ -298,8 +308,8 @@ def fit_data(
         )
 
     per_epoch = len(batches_of(0)) if tc.iterations_per_epoch is None else tc.iterations_per_epoch
-    compiled = compile_wanted(compile_mode, dev, per_epoch * (tc.epochs - start_epoch) - skip)
-    step_net: torch.nn.Module = torch.compile(net, dynamic=True) if compiled else net
+    is_compiled = compile_wanted(compile_mode, dev, per_epoch * (tc.epochs - start_epoch) - skip)
+    step_net: torch.nn.Module = compiled(net) if is_compiled else net
     first_step = True
 
     def backward(rows: np.ndarray) -> tuple[torch.Tensor, dict[str, float]]:
@@ -313,8 +323,8 @@ def fit_data(
 
     def first_backward(rows: np.ndarray) -> tuple[torch.Tensor, dict[str, float]]:
         """:func:`backward`, where a failure to compile falls back to eager (``auto``) before any update."""
-        nonlocal step_net, compiled
-        if not compiled:
+        nonlocal step_net, is_compiled
+        if not is_compiled:
             return backward(rows)
         buffers = {k: b.detach().clone() for k, b in net.named_buffers()}
         try:
@@ -326,7 +336,7 @@ def fit_data(
                 for k, b in net.named_buffers():
                     b.copy_(buffers[k])  # BatchNorm statistics the failed forward may have moved
             _note(progress, f"torch.compile failed ({type(exc).__name__}); training eagerly")
-            step_net, compiled = net, False
+            step_net, is_compiled = net, False
             return backward(rows)
 
     bar = None
@@ -391,7 +401,7 @@ def fit_data(
                         "done": done + 1,
                         "sums": sums,
                         "seconds": before + time.perf_counter() - epoch_start,
-                        "compiled": compiled if earlier in (None, compiled) else "partly",
+                        "compiled": is_compiled if earlier in (None, is_compiled) else "partly",
                     }
                     atomic_save(
                         state_now(epochs_done=epoch, finished=False, epoch_progress=progress_now), out
@@ -406,7 +416,7 @@ def fit_data(
                 "iterations": len(batches),
                 "seconds": round(before + time.perf_counter() - epoch_start, 3),
                 "code_version": code_version(),  # a resumed run's epochs may come from several commits
-                "compiled": compiled if earlier in (None, compiled) else "partly",
+                "compiled": is_compiled if earlier in (None, is_compiled) else "partly",
                 **{f"train_{k}": v / max(1, len(batches)) for k, v in sums.items()},
             }
             history.append(record)
@@ -512,10 +522,7 @@ def train(
         from harness.errors import unknown
 
         raise HarnessError(unknown("profile", profile, PROFILES))
-    if compile_mode not in COMPILE_MODES:
-        from harness.errors import unknown
-
-        raise HarnessError(unknown("--compile", compile_mode, COMPILE_MODES))
+    check_compile_mode(compile_mode)
     tc = PROFILES[profile]
     if epochs is not None:
         if epochs < 1:

@@ -80,7 +80,7 @@ def test_a_compiled_step_computes_the_eager_loss_and_gradients(name):
         }
 
     loss_eager, grads_eager = step(net)
-    loss_compiled, grads_compiled = step(torch.compile(net, dynamic=True))
+    loss_compiled, grads_compiled = step(training.compiled(net))
     assert loss_compiled == pytest.approx(loss_eager, rel=1e-5)
     assert grads_compiled.keys() == grads_eager.keys()
     for key, grad in grads_eager.items():

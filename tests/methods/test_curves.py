@@ -105,9 +105,9 @@ def _exports_the_decided_budget(out, tmp_path, monkeypatch):
 
     shipped = tmp_path / "shipped"
     runs = tmp_path / "runs"
-    with pytest.raises(HarnessError, match="decided on push, pull with at least 2 seeds"):
-        export_reference(out, shipped, runs=runs)  # one task and one seed decide no reference budget
-    small = dict(runs=runs, tasks=("push",), min_seeds=1)  # this tiny grid stands for the reference one
+    with pytest.raises(HarnessError, match="decided on ours, w2a_r, o2o x push, pull with at least 2 seeds"):
+        export_reference(out, shipped, runs=runs)  # one method, task and seed decide no reference budget
+    small = dict(runs=runs, methods=("ours",), tasks=("push",), min_seeds=1)  # stands for the reference grid
     with pytest.raises(HarnessError, match="no 'reference' entry"):
         export_reference(out, shipped, **small)
     budget = json.loads((out / "learning_curves.json").read_text())
