@@ -118,12 +118,25 @@ def time_split(out: Path, scenes: int) -> dict[str, Any]:
     }
 
 
+def training_data(n: int = 10_000):
+    """The synthetic data :func:`training_rates` times: batches laid out as a reference batch is.
+
+    As many scenes as :func:`methods.bench.synthetic_training_data` makes by default (40): a batch of
+    10 triplets then draws 10 distinct scenes, so the backbone runs on the 20 clouds a reference batch
+    has (anchor and negative share one, the positive has its own). Eight scenes gave 14 clouds a
+    batch and a rate 1.8x that of a batch of the reference data.
+    """
+    from methods import bench as method_bench
+
+    return method_bench.synthetic_training_data(n=n)
+
+
 def training_rates(compiled: bool, iterations: int = 3) -> dict[str, float]:
-    """Training samples per second of each learned method at one thread (synthetic 10 000-point data),
+    """Training samples per second of each learned method at one thread (:func:`training_data`),
     ``compiled`` as a reference run trains: through ``torch.compile`` where a compiler is found."""
     from methods import bench as method_bench
 
-    data = method_bench.synthetic_training_data(n_scenes=8)
+    data = training_data()
     return {
         name: round(
             method_bench.training_speed(name, data, threads=1, iterations=iterations, compiled=compiled), 2
@@ -319,7 +332,8 @@ def pipeline_markdown(r: dict[str, Any], command: str) -> str:
     p = r["pipeline"]
     lines += [
         "",
-        "Training samples per second (one thread, synthetic 10 000-point clouds, the paper's batch, "
+        "Training samples per second (one thread, synthetic 10 000-point clouds, the paper's batch on 20 "
+        "clouds as a reference batch, "
         f"{'through torch.compile' if r.get('training_compiled') else 'eager'}): {rates}.",
         "",
         "| stage | work | hours on 2 cores | "

@@ -113,3 +113,15 @@ def test_the_section_names_every_stage_and_the_load(monkeypatch, tmp_path):
 
     assert text.startswith("<!-- pipeline:begin -->") and text.endswith("<!-- pipeline:end -->")
     assert text in kept_sections("# Benchmarks\n\n" + text + "\n", "# Benchmarks\n\nnew sections\n")
+
+
+def test_timed_batches_have_the_clouds_of_a_reference_batch():
+    """10 triplets a batch on 10 distinct scenes: 20 clouds (anchor and negative share one), as in the
+    reference data; fewer clouds would time a cheaper step than the reference training's."""
+    import numpy as np
+
+    from methods.data import epoch_batches
+
+    data = bp.training_data(n=2048)
+    batches = epoch_batches(data, triplets=True, batch_triplets=10, epoch=0, seed=0, iterations=5)
+    assert [len(np.unique(data.samples.cloud[rows])) for rows in batches] == [20] * 5
