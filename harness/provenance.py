@@ -58,6 +58,9 @@ PRESENTATION = (
     "harness/cli/docs.py",
     "harness/cli/parser.py",
     "harness/bench.py",
+    "harness/bench_dense.py",
+    "harness/bench_pipeline.py",
+    "harness/bench_world.py",
     "harness/evaluation/report.py",
     "harness/evaluation/labelled.py",
     "harness/evaluation/tables.py",
@@ -67,11 +70,13 @@ PRESENTATION = (
     "harness/evaluation/recheck.py",
     "harness/evaluation/gallery.py",
     "harness/evaluation/page.py",
+    "methods/bench.py",
+    "methods/curves.py",
 )
-"""Modules that present or drive results and compute none: the command line, benchmarks,
-tables, leaderboard, the paper's claims, the Rerun recording and rechecks. No per-scene work imports them
-(``tests/evaluation/test_scene_work.py`` checks it in a process that evaluates a scene), so
-:func:`scene_code_digest` leaves them out."""
+"""Modules that present or drive results and compute none of a scene's: the command line,
+benchmarks, learning curves, tables, leaderboard, the paper's claims, the Rerun recording and
+rechecks. No per-scene work imports them (``tests/evaluation/test_scene_work.py`` checks it in a
+process that evaluates a scene), so :func:`scene_code_digest` leaves them out."""
 
 
 @functools.cache
