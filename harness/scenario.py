@@ -614,6 +614,13 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         from harness.shipped import unknown_scenario_hint
 
         raise ScenarioError(f"{path}: no such scenario file{unknown_scenario_hint(path)}") from None
+    except IsADirectoryError:
+        # Where a scenario or a frozen set is accepted, a directory that is no set ends here.
+        raise ScenarioError(
+            f"{path}: a directory, and not a frozen set (it has no valid manifest.json): give a scenario "
+            "file or a frozen set's directory. A set whose freeze has not finished gets its manifest when "
+            "`harness freeze SCENARIO --out DIR` completes: rerun that command to resume it"
+        ) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

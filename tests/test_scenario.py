@@ -103,6 +103,17 @@ def test_missing_include(write_yaml):
     assert "nowhere.yaml" in msg and "not found" in msg
 
 
+def test_a_directory_that_is_no_frozen_set_is_named_with_the_fix(tmp_path):
+    """A set whose freeze has not finished has shards but no manifest: the error says how to finish it."""
+    (tmp_path / "push").mkdir()
+    (tmp_path / "push" / "scene_0000.parquet").write_bytes(b"")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(tmp_path)
+    msg = str(info.value)
+    assert str(tmp_path) in msg and "not a frozen set" in msg and "manifest.json" in msg
+    assert "harness freeze SCENARIO --out DIR" in msg
+
+
 def test_yaml_syntax_error_has_line(write_yaml):
     msg = _error(write_yaml, "name: a\noccluders:\n  count: [1, 2\nseed: 3\n")
     assert "YAML syntax error" in msg
