@@ -617,9 +617,10 @@ def _read_yaml(path: Path) -> dict[str, Any]:
     except IsADirectoryError:
         # Where a scenario or a frozen set is accepted, a directory that is no set ends here.
         raise ScenarioError(
-            f"{path}: a directory, and not a frozen set (it has no valid manifest.json): give a scenario "
-            "file or a frozen set's directory. A set whose freeze has not finished gets its manifest when "
-            "`harness freeze SCENARIO --out DIR` completes: rerun that command to resume it"
+            f"{path}: a directory, not a scenario file; give a scenario file. Where a command also takes "
+            "a frozen set's directory, the set needs its manifest.json (this one has none, or no valid "
+            "one): a set whose freeze has not finished gets it when `harness freeze SCENARIO --out DIR` "
+            "completes, so rerun that command to resume it"
         ) from None
     try:
         data = yaml.safe_load(text)

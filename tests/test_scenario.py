@@ -110,7 +110,7 @@ def test_a_directory_that_is_no_frozen_set_is_named_with_the_fix(tmp_path):
     with pytest.raises(ScenarioError) as info:
         load_scenario(tmp_path)
     msg = str(info.value)
-    assert str(tmp_path) in msg and "not a frozen set" in msg and "manifest.json" in msg
+    assert str(tmp_path) in msg and "not a scenario file" in msg and "manifest.json" in msg
     assert "harness freeze SCENARIO --out DIR" in msg
 
 
