@@ -15,7 +15,9 @@ never committed): an interrupted sitting continues where it stopped on the same 
 later call with more ``doublings`` extends the same runs. At every doubling the run also leaves a
 weights-only snapshot (``<run>.e<epochs>.pt``, :func:`methods.training.snapshot_path`): the
 checkpoint a run of that budget would end with, so the seed-0 curves of the chosen budget are
-already reference checkpoints (exported with ``methods.checkpoints.export_weights``). The
+already reference checkpoints. The seed-0 snapshots at the budgets the rule can choose are kept
+in float16 under ``OUT/snapshots/`` (:func:`keep_snapshots`) and committed with the table: a
+later sitting on a fresh clone exports from them. The
 table (``OUT/learning_curves.csv``), the plot (``.png``) and the budget (``.json``) are
 rewritten after every run, from the runs on this machine and, for a curve whose run is not here
 (another machine made it), the rows the committed table already holds. The budget says
@@ -112,6 +114,11 @@ def learning_curves(
     out = Path(out)
     grid = dict(methods=methods, tasks=tasks, seeds=seeds, step=step, doublings=doublings)
     if write_only:
+        for task in tasks:
+            for method in methods:
+                run = run_path(method, task, EXPORT_SEED, runs)
+                if EXPORT_SEED in seeds and run.is_file():
+                    keep_snapshots(run, out, step=step, doublings=doublings)
         return write_outputs(out, runs, **grid)
     epochs = 2 ** (doublings - 1)
     for task in tasks:
@@ -150,23 +157,59 @@ def learning_curves(
                     )
                 if progress:
                     print(f"{path.name}: val AP {summary['val_ap']} ({time.perf_counter() - started:.0f} s)")
+                if seed == EXPORT_SEED:
+                    keep_snapshots(path, out, step=step, doublings=doublings)
                 write_outputs(out, runs, **grid)
     return write_outputs(out, runs, **grid)
+
+
+EXPORT_SEED = 0
+"""The seed whose runs ship as the reference checkpoints (:func:`export_reference`)."""
+
+
+def kept_snapshot(out: str | Path, run: str | Path, epochs: int) -> Path:
+    """Where :func:`keep_snapshots` keeps run ``run``'s snapshot after ``epochs`` epochs, under ``out``."""
+    from methods.training import snapshot_path
+
+    return Path(out) / "snapshots" / snapshot_path(run, epochs).name
+
+
+def keep_snapshots(run: Path, out: str | Path, *, step: int, doublings: int) -> list[Path]:
+    """Copy a finished run's snapshots at the budgets the rule can choose into ``OUT/snapshots/``.
+
+    Weights only, in float16 (``export_weights``): the files a decided budget is exported from.
+    They are committed with the table, because the training states under ``runs/`` are not and a
+    later sitting (a fresh clone) exports. The rule's earliest choice is the second doubling, so
+    the first is not kept.
+    """
+    import shutil
+
+    from methods.checkpoints import export_weights
+    from methods.training import snapshot_path
+
+    kept = []
+    for i in range(1, doublings):
+        epochs = 2**i
+        source = snapshot_path(run, epochs)
+        if not source.is_file():
+            continue
+        target = kept_snapshot(out, run, epochs)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(f".{target.name}.tmp")
+        shutil.copyfile(source, tmp)
+        export_weights(tmp)
+        tmp.replace(target)
+        kept.append(target)
+    return kept
 
 
 def curve_rows(out: str | Path, runs: str | Path, *, methods, tasks, seeds) -> list[dict[str, Any]]:
     """One row per (method, task, seed, epoch): from the run when it is here, else from the table."""
     from methods.checkpoints import read_checkpoint
 
-    table = Path(out) / "learning_curves.csv"
     kept: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
-    if table.is_file():
-        with open(table, newline="") as f:
-            for row in csv.DictReader(f):
-                for key in ("seed", "iterations", "samples_seen"):
-                    row[key] = int(row[key])
-                row["val_ap"] = float(row["val_ap"]) if row["val_ap"] not in ("", "None") else None
-                kept.setdefault((row["method"], row["task"], row["seed"]), []).append(row)
+    for row in _table_rows(out):
+        kept.setdefault((row["method"], row["task"], row["seed"]), []).append(row)
     rows = []
     for task in tasks:
         for method in methods:
@@ -194,6 +237,20 @@ def curve_rows(out: str | Path, runs: str | Path, *, methods, tasks, seeds) -> l
                             "code_version": h.get("code_version", ckpt.get("code_version")),
                         }
                     )
+    return rows
+
+
+def _table_rows(out: str | Path) -> list[dict[str, Any]]:
+    """The rows of the committed ``OUT/learning_curves.csv`` (none when there is no table)."""
+    table = Path(out) / "learning_curves.csv"
+    if not table.is_file():
+        return []
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        for key in ("seed", "iterations", "samples_seen"):
+            row[key] = int(row[key])
+        row["val_ap"] = float(row["val_ap"]) if row["val_ap"] not in ("", "None") else None
     return rows
 
 
@@ -242,12 +299,16 @@ def write_outputs(
     out = Path(out)
     rows = curve_rows(out, runs, methods=methods, tasks=tasks, seeds=seeds)
     out.mkdir(parents=True, exist_ok=True)
+    # Curves of another grid (another process trains them into the same table) keep their rows;
+    # the budget below reads this grid's alone.
+    grid = {(m, t, s) for m in methods for t in tasks for s in seeds}
+    others = [r for r in _table_rows(out) if (r["method"], r["task"], r["seed"]) not in grid]
     fields = ["method", "task", "seed", "iterations", "samples_seen", "val_ap", "val_samples",
               "epoch_seconds", "code_version"]  # fmt: skip
     with open(out / "learning_curves.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
-        writer.writerows(rows)
+        writer.writerows(rows + others)
     budget = choose_budget(rows, step=step, doublings=doublings)
     expected = len(methods) * len(tasks) * len(seeds)
     finished = {
@@ -285,7 +346,7 @@ def export_reference(
     checkpoints: str | Path,
     *,
     runs: str | Path = RUNS,
-    seed: int = 0,
+    seed: int = EXPORT_SEED,
     methods: Sequence[str] = REFERENCE_METHODS,
     tasks: Sequence[str] = REFERENCE_TASKS,
     min_seeds: int = REFERENCE_SEEDS,
@@ -342,11 +403,15 @@ def export_reference(
     written = []
     for task in budget["tasks"]:
         for method in budget["methods"]:
-            snap = snapshot_path(run_path(method, task, seed, runs), epochs)
+            run = run_path(method, task, seed, runs)
+            snap = kept_snapshot(out, run, epochs)
+            if not snap.is_file():
+                snap = snapshot_path(run, epochs)
             if not snap.is_file():
                 raise HarnessError(
-                    f"{snap}: no snapshot of {method} {task} seed {seed} at {iterations} iterations on this "
-                    "machine; the curves' training states are not committed, so export where they ran"
+                    f"{kept_snapshot(out, run, epochs)}: no snapshot of {method} {task} seed {seed} at "
+                    f"{iterations} iterations (nor {snap}); `harness curves` keeps the seed-{EXPORT_SEED} "
+                    "snapshots there when a run finishes: rerun that curve"
                 )
             ckpt = read_checkpoint(snap)
             trained = ckpt["config"]["train"]

@@ -145,10 +145,12 @@ less than 1 AP point for every method, else the largest measured). Each run is a
 training under `runs/curves/` (its state is never committed; the table keeps the curves of runs
 made elsewhere); a later call with more doublings extends the same runs. `--write-only` trains
 nothing and rewrites the three files from the runs as they stand (a run still training gives its
-finished epochs), so progress can be committed while a long curve runs. `--export DIR`, once
-the budget is decided and `methods.training.PROFILES` has a `reference` entry equal to it, copies
-each seed-0 run's snapshot at that budget (the checkpoint a training of that budget ends with, bit
-for bit) to `DIR/<method>_<task>.pt`, weights only in float16, as profile `reference`.
+finished epochs), so progress can be committed while a long curve runs. A finished seed-0 run
+keeps its snapshots at the budgets the rule can choose (the checkpoint a training of that budget
+ends with, bit for bit) under `OUT/snapshots/`, weights only in float16, to be committed with the
+table. `--export DIR`, once the budget is decided and `methods.training.PROFILES` has a
+`reference` entry equal to it, copies each seed-0 snapshot at that budget to
+`DIR/<method>_<task>.pt` as profile `reference`.
 """,
     "run": """\
 The main job. Builds the scenario's scenes, labels the evaluation points once by simulation,

@@ -53,6 +53,11 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path, monkeypat
     assert {r["code_version"] for r in rows} == {code_version()}  # each epoch names its commit
     assert (out / "learning_curves.png").stat().st_size > 0
     assert json.loads((out / "learning_curves.json").read_text())["budget_iterations"] in (1, 2)
+    # The seed-0 snapshot the rule can choose (the second doubling on) is kept, in float16, for commit.
+    from methods.checkpoints import read_checkpoint
+
+    assert not (out / "snapshots" / "ours_push_s0.e1.pt").exists()
+    assert read_checkpoint(out / "snapshots" / "ours_push_s0.e2.pt")["exported"]["dtype"] == "float16"
     _exports_the_decided_budget(out, tmp_path, monkeypatch)
     # --write-only trains nothing: the outputs of a larger grid come from the run as it stands.
     partial = learning_curves(doublings=3, progress=False, min_validation=1, write_only=True, **kwargs)
@@ -90,6 +95,37 @@ def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path, monkeypat
         out, tmp_path / "runs", methods=["ours"], tasks=["push"], seeds=[0], step=1, doublings=3
     )
     assert list(csv.DictReader(open(out / "learning_curves.csv"))) == rows and again["decided"]
+    # ... and a fresh clone exports from the kept snapshots alone.
+    import dataclasses
+
+    from methods import training
+    from methods.curves import REFERENCE_PROFILE, export_reference
+
+    epochs = again["budget_iterations"]
+    profile = dataclasses.replace(training.PROFILES["cpu"], epochs=epochs, iterations_per_epoch=1)
+    monkeypatch.setitem(training.PROFILES, REFERENCE_PROFILE, profile)
+    [path] = export_reference(out, tmp_path / "clone", runs=tmp_path / "runs", methods=("ours",),
+                              tasks=("push",), min_seeds=1)  # fmt: skip
+    kept = read_checkpoint(out / "snapshots" / f"ours_push_s0.e{epochs}.pt")["state"]["model"]
+    assert all(torch.equal(read_checkpoint(path)["state"]["model"][k], v) for k, v in kept.items())
+
+
+def test_a_grid_rewrites_only_its_own_rows_of_the_table(tmp_path):
+    """Two processes train different grids into one table: each keeps the other's rows."""
+    out = tmp_path / "curves"
+    out.mkdir()
+    fields = "method,task,seed,iterations,samples_seen,val_ap,val_samples,epoch_seconds,code_version"
+    (out / "learning_curves.csv").write_text(
+        f"{fields}\no2o,push,0,1,30,0.5,400,1.0,abc\nours,pull,1,1,30,0.25,400,1.0,abc\n"
+    )
+    budget = write_outputs(out, tmp_path / "runs", methods=["ours"], tasks=["pull"], seeds=[1], step=1,
+                           doublings=2)  # fmt: skip
+    rows = list(csv.DictReader(open(out / "learning_curves.csv")))
+    assert sorted((r["method"], r["task"], r["seed"]) for r in rows) == [
+        ("o2o", "push", "0"),
+        ("ours", "pull", "1"),
+    ]
+    assert list(budget["mean_val_ap"]) == ["ours/pull"]  # the budget reads its own grid alone
 
 
 def _exports_the_decided_budget(out, tmp_path, monkeypatch):
