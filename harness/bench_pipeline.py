@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from methods.curves import BUDGET, REFERENCE_METHODS, REFERENCE_SEEDS, REFERENCE_TASKS
+from methods.curves import BUDGET, DOUBLINGS, REFERENCE_METHODS, REFERENCE_SEEDS, REFERENCE_TASKS, STEP
 
 SCENARIO = "scenarios/novel.yaml"
 """The scenario whose scenes are timed (world 3, test-like multi-occluder scenes; nothing is tuned on
@@ -45,9 +45,9 @@ CLUSTER_MACHINES = (1, 4, 16)
 """Ray cluster sizes of the table (machines of 2 workers each)."""
 CURVES = BUDGET
 """The learning curves' budget (``harness curves``; :data:`methods.curves.BUDGET`)."""
-PROVISIONAL_BUDGET = 2000
-"""The curves' largest default budget (250 x 2**3): every curve run trains this far, and the reference
-budget is assumed to be it while the curves are undecided."""
+PROVISIONAL_BUDGET = STEP * 2 ** (DOUBLINGS - 1)
+"""The curves' largest budget (:data:`methods.curves.DOUBLINGS`): every curve run trains this far, and
+the reference budget is assumed to be it while the curves are undecided."""
 PAPER_ITERATIONS = {"push": 16_000, "pull": 45_000}
 """The paper's schedule (100 balanced epochs) on the reference quotas (methods.training.PROFILES)."""
 BATCH = 30

@@ -47,6 +47,17 @@ REFERENCE_TASKS = ("push", "pull")
 REFERENCE_SEEDS = 2
 """The grid the reference budget is decided on: these methods and tasks, at least this many seeds
 (a budget decided on a smaller grid is that grid's, not the reference one: ``reference_grid``)."""
+STEP = 250
+"""Batches per curve epoch: the first budget; the budgets are its doublings."""
+DOUBLINGS = 3
+"""Budgets measured: 250, 500 and 1 000 batches. 1 000 is the largest doubling that fits both limits
+a reference checkpoint has: one trains within a sitting of three hours two at a time (one thread
+each), and all 14 within about 12 hours on two cores. Measured on this machine (learning_curves.csv,
+one thread beside a second job, compiled): o2o took 1 061-1 672 s per 250 batches and w2a_r
+847-1 174 s, so 2 000 batches take 2.0-3.7 h (more than a sitting holds once the set-up and the
+cloud cache are paid) and 14 such checkpoints 15-26 h; 1 000 batches take 1.0-1.9 h, and 14 of them
+7-13 h. A doubling past the largest budget that fits cannot change the choice, so it is not
+measured (an earlier run to 2 000 of ours and w2a_r push seed 0 is in the table's history)."""
 DATASET = {"w2a": "train_{task}_gripper", "o2o_m": "train_multi_{task}"}
 """Dataset folder of a method, by name; every other method trains on ``train_{task}``."""
 
@@ -90,8 +101,8 @@ def learning_curves(
     seeds: Sequence[int],
     data_root: str | Path,
     out: str | Path,
-    step: int = 250,
-    doublings: int = 4,
+    step: int = STEP,
+    doublings: int = DOUBLINGS,
     profile: str = "cpu",
     device: str = "auto",
     progress: bool = True,

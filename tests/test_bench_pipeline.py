@@ -57,11 +57,14 @@ def test_hours_follow_rates_quotas_and_set_sizes(monkeypatch, tmp_path):
     )
     rows = {r["stage"]: r for r in result["rows"]}
     assert rows["data: train_push"]["hours"] == 3.0 and rows["data: train_pull"]["hours"] == 3.0
-    # Two trainings at a time. The curves (ours, o2o here) train 2 seeds x 2 tasks x 2000 iterations;
-    # the other checkpoints (w2a) 2 tasks at the budget (2000 while undecided).
-    curves = (2000 * 30 / 15 + 2000 * 30 / 10) * 2 * 2 / 3600 / 2
+    # Two trainings at a time. The curves (ours, o2o here) train 2 seeds x 2 tasks x 1000 iterations
+    # (the largest budget they measure); the other checkpoints (w2a) 2 tasks at the budget (the same
+    # 1000 while undecided).
+    b = bp.PROVISIONAL_BUDGET
+    assert b == 1000
+    curves = (b * 30 / 15 + b * 30 / 10) * 2 * 2 / 3600 / 2
     assert rows["training: learning curves"]["hours"] == pytest.approx(curves, abs=0.05)
-    others = 2000 * 30 / 12 * 2 / 3600 / 2
+    others = b * 30 / 12 * 2 / 3600 / 2
     assert rows["training: the other 2 checkpoints, reference budget"]["hours"] == pytest.approx(
         others, abs=0.05
     )

@@ -30,6 +30,7 @@ from harness.cli.commands import (
     cmd_validate,
 )
 from harness.cli.descriptions import DESCRIPTIONS
+from methods.curves import DOUBLINGS, STEP
 
 BENCH_SECTIONS = (
     "influence",
@@ -203,8 +204,13 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--methods", default="ours,w2a_r,o2o", help="comma list of learned methods")
     p.add_argument("--tasks", default="push,pull", help="comma list")
     p.add_argument("--seeds", default="0,1", help="comma list of training seeds")
-    p.add_argument("--step", type=int, default=250, help="batches per epoch: the first budget")
-    p.add_argument("--doublings", type=int, default=4, help="budgets step, 2 step, ... (this many)")
+    p.add_argument("--step", type=int, default=STEP, help="batches per epoch: the first budget")
+    p.add_argument(
+        "--doublings",
+        type=int,
+        default=DOUBLINGS,
+        help="budgets step, 2 step, ... (this many; default %(default)s)",
+    )
     p.add_argument("--out", default="results/reference/learning_curves", help="table, plot and runs")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
