@@ -490,6 +490,49 @@ def _summary(
     }
 
 
+def shipped_as(
+    path: str | Path,
+    method_name: str,
+    *,
+    task: str,
+    data_dir: str | Path,
+    profile: str,
+    epochs: int | None = None,
+    iterations: int | None = None,
+) -> str | None:
+    """Why ``path`` is not yet the finished checkpoint this training would ship; None when it is.
+
+    It is when it holds a finished run of ``method_name`` on ``task`` under ``profile`` (its config
+    as :func:`train` would build it, with the same overrides) on ``data_dir`` as its manifest stands
+    now. scripts/device_train.sh skips such a checkpoint, so a sitting on a fresh clone trains only
+    what earlier sittings have not committed.
+    """
+    from harness.data.dataset import Dataset
+    from harness.provenance import display_path
+
+    path = Path(path)
+    if not path.is_file():
+        return "no checkpoint"
+    ckpt = read_checkpoint(path)
+    tc = PROFILES[profile]
+    if epochs is not None:
+        tc = dataclasses.replace(tc, epochs=int(epochs))
+    if iterations is not None:
+        tc = dataclasses.replace(tc, iterations_per_epoch=int(iterations))
+    data = [{"dir": display_path(data_dir), "manifest": Dataset(data_dir).manifest}]
+    for what, found, wanted in (
+        ("finished", bool(ckpt.get("finished")), True),
+        ("method", ckpt.get("method"), method_name),
+        ("task", ckpt.get("task"), task),
+        ("profile", ckpt.get("profile"), profile),
+        ("training config", ckpt.get("config", {}).get("train"), tc.to_dict()),
+        ("data", ckpt.get("data"), data),
+    ):
+        if found != wanted:
+            return f"{what} differs"
+    return None
+
+
 def train(
     method_name: str,
     *,

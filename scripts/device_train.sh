@@ -15,7 +15,8 @@
 # marked gpu (skipped with SKIP_TESTS=1 or on cpu); (4) one `harness train` per checkpoint, JOBS at a
 # time. Each trains into $STATE/NAME.pt (optimiser included, resumable: a rerun on the same machine
 # continues an unfinished run) and, once finished, is copied to $OUT/NAME.pt as weights only in
-# float16 (methods.checkpoints.export_weights), the form checkpoints/ ships.
+# float16 (methods.checkpoints.export_weights), the form checkpoints/ ships. A checkpoint in $OUT that
+# is already this training's finished result (methods.training.shipped_as) is kept, not retrained.
 #
 # Variables (defaults in brackets):
 #   PY          the interpreter [.venv/bin/python if present, else python3]
@@ -108,10 +109,19 @@ mkdir -p "$OUT" "$STATE"
 extra=()
 [[ -n "${EPOCHS:-}" ]] && extra+=(--epochs "$EPOCHS")
 [[ -n "${ITERATIONS:-}" ]] && extra+=(--iterations "$ITERATIONS")
-export PY DEVICE PROFILE OUT STATE
+export PY DEVICE PROFILE OUT STATE EPOCHS ITERATIONS
 export EXTRA="${extra[*]:-}"
 train_one() {
   local method=$1 task=$2 data=$3 name="$1_$2"
+  # A finished checkpoint of this very training (profile, config, data) is shipped already: a sitting
+  # on a fresh clone, where the states of earlier sittings are gone, trains only what is missing.
+  if "$PY" -c "import sys; from methods.training import shipped_as; a = sys.argv[1:]
+sys.exit(shipped_as(a[0], a[1], task=a[2], data_dir=a[3], profile=a[4], epochs=int(a[5]) if a[5] else None,
+         iterations=int(a[6]) if a[6] else None) is not None)" \
+      "$OUT/$name.pt" "$method" "$task" "$data" "$PROFILE" "${EPOCHS:-}" "${ITERATIONS:-}"; then
+    echo "have $name ($OUT/$name.pt)"
+    return 0
+  fi
   # shellcheck disable=SC2086
   if "$PY" -m harness train "$method" --task "$task" --data "$data" --out "$STATE/$name.pt" \
       --profile "$PROFILE" --device "$DEVICE" --quiet $EXTRA > "$OUT/$name.log" 2>&1; then

@@ -48,6 +48,19 @@ def test_dry_run_trains_exports_and_resumes(tmp_path):
     obs = synthetic_observation(3, n=2000)
     scores = method.score(obs, np.array([-2.5, 0.2, 0.0]), "push", np.arange(20))
     assert scores.shape == (20,) and np.all((scores >= 0) & (scores <= 1))
+    # A fresh clone (no training state) keeps the shipped checkpoint of this very training ...
+    import shutil
+
+    shutil.rmtree(tmp_path / "state")
+    before = (tmp_path / "out" / "ours_push.pt").read_bytes()
+    again = _script(tmp_path)
+    assert again.returncode == 0 and "have ours_push" in again.stdout, again.stdout + again.stderr
+    assert (tmp_path / "out" / "ours_push.pt").read_bytes() == before
+    assert not list((tmp_path / "state").glob("*.pt"))
+    # ... and trains one of another budget.
+    other = _script(tmp_path, ITERATIONS="2")
+    assert other.returncode == 0 and "done ours_push" in other.stdout, other.stdout + other.stderr
+    assert read_checkpoint(tmp_path / "out" / "ours_push.pt")["config"]["train"]["iterations_per_epoch"] == 2
 
 
 def test_a_missing_dataset_stops_before_any_training(tmp_path):
