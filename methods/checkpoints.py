@@ -103,3 +103,41 @@ def export_weights(path: str | Path, *, half: bool = True) -> Path:
     ckpt["exported"] = {"dtype": "float16" if half else "float32", "optimizer": "dropped"}
     atomic_save(ckpt, path)
     return path
+
+
+def describe(path: str | Path) -> dict[str, Any]:
+    """What one checkpoint is and how it was made: a flat row for ``harness checkpoints``.
+
+    Method, task, profile (and, for one exported from a learning curve, the profile it trained
+    under), iterations, samples seen (iterations x the batch's 3 x triplets), training wall time
+    (the sum of its epochs' seconds), the last validation AP and its sample count, the datasets,
+    the code version, the stored precision and the file's sha256. HarnessError for a file that
+    is not a checkpoint of this harness (:func:`read_checkpoint`).
+    """
+    import hashlib
+
+    path = Path(path)
+    ckpt = read_checkpoint(path)
+    train = ckpt.get("config", {}).get("train", {})
+    history = ckpt.get("history") or []
+    iterations = sum(int(h.get("iterations") or 0) for h in history) or ckpt.get("iteration")
+    batch = 3 * int(train.get("batch_triplets") or 0)
+    val = ckpt.get("val_ap") or [h.get("val_ap") for h in history]
+    trained_as = (ckpt.get("trained_as") or {}).get("profile")
+    return {
+        "file": path.name,
+        "method": ckpt.get("method"),
+        "task": ckpt.get("task"),
+        "profile": f"{ckpt.get('profile')}" + (f" (trained as {trained_as})" if trained_as else ""),
+        "epochs": f"{ckpt.get('epochs_done', len(history))} x {train.get('iterations_per_epoch') or 'pass'}",
+        "iterations": iterations,
+        "samples_seen": iterations * batch if iterations else None,
+        "hours": round(sum(float(h.get("seconds") or 0.0) for h in history) / 3600, 2),
+        "compiled": any(h.get("compiled") for h in history),
+        "val_ap": round(val[-1], 4) if val and val[-1] is not None else None,
+        "val_samples": (ckpt.get("data_info") or {}).get("n_val"),
+        "data": ", ".join(d["dir"] for d in ckpt.get("data", [])),
+        "code_version": str(ckpt.get("code_version", ""))[:12],
+        "dtype": (ckpt.get("exported") or {}).get("dtype", "float32, with optimiser"),
+        "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
+    }

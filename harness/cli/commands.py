@@ -571,6 +571,35 @@ def cmd_curves(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_checkpoints(args: argparse.Namespace) -> int:
+    """Print what each checkpoint in a folder is (``methods.checkpoints.describe``) as a Markdown table."""
+    from pathlib import Path
+
+    from methods.checkpoints import describe
+
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        raise HarnessError(f"{folder}: no such folder; give a folder of <method>_<task>.pt files")
+    rows, failed = [], 0
+    for path in sorted(folder.glob("*.pt")):
+        try:
+            rows.append(describe(path))
+        except HarnessError as exc:
+            failed += 1
+            print(f"error: {exc}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(rows))
+    elif rows:
+        keys = list(rows[0])
+        print("| " + " | ".join(k.replace("_", " ") for k in keys) + " |")
+        print("|" + "---|" * len(keys))
+        for row in rows:
+            print("| " + " | ".join("–" if row[k] is None else str(row[k]) for k in keys) + " |")
+    else:
+        print(f"{folder}: no .pt files")
+    return 2 if failed else 0
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """Train a method on datasets; checkpoint every epoch, resume when interrupted.
 

@@ -135,6 +135,13 @@ it had reached and ends with the weights of a run never interrupted. Profiles: `
 iterations: the shipped checkpoints, minutes), `cpu` (480 iterations on 14 400 samples), `paper`
 (the released schedule: 100 epochs over the whole dataset; a GPU).
 """,
+    "checkpoints": """\
+What each checkpoint in a folder is and how it was made, one row per `<method>_<task>.pt`: its
+profile (and, for one exported from a learning curve, the profile it trained under), epochs x
+batches, iterations and samples seen (batches of 30), the training's wall time, the last
+validation AP and its sample count, the datasets, the code version, the stored precision and the
+file's sha256. checkpoints/README.md quotes its table for the shipped folder.
+""",
     "curves": """\
 Learning curves that choose the training budget: trains each method, task and seed once in
 epochs of `--step` batches (the paper's batch of 30 samples) up to `--step` x 2^(`--doublings` - 1)

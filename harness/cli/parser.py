@@ -11,6 +11,7 @@ import argparse
 from harness.cli.bench import cmd_bench
 from harness.cli.commands import (
     cmd_assets,
+    cmd_checkpoints,
     cmd_claims,
     cmd_collect,
     cmd_curves,
@@ -198,6 +199,11 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     _compile_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("checkpoints", help="what each checkpoint of a folder is and how it was made")
+    p.add_argument("dir", nargs="?", default="checkpoints", help="a folder of <method>_<task>.pt files")
+    p.add_argument("--json", action="store_true", help="print a JSON list")
+    p.set_defaults(func=cmd_checkpoints)
 
     p = sub.add_parser("curves", help="learning curves: validation AP against samples seen, and the budget")
     p.add_argument("--data", default="data/reference", help="the folder of the six datasets")
