@@ -367,7 +367,8 @@ def export_reference(
     Each (method, task) of the curves' grid has left a weights-only snapshot at every doubling
     (:func:`methods.training.snapshot_path`); the one at the chosen budget is the checkpoint a
     training of that budget ends with, bit for bit. It is copied to
-    ``checkpoints/<method>_<task>.pt`` in float16 (``export_weights``), named profile
+    ``checkpoints/<method>_<task>.pt`` in float16 (``export_weights``), with its history in
+    ``<method>_<task>.log`` (:func:`_write_log`), named profile
     :data:`REFERENCE_PROFILE` once its training config equals that profile's (``trained_as``
     keeps the profile it was trained under). The budget must have been decided on ``methods`` x
     ``tasks`` x at least ``min_seeds`` seeds (:func:`covers_reference`; the reference: ours, w2a_r,
@@ -439,7 +440,21 @@ def export_reference(
             ckpt["profile"] = REFERENCE_PROFILE
             atomic_save(ckpt, target)
             written.append(export_weights(target))
+            _write_log(ckpt, target)
     return written
+
+
+LOG_KEYS = ("method", "task", "profile", "trained_as", "epochs_done", "val_ap", "history", "config",
+            "code_version", "data", "data_info")  # fmt: skip
+"""What an exported checkpoint's ``.log`` keeps of it: the fields ``harness train``'s summary has."""
+
+
+def _write_log(ckpt: dict[str, Any], target: Path) -> None:
+    """``<method>_<task>.log`` beside an exported checkpoint: its training history as JSON, like the log
+    ``harness train`` leaves beside the checkpoints it trains (scripts/device_train.sh), plus its source."""
+    log = {k: ckpt[k] for k in LOG_KEYS if k in ckpt}
+    log["seconds"] = round(sum(float(h.get("seconds") or 0.0) for h in ckpt.get("history", [])), 3)
+    target.with_suffix(".log").write_text(json.dumps(log) + "\n")
 
 
 def _plot(

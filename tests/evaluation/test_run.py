@@ -179,9 +179,8 @@ def test_a_restored_checkpoint_is_recomputed(runs, tmp_path):
     assert scene["methods"]["random"] == random_before  # not recomputed
     digest = scene["methods"]["ours"]["inputs"]["sha256"]
     assert results["checkpoints"]["ours"]["push"]["sha256"] == digest
-    assert (
-        "profile demo" in (out / "sma.md").read_text()
-    )  # the header names the profile; hashes stay in results.json
+    profile = results["checkpoints"]["ours"]["push"]["profile"]  # the shipped file's own (demo, reference)
+    assert profile and f"profile {profile}" in (out / "sma.md").read_text()  # hashes stay in results.json
 
 
 def test_a_run_resumes_from_its_archive_without_the_cache(runs, tmp_path):

@@ -159,6 +159,8 @@ def _exports_the_decided_budget(out, tmp_path, monkeypatch):
     ckpt = read_checkpoint(path)
     assert ckpt["profile"] == REFERENCE_PROFILE and ckpt["trained_as"]["profile"] == "cpu"
     assert ckpt["exported"]["dtype"] == "float16" and "optimizer" not in ckpt["state"]
+    log = json.loads((shipped / "ours_push.log").read_text())  # the history ships beside it
+    assert log["val_ap"] == ckpt["val_ap"] and log["trained_as"] == ckpt["trained_as"]
     snap = read_checkpoint(training.snapshot_path(runs / "ours_push_s0.pt", epochs))
     for k, v in snap["state"]["model"].items():
         assert torch.equal(ckpt["state"]["model"][k], v.half() if torch.is_floating_point(v) else v)
