@@ -4,7 +4,8 @@
   with the paper's optimiser (Adam lr 1e-3, weight decay 1e-5, lr x0.9 every 5000 iterations),
   per-epoch validation AP, a tqdm progress bar with ETA, an atomic checkpoint each epoch and
   resumption of an unfinished run of the same method / task / config.
-- :data:`PROFILES`: the paper's scale, the CPU scale and the demo scale (see its docstring).
+- :data:`PROFILES`: the paper's scale, the CPU scale, the reference (shipped) scale and the demo scale
+  (see its docstring).
 
 The network contract lives in :mod:`methods.network`, the learned-method base class in
 :mod:`methods.learned`, checkpoint I/O in :mod:`methods.checkpoints`.
@@ -75,6 +76,7 @@ class TrainConfig:
 PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(num_points=10_000, batch_triplets=10, epochs=100, iterations_per_epoch=None),
     "cpu": TrainConfig(num_points=10_000, batch_triplets=10, epochs=4, iterations_per_epoch=120),
+    "reference": TrainConfig(num_points=10_000, batch_triplets=10, epochs=4, iterations_per_epoch=250),
     "demo": TrainConfig(num_points=10_000, batch_triplets=10, epochs=1, iterations_per_epoch=40),
 }
 """Training scales (``--profile``).
@@ -96,6 +98,18 @@ w2a 9.1, w2a_r 9.3, o2o 7.1, o2o_m 8.3, ours_no_of 12.6, ours_no_cl 12.2, ours 1
 15.9, 12.8, 9.3, 11.2, 21.8, 17.9, 18.6); on real data (data/train_push, 1 thread) ours 12.0,
 o2o 8.7, w2a 11.3. So 14 400 samples take ~18-27 minutes for W2A and Ours and ~30-34 for O2O
 on one thread, plus ~20 s of validation per epoch at the full data's 10 % split.
+
+``reference``: the shipped checkpoints: 4 epochs of 250 iterations (1 000 iterations, 30 000
+samples), the paper's batch and optimiser, the budget the learning curves chose
+(:mod:`methods.curves`, results/reference/learning_curves/): ours, w2a_r and o2o on push and pull,
+two seeds, validation AP at 250, 500 and 1 000 iterations. The 250 -> 500 doubling is not flat
+(w2a_r on pull gained 5.8 points on seed 0 and 12.5 on seed 1), so the rule takes the largest
+budget measured, and 1 000 is the largest that fits the CPU: the next doubling, 2 000, would take
+2-3.7 h per checkpoint on 2 cores, 15-26 h for the 14. It is far short of the paper's 100 epochs
+(~16 000 iterations on push, ~45 000 on pull): the curves had not flattened where we stop. Validation APs
+are over 507 push and 837 pull samples of held-out training scenes; two seeds (another
+initialisation, batch order and split) of one method differ by up to 9 points at one budget
+(w2a_r on pull at 250: 0.254 and 0.165), so the rule reads the mean over seeds.
 """
 
 

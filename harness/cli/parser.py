@@ -187,8 +187,8 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument(
         "--profile",
         default="cpu",
-        help="training scale: a methods.training.PROFILES name (demo, cpu, paper; reference once the "
-        "learning curves have chosen its budget)",
+        help="training scale: a methods.training.PROFILES name (reference: the shipped checkpoints' "
+        "1 000 iterations, chosen by the learning curves; cpu; demo; paper)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of initialisation, split and batch order")
     p.add_argument("--epochs", type=int, help="epochs (default: the profile's)")

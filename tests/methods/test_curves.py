@@ -144,6 +144,8 @@ def _exports_the_decided_budget(out, tmp_path, monkeypatch):
     with pytest.raises(HarnessError, match="decided on ours, w2a_r, o2o x push, pull with at least 2 seeds"):
         export_reference(out, shipped, runs=runs)  # one method, task and seed decide no reference budget
     small = dict(runs=runs, methods=("ours",), tasks=("push",), min_seeds=1)  # stands for the reference grid
+    undefined = {k: v for k, v in training.PROFILES.items() if k != REFERENCE_PROFILE}
+    monkeypatch.setattr(training, "PROFILES", undefined)
     with pytest.raises(HarnessError, match="no 'reference' entry"):
         export_reference(out, shipped, **small)
     budget = json.loads((out / "learning_curves.json").read_text())
