@@ -185,3 +185,16 @@ def test_only_the_whole_grid_decides_the_reference_budget(tmp_path):
     part = write_outputs(tmp_path / "a", tmp_path / "runs", tasks=["push"], seeds=[0], **grid)
     whole = write_outputs(tmp_path / "b", tmp_path / "runs", tasks=["push", "pull"], seeds=[0, 1], **grid)
     assert not part["reference_grid"] and whole["reference_grid"]
+
+
+def test_the_reference_profile_is_the_committed_budget():
+    """PROFILES['reference'] trains exactly the budget the committed reference curves decided."""
+    from methods.curves import BUDGET, REFERENCE_PROFILE
+    from methods.training import PROFILES
+
+    budget = json.loads((ROOT / BUDGET).read_text())
+    if not (budget.get("decided") and budget.get("reference_grid")):
+        pytest.skip(f"{BUDGET}: the reference grid is not finished ({budget.get('runs_finished')} runs)")
+    profile = PROFILES[REFERENCE_PROFILE]
+    assert profile.iterations_per_epoch == budget["step"]
+    assert profile.epochs * profile.iterations_per_epoch == budget["budget_iterations"]
