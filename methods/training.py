@@ -106,10 +106,12 @@ two seeds, validation AP at 250, 500 and 1 000 iterations. The 250 -> 500 doubli
 (w2a_r on pull gained 5.8 points on seed 0 and 12.5 on seed 1), so the rule takes the largest
 budget measured, and 1 000 is the largest that fits the CPU: the next doubling, 2 000, would take
 2-3.7 h per checkpoint on 2 cores, 15-26 h for the 14. It is far short of the paper's 100 epochs
-(~16 000 iterations on push, ~45 000 on pull): the curves had not flattened where we stop. Validation APs
-are over about 510 push and 840 pull samples of held-out training scenes; two seeds (another
-initialisation, batch order and split) of one method differ by up to 9 points at one budget
-(w2a_r on pull at 250: 0.254 and 0.165), so the rule reads the mean over seeds.
+(~16 000 iterations on push, ~45 000 on pull): the curves had not flattened where we stop (500 -> 1 000
+still adds 2.3 to 12.6 points of mean validation AP, o2o push to ours pull). Validation APs are over
+507-561 push and 837-840 pull samples of held-out training scenes; two seeds (another
+initialisation, batch order and split) of one method differ by up to 15 points at one budget
+(o2o on pull at 250: 0.158 and 0.309; at 1 000, o2o on push: 0.745 and 0.637), so the rule reads
+the mean over seeds.
 """
 
 
