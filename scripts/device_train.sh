@@ -26,7 +26,7 @@
 #   EPOCHS      epochs, overriding the profile's [the profile's]
 #   ITERATIONS  batches per epoch, overriding the profile's [the profile's]
 #   DATA        the folder of the six datasets [data/reference]
-#   OUT         finished checkpoints (weights only) and logs [checkpoints/reference]
+#   OUT         finished checkpoints (weights only) and logs [checkpoints/ for reference, else checkpoints/$PROFILE]
 #   STATE       training states, never committed [runs/train_state]
 #   METHODS     comma list of learned methods [w2a,w2a_r,o2o,o2o_m,ours_no_of,ours_no_cl,ours]
 #   TASKS       comma list [push,pull]
@@ -39,7 +39,7 @@ fi
 DEVICE=${DEVICE:-cuda}
 PROFILE=${PROFILE:-paper}
 DATA=${DATA:-data/reference}
-OUT=${OUT:-checkpoints/reference}
+if [[ "$PROFILE" == reference ]]; then OUT=${OUT:-checkpoints}; else OUT=${OUT:-checkpoints/$PROFILE}; fi
 STATE=${STATE:-runs/train_state}
 METHODS=${METHODS:-w2a,w2a_r,o2o,o2o_m,ours_no_of,ours_no_cl,ours}
 TASKS=${TASKS:-push,pull}

@@ -10,9 +10,9 @@ previous commit, the code version and the workers of its sitting, so a table mad
 clone counts exactly the committed work. Before a dataset has 20 units of its own, its hours are
 estimated from its pilot (``--pilot``: the first 60 anchors of the same collection, made on two
 workers and committed under ``data/reference/pilot/<name>``), whose records also equal those of
-the small dataset of the same name under ``data/`` (the one the demo checkpoints were trained
-on), which checks that this code labels as the code that made those did. The estimate is an
-upper bound: once a label's quota is full, its anchors cost one attempt instead of four.
+the small dataset of the same name under ``data/`` (the one the tests train on), which checks that
+this code labels as the code that made those did. The estimate is an upper bound: once a label's
+quota is full, its anchors cost one attempt instead of four.
 """
 
 from __future__ import annotations

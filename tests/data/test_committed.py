@@ -1,4 +1,4 @@
-"""The committed datasets (training data of the shipped checkpoints) read back and are checked."""
+"""The small committed datasets (what the tests train on) read back and are checked."""
 
 from __future__ import annotations
 
