@@ -122,7 +122,7 @@ def test_the_committed_novel_run_gives_a_reproduction_file(tmp_path):
     checked = claims.write({"novel": ROOT / "results" / "novel"}, out, "test")
     text = out.read_text()
     assert "## The claims" in text and "novel categories" in text
-    assert "| `data/train_push` | scenarios/train.yaml, push, Panda at R" in text  # from its manifest
+    assert "| `data/reference/train_push` | scenarios/train.yaml, push, Panda at R" in text  # its manifest
     assert "Budget (results/reference/learning_curves/learning_curves.json" in text  # the curves' choice
     stored = json.loads((tmp_path / "claims.json").read_text())
     assert stored == json.loads(json.dumps(checked))
