@@ -40,7 +40,7 @@ def _influence(scenes: list[dict[str, Any]]) -> dict[str, Any]:
             {
                 "scene": s["scene"],
                 "failed": s.get("failed"),
-                "occluders": s.get("occluder_categories", []),
+                "occluders": s.get("occluder_categories") or [],
                 "rows": s.get("labels", []),
                 "occluder_sources": s.get("occluder_sources"),
                 "occluder_tops": s.get("occluder_tops"),
@@ -172,11 +172,12 @@ def aggregate(
                 for c in sorted({s.get("occluders") for s in scenes if not s.get("failed")})
             }
             categories = sorted(
-                {c for s in scenes if not s.get("failed") for c in s.get("occluder_categories", [])}
+                {c for s in scenes if not s.get("failed") for c in s.get("occluder_categories") or []}
             )
             by_category = {}
             for cat in categories:
-                having = [s for s in scenes if cat in s.get("occluder_categories", [])]
+                # A frozen set's failed scene carries the key with None (frozen.write_shard).
+                having = [s for s in scenes if cat in (s.get("occluder_categories") or [])]
                 ids = {s["scene"] for s in having}
                 by_category[cat] = _method_metrics(
                     name, "", having, labelled[labelled["scene"].isin(ids)], 0, None

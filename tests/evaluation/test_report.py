@@ -16,7 +16,9 @@ from tests.conftest import ROOT, SCENARIOS, labelled_scene, smoke_variant
 
 def _scene(index: int, rng: np.random.Generator, *, failed: str | None = None) -> dict:
     if failed:
-        return {"scene": index, "task": "push", "failed": failed, "methods": {}}
+        # As a frozen set's shard holds a scene that failed to draw: its spec keys are there, as None.
+        empty = dict.fromkeys(("spec", "occluders", "occluder_categories"))
+        return {"scene": index, "task": "push", "failed": failed, "methods": {}, **empty}
     methods = {
         "random": {
             "missing": None,
