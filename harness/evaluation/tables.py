@@ -9,6 +9,7 @@ checkpoints made them; the precision-recall curves and the SMA bars as PNG.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -108,6 +109,21 @@ def _header(results: dict[str, Any], what: str) -> str:
     return "\n".join(f"> {line}" for line in lines)
 
 
+def _failures(failed: list[dict[str, Any]]) -> str:
+    """Failed scenes grouped by reason, in order of first appearance: ``scenes 3, 9: REASON; scene 5: ...``.
+
+    A reason that starts by naming its scene (``scene test-250#15: ...``, harness.world.scene) is
+    listed without that prefix, which the scene number already gives.
+    """
+    groups: dict[str, list[str]] = {}
+    for f in failed:
+        reason = re.sub(r"^scene \S+#\d+: ", "", str(f["reason"]))
+        groups.setdefault(reason, []).append(str(f["scene"]))
+    return "; ".join(
+        f"scene{'s' if len(ids) > 1 else ''} {', '.join(ids)}: {reason}" for reason, ids in groups.items()
+    )
+
+
 def footer(results: dict[str, Any]) -> list[str]:
     """What the tables do not show but must say: failed scenes and missing methods, with reasons."""
     lines = []
@@ -119,8 +135,7 @@ def footer(results: dict[str, Any]) -> list[str]:
         reported = results.get("scenes_reported", {}).get(task, total)
         line = f"{task}: {reported - len(failed)} of {total} scenes"
         if failed:
-            listed = "; ".join(f"scene {f['scene']}: {f['reason']}" for f in failed)
-            line += f"; {len(failed)} failed: {listed}"
+            line += f"; {len(failed)} failed: {_failures(failed)}"
         if reported < total:
             line += f"; {total - reported} not evaluated yet (neither in the run's cache nor in its archive)"
         lines.append(line)

@@ -167,3 +167,15 @@ def test_paired_widths_lists_every_pair_widest_first_and_half_widths_takes_the_f
     assert widths["push"] == [(pytest.approx(0.05), "b", "a"), (pytest.approx(0.03), "a", "b")]
     assert widths["pull"] == [(pytest.approx(0.02), "a", "ours")]
     assert tables.half_widths(results) == {"push": pytest.approx(0.05), "pull": pytest.approx(0.02)}
+
+
+def test_failed_scenes_are_grouped_by_reason_without_their_own_name():
+    reason = "no valid scene in 20 draws (reasons: robot_placement_failed); loosen occluders.count"
+    failed = [
+        {"scene": 15, "reason": f"scene test-250#15: {reason}"},
+        {"scene": 142, "reason": "scene test-250#142: unstable"},
+        {"scene": 207, "reason": f"scene test-250#207: {reason}"},
+    ]
+    results = {"scenario": {"scenes": 250}, "scene_failures": {"push": failed}, "methods": {}, "metrics": {}}
+    (line,) = tables.footer(results)
+    assert line == f"push: 247 of 250 scenes; 3 failed: scenes 15, 207: {reason}; scene 142: unstable"
