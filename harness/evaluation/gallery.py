@@ -422,6 +422,11 @@ def write_gallery(
             },
             "without": {name: v for name, v in scores.items() if isinstance(v, str)},
         }
+    # A scene that left the gallery (the set grew, or a scene lost its detail) leaves no picture behind.
+    keep = {f.name for f in files} | ({"robot_sweep.png"} if sweep else set())
+    for stale in [*folder.glob("scene_*.png"), folder / "robot_sweep.png"]:
+        if stale.name not in keep:
+            stale.unlink(missing_ok=True)
     return {
         "asked": count,
         "scenes": chosen,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -209,8 +210,15 @@ def test_a_run_resumes_from_its_archive_without_the_cache(runs, tmp_path):
         assert kept.get("scores") == entry.get("scores") and kept["inputs"] == entry["inputs"], name
         # Scene 1 is the smoke runs' first gallery scene, so it is archived in detail (replays kept).
         assert without_replays(entry.get("sma")) == without_replays(kept.get("sma"))
+    stale = out / "gallery" / "scene_0099.png"  # drawn when scene 99 was in the gallery
+    stale.write_bytes((out / "gallery" / "robot_sweep.png").read_bytes())
     proc = _run(out, empty, METHODS, "--no-rerun")
     assert proc.returncode == 0, proc.stderr[-3000:]
+    drawn = json.loads((out / "gallery" / "gallery.json").read_text())
+    assert not stale.exists() and all((out / f).is_file() for f in drawn["files"])
+    assert sorted(p.name for p in (out / "gallery").glob("*.png")) == sorted(
+        [Path(f).name for f in drawn["files"]] + ["robot_sweep.png"]
+    )
     a = json.loads((runs[0] / "results.json").read_text())
     b = json.loads((out / "results.json").read_text())
     assert b["metrics"] == a["metrics"] and b["labels"] == a["labels"] and b["influence"] == a["influence"]
