@@ -232,7 +232,9 @@ def leaderboard(directories: list[str | Path], out: str | Path) -> dict[str, Any
         "Values in %, 95% bootstrap intervals over scenes in brackets. *vs best other*: the paired "
         "difference to the best other row (AP: on the balanced labelled points both scored; SMA: "
         "per-scene success rates on the scenes both ran), bootstrapped over scenes; `*` marks an "
-        "interval that excludes 0. Rows: best AP first. A method whose checkpoint was missing has no row.",
+        "interval that excludes 0. Rows: best AP first. A method whose checkpoint was missing has no row. "
+        "The intervals are drawn here, not copied from the runs, so they can differ from a run's "
+        "differences.md in the last digit.",
     ]
     frames = []
     summary: dict[str, Any] = {"benchmarks": []}
