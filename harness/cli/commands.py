@@ -646,6 +646,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """The main job: evaluate methods on a scenario and write results, tables, plots, recording."""
+    from pathlib import Path
+
     from harness.evaluation.run import run
     from harness.provenance import code_version
 
@@ -677,6 +679,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         + ("" if rerun is False else " and the recording")
         + f" in {results['seconds']:.0f}s"
     )
+    written = json.loads((Path(out) / "results.json").read_text())
+    if written.get("created") != results["created"]:
+        print(
+            f"the numbers equal those {out} already held: its files keep their provenance "
+            f"(git {str(written.get('git'))[:12]}, made {written.get('created')} "
+            f"by `{written.get('command')}`)"
+        )
     return 0
 
 

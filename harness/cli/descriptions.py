@@ -186,7 +186,9 @@ such code keep the cache, uncommitted edits of it drop it) are the ones that mad
 method only if its checkpoint has the same SHA-256: a
 changed checkpoint recomputes that method alone.
 `results.json` and the table headers quote each checkpoint's file and digest, and paths below the
-repository are written relative to it.
+repository are written relative to it. A run that comes to exactly the numbers `OUT/results.json`
+already holds keeps that file's commit, command and time (and says so), so resuming a committed
+run on a fresh clone leaves its files byte for byte as they were.
 """,
     "freeze": """\
 Labels a scenario once: every scene's settled spec and its labelled points (label, reason,

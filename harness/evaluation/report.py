@@ -359,7 +359,11 @@ def write_all(
     gallery: int = 4,
 ) -> None:
     """results.json, predictions and rollouts (parquet), tables, plots, the gallery and index.html,
-    and (unless disabled) the recording."""
+    and (unless disabled) the recording.
+
+    Where ``out`` already holds these very numbers, the files keep their provenance
+    (:func:`with_kept_provenance`).
+    """
     from harness.evaluation.gallery import write_gallery
     from harness.evaluation.page import write_page
     from harness.evaluation.tables import write_plots, write_tables
@@ -369,6 +373,7 @@ def write_all(
     preds = predictions(names, per_task, scenario)
     preds.to_parquet(out / "predictions.parquet", index=False)
     rollouts(names, per_task).to_parquet(out / "rollouts.parquet", index=False)
+    results = with_kept_provenance(results, out)
     write_atomic(out / "results.json", json.dumps(results, indent=1).encode())
     write_tables(results, out)
     write_plots(results, preds, out)
@@ -379,6 +384,35 @@ def write_all(
         path = Path(rerun) if rerun else out / "recording.rrd"
         write_recording(path, results, per_task, scenario, out, replays=replays)
     write_page(out, results, drawn)
+
+
+PROVENANCE = ("git", "command", "created", "seconds", "versions")
+"""results.json's keys that say how and when its numbers were made, not what they are."""
+
+
+def _numbers_text(results: dict[str, Any]) -> str:
+    # Compared as JSON text: NaN (an undefined metric) never equals itself as a float.
+    return json.dumps({k: v for k, v in results.items() if k not in PROVENANCE}, sort_keys=True)
+
+
+def with_kept_provenance(results: dict[str, Any], out: Path) -> dict[str, Any]:
+    """``results``, or, where ``out``/results.json already holds exactly its numbers, ``results`` with
+    that file's :data:`PROVENANCE` (commit, command, time, seconds, versions).
+
+    Resuming a committed run, or reporting it again, then rewrites every table byte for byte: the
+    numbers still were made by that commit and command, and a fresh clone's ``git status`` shows
+    that they reproduced. Any difference in a number, a label count or a failure (anything else in
+    results.json) writes the new provenance.
+    """
+    try:
+        previous = json.loads((Path(out) / "results.json").read_text())
+    except (OSError, ValueError):
+        return results
+    if not isinstance(previous, dict):
+        return results
+    if _numbers_text(json.loads(json.dumps(results))) != _numbers_text(previous):
+        return results
+    return {**results, **{key: previous[key] for key in PROVENANCE if key in previous}}
 
 
 def open_run(directory: str | Path) -> tuple[dict[str, Any], Path, Scenario]:

@@ -179,3 +179,21 @@ def test_failed_scenes_are_grouped_by_reason_without_their_own_name():
     results = {"scenario": {"scenes": 250}, "scene_failures": {"push": failed}, "methods": {}, "metrics": {}}
     (line,) = tables.footer(results)
     assert line == f"push: 247 of 250 scenes; 3 failed: scenes 15, 207: {reason}; scene 142: unstable"
+
+
+def test_a_results_file_with_the_same_numbers_keeps_its_provenance(results, tmp_path):
+    """Resuming or reporting a committed run again: equal numbers keep the file's commit, command
+    and time (so its tables come out byte for byte); one changed number writes the new provenance."""
+    made = {"git": "a" * 40, "command": "python -m harness run X", "created": "2026-01-01T00:00:00Z"}
+    old = {**results, **made}
+    (tmp_path / "results.json").write_text(json.dumps(old, indent=1))
+    again = {**results, "git": "b" * 40, "command": "python -m harness run X --quiet", "seconds": 99.0}
+    kept = report.with_kept_provenance(again, tmp_path)
+    for key in report.PROVENANCE:
+        assert kept[key] == old[key], key
+    assert kept["metrics"] == results["metrics"]
+    changed = json.loads(json.dumps(again))
+    changed["labels"]["push"]["labelled"] += 1
+    assert report.with_kept_provenance(changed, tmp_path) is changed
+    (tmp_path / "results.json").write_text("{ truncated")
+    assert report.with_kept_provenance(again, tmp_path) is again

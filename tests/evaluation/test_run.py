@@ -212,8 +212,13 @@ def test_a_run_resumes_from_its_archive_without_the_cache(runs, tmp_path):
         assert without_replays(entry.get("sma")) == without_replays(kept.get("sma"))
     stale = out / "gallery" / "scene_0099.png"  # drawn when scene 99 was in the gallery
     stale.write_bytes((out / "gallery" / "robot_sweep.png").read_bytes())
+    written = ("results.json", "index.html", "affordance.md", "sma.md", "sma.tex")
+    tables = {name: (out / name).read_bytes() for name in written}
     proc = _run(out, empty, METHODS, "--no-rerun")
     assert proc.returncode == 0, proc.stderr[-3000:]
+    # The same numbers under another command line (--out differs): the files keep their provenance.
+    assert {name: (out / name).read_bytes() for name in written} == tables
+    assert "its files keep their provenance" in proc.stdout, proc.stdout[-2000:]
     drawn = json.loads((out / "gallery" / "gallery.json").read_text())
     assert not stale.exists() and all((out / f).is_file() for f in drawn["files"])
     assert sorted(p.name for p in (out / "gallery").glob("*.png")) == sorted(
