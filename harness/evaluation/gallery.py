@@ -78,8 +78,19 @@ def _frame(camera: CameraSpec):
     return Rectangle((0, 0), camera.width, camera.height, fill=False, lw=0.6, ec="#444444")
 
 
+def drawing_order(keys: np.ndarray, decimals: int = 6) -> np.ndarray:
+    """Indices that sort ``keys`` ascending, the same on every CPU: the gallery draws in this order.
+
+    NumPy's default sort is unstable and its SIMD kernels (chosen by the CPU) order ties
+    differently, and a flat face across the camera has many equal depths, so another host drew
+    other pictures from the same archive. A stable sort keeps ties in point order; rounding first
+    absorbs the last-digit differences of BLAS kernels (the projection is a matrix product).
+    """
+    return np.argsort(np.round(np.asarray(keys, float), decimals), kind="stable")
+
+
 def _cloud(ax, uv: np.ndarray, depth: np.ndarray, colours, size: float = 1.5) -> None:
-    order = np.argsort(-depth)
+    order = drawing_order(-depth)
     ax.scatter(uv[order, 0], uv[order, 1], c=np.asarray(colours, dtype=object)[order].tolist(), s=size, lw=0)
 
 
@@ -147,7 +158,7 @@ def scene_panels(
             dense = entry.get("dense")
             if dense is not None and len(dense) == len(candidates):
                 scores = np.asarray(dense, float)
-                order = np.argsort(scores)
+                order = drawing_order(scores)
                 mappable = ax.scatter(
                     uv[candidates[order], 0], uv[candidates[order], 1], c=scores[order], cmap="viridis",
                     vmin=0.0, vmax=1.0, s=4, lw=0,
@@ -275,7 +286,7 @@ def sweep_panels(
         for k, robot in enumerate(robots):
             ax = axes[i][k]
             _cloud(ax, uv, depth, grey, size=1.0)
-            order = np.argsort(maps[k])
+            order = drawing_order(maps[k])
             mappable = ax.scatter(
                 uv[candidates[order], 0], uv[candidates[order], 1], c=maps[k][order], cmap="viridis",
                 vmin=0.0, vmax=1.0, s=4, lw=0,

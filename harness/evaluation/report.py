@@ -412,7 +412,10 @@ def with_kept_provenance(results: dict[str, Any], out: Path) -> dict[str, Any]:
         return results
     if _numbers_text(json.loads(json.dumps(results))) != _numbers_text(previous):
         return results
-    return {**results, **{key: previous[key] for key in PROVENANCE if key in previous}}
+    # In the file's key order too: `harness report` sets the run's own keys in another order.
+    kept = {key: previous[key] if key in PROVENANCE else results[key] for key in previous}
+    kept.update((key, value) for key, value in results.items() if key not in kept)
+    return kept
 
 
 def open_run(directory: str | Path) -> tuple[dict[str, Any], Path, Scenario]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.evaluation.gallery import project
+from harness.evaluation.gallery import drawing_order, project
 from harness.world.camera import pixel_rays
 from harness.world.spec import CameraSpec
 
@@ -40,3 +40,18 @@ def test_behind_the_camera_has_negative_depth():
     )
     _, depth = project(camera, np.array([[-1.0, 0.0, 1.0], [2.0, 0.0, 1.0]]))
     assert depth[0] < 0 < depth[1]
+
+
+def test_drawing_order_keeps_ties_in_point_order_and_ignores_last_digit_noise():
+    """A flat face across the camera has equal depths: NumPy's default sort orders such ties by its
+    CPU-chosen SIMD kernel, so another host drew other pictures. The gallery's order is stable and
+    the same when every key moves by an ulp (what another BLAS kernel's projection does)."""
+    rng = np.random.default_rng(0)
+    keys = np.repeat(np.linspace(0.5, 4.0, 200), 50)[rng.permutation(10_000)]  # depths in metres
+    order = drawing_order(keys)
+    assert (np.diff(keys[order]) >= 0).all()
+    for value in np.unique(keys)[:20]:
+        tied = order[keys[order] == value]
+        assert (np.diff(tied) > 0).all()  # ties in point order
+    nudged = np.nextafter(keys, np.where(rng.random(keys.size) < 0.5, np.inf, -np.inf))
+    assert (drawing_order(nudged) == order).all()

@@ -192,6 +192,8 @@ def test_a_results_file_with_the_same_numbers_keeps_its_provenance(results, tmp_
     for key in report.PROVENANCE:
         assert kept[key] == old[key], key
     assert kept["metrics"] == results["metrics"]
+    reordered = {key: again[key] for key in reversed(list(again))}
+    assert list(report.with_kept_provenance(reordered, tmp_path)) == list(old)  # the file's key order
     changed = json.loads(json.dumps(again))
     changed["labels"]["push"]["labelled"] += 1
     assert report.with_kept_provenance(changed, tmp_path) is changed
