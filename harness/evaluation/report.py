@@ -391,8 +391,10 @@ PROVENANCE = ("git", "command", "created", "seconds", "versions")
 
 
 def _numbers_text(results: dict[str, Any]) -> str:
-    # Compared as JSON text: NaN (an undefined metric) never equals itself as a float.
-    return json.dumps({k: v for k, v in results.items() if k not in PROVENANCE}, sort_keys=True)
+    # Compared as JSON text, as the file holds them: NaN (an undefined metric) never equals itself as a
+    # float, and the round trip first turns integer keys and tuples into what reading the file gives.
+    numbers = json.loads(json.dumps({k: v for k, v in results.items() if k not in PROVENANCE}))
+    return json.dumps(numbers, sort_keys=True)
 
 
 def with_kept_provenance(results: dict[str, Any], out: Path) -> dict[str, Any]:
@@ -410,7 +412,7 @@ def with_kept_provenance(results: dict[str, Any], out: Path) -> dict[str, Any]:
         return results
     if not isinstance(previous, dict):
         return results
-    if _numbers_text(json.loads(json.dumps(results))) != _numbers_text(previous):
+    if _numbers_text(results) != _numbers_text(previous):
         return results
     # In the file's key order too: `harness report` sets the run's own keys in another order.
     kept = {key: previous[key] if key in PROVENANCE else results[key] for key in previous}
