@@ -1,7 +1,12 @@
 """Atomic file writes, shared by every stage that leaves files behind (data, evaluation, assets, methods).
 
 A file is written under a temporary name beside it and renamed over the target, so a reader (a
-resumed job, another worker) sees the old file or the new one, never half of one. A job that
+resumed job, another worker) sees the old file or the new one, never half of one; a directory is
+filled under a temporary name and renamed into place whole (:func:`replacing_dir`). The temporary
+names are per process and random (:func:`temporary_name`), so processes that share a cache (two
+trainings on one dataset, Ray workers on one machine) never take each other's files away. Every
+writer of a shared file goes through these helpers; none keeps its own temporary-name scheme
+(``tests/test_io.py`` checks the sources). A job that
 rewrites one file for hours (a training run) holds it with :func:`held`, so a second process
 started on the same file stops at once instead of interleaving its saves with the first's.
 """
@@ -11,10 +16,22 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import secrets
+import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from harness.errors import HarnessError
+
+
+def temporary_name(path: str | os.PathLike[str], suffix: str = "") -> Path:
+    """A name beside ``path`` that no other writer uses: ``.<name>.<pid>-<random>.tmp<suffix>``.
+
+    The process id keeps processes apart (Ray workers, two trainings on one dataset), the random
+    part keeps threads and a reused pid apart; the leading dot and ``.tmp`` keep it out of git.
+    """
+    path = Path(path)
+    return path.with_name(f".{path.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp{suffix}")
 
 
 @contextlib.contextmanager
@@ -23,14 +40,48 @@ def replacing(path: str | os.PathLike[str], suffix: str = "") -> Iterator[Path]:
 
     ``suffix`` ends the temporary name, for writers that insist on one (``np.savez`` appends
     ``.npz`` otherwise). If the block raises, the temporary file is removed and ``path`` is untouched.
+    Processes that write the same file at once each write their own temporary file; the last rename
+    wins, and a reader sees one whole file or another, never half of one.
     """
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp{suffix}")
+    tmp = temporary_name(path, suffix)
     try:
         yield tmp
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def replacing_dir(
+    path: str | os.PathLike[str], *, complete: Callable[[Path], bool] = Path.is_dir
+) -> Iterator[Path]:
+    """A temporary directory to fill with ``path``'s content; renamed to ``path`` when the block ends.
+
+    A reader never sees a half-filled ``path``: it appears whole, by one rename. When another process
+    renamed its own copy into place first (``complete(path)`` holds), that copy is kept and ours is
+    discarded, so writers of the same content all succeed. An existing ``path`` that is not
+    ``complete`` (an old version, debris) is moved aside and removed first. If the block raises,
+    the temporary directory is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temporary_name(path)
+    tmp.mkdir()
+    try:
+        yield tmp
+        if path.exists() and not complete(path):
+            aside = temporary_name(path, ".old")
+            with contextlib.suppress(FileNotFoundError):  # another process moved it first
+                os.rename(path, aside)
+            shutil.rmtree(aside, ignore_errors=True)
+        try:
+            os.rename(tmp, path)
+        except OSError:
+            if not complete(path):  # a rename onto a non-empty directory fails: someone else's won
+                raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:

@@ -149,10 +149,10 @@ class Grouping:
             arrays[f"interp_index{i}"] = a
         for i, a in enumerate(self.interp_weight):
             arrays[f"interp_weight{i}"] = a
-        path = Path(path)
-        tmp = path.with_name(f".{path.stem}.tmp.npz")
-        np.savez(tmp, **arrays)
-        tmp.replace(path)
+        from harness.io import replacing
+
+        with replacing(path, ".npz") as tmp:
+            np.savez(tmp, **arrays)
 
     @classmethod
     def load(cls, path: Path) -> Grouping:

@@ -85,24 +85,84 @@ def differences(found: dict[str, Any], expected: dict[str, Any]) -> list[str]:
     return out
 
 
-def export_weights(path: str | Path, *, half: bool = True) -> Path:
-    """Shrink a finished checkpoint in place for shipping: weights only, optionally float16.
+SCORED_WEIGHTS = "last"
+"""Which of a training checkpoint's weights the harness scores with (docs/PROTOCOL.md section 8):
+``last`` (the last iterate, the paper's) or one of :data:`methods.averaging.AVERAGES`."""
+
+WEIGHTS = ("last", "ema", "swa")
+"""The weights a checkpoint may hold: the last iterate and the averages of :mod:`methods.averaging`."""
+
+
+def weights_of(ckpt: dict[str, Any], name: str) -> dict[str, torch.Tensor] | None:
+    """The state dict of weights ``name`` (:data:`WEIGHTS`) in ``ckpt``, or None when it has none."""
+    if name not in WEIGHTS:
+        from harness.errors import unknown
+
+        raise HarnessError(unknown("weights", name, WEIGHTS))
+    state = ckpt.get("state", {})
+    if ckpt.get("weights"):  # exported with one weights chosen: that one is the model
+        return state["model"] if ckpt["weights"] == name else None
+    if name == "last":
+        return state.get("model")
+    return (state.get("averages") or {}).get(name, {}).get("model")
+
+
+def scored_weights(ckpt: dict[str, Any], path: str | Path) -> tuple[str, dict[str, torch.Tensor]]:
+    """(name, state dict) of the weights the harness scores ``ckpt`` with.
+
+    A checkpoint exported with one weights chosen (``weights`` in its header) scores with those;
+    any other with :data:`SCORED_WEIGHTS`, which a checkpoint trained before the averages existed
+    may lack: then a HarnessError says so.
+    """
+    name = ckpt.get("weights") or SCORED_WEIGHTS
+    found = weights_of(ckpt, name)
+    if found is None:
+        raise HarnessError(
+            f"{path}: no '{name}' weights in this checkpoint (the protocol scores with '{SCORED_WEIGHTS}'; "
+            "it was trained before the weight averages were kept): retrain it with `harness train`"
+        )
+    return name, found
+
+
+def export_weights(
+    path: str | Path, *, half: bool = True, weights: str | None = None, out: str | Path | None = None
+) -> Path:
+    """Shrink a finished checkpoint for shipping: weights only, optionally float16; returns the file.
 
     The optimiser and scheduler state (two thirds of the file with Adam) are dropped, and float
     weights are stored in half precision (``load_state_dict`` casts them back to float32). The
     checkpoint keeps its metadata and records ``exported``; it can score but not resume training.
+    ``weights`` None keeps the last iterate and every average; a name of :data:`WEIGHTS` keeps
+    those weights alone, as the model, and records ``weights`` (what :func:`scored_weights` then
+    scores). ``out`` None rewrites ``path`` in place.
     """
     path = Path(path)
     ckpt = read_checkpoint(path)
     if not ckpt.get("finished"):
         raise HarnessError(f"{path}: training has not finished; export only finished checkpoints")
-    model = ckpt["state"]["model"]
-    if half:
-        model = {k: v.half() if torch.is_floating_point(v) else v for k, v in model.items()}
-    ckpt["state"] = {"model": model}
+
+    def cast(model: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        return {k: v.half() if half and torch.is_floating_point(v) else v for k, v in model.items()}
+
+    if weights is None:
+        state: dict[str, Any] = {"model": cast(ckpt["state"]["model"])}
+        averages = ckpt["state"].get("averages")
+        if averages:
+            state["averages"] = {n: {**a, "model": cast(a["model"])} for n, a in averages.items()}
+    else:
+        chosen = weights_of(ckpt, weights)
+        if chosen is None:
+            raise HarnessError(
+                f"{path}: no '{weights}' weights to export (allowed here: "
+                f"{', '.join(w for w in WEIGHTS if weights_of(ckpt, w) is not None)})"
+            )
+        state = {"model": cast(chosen)}
+        ckpt["weights"] = weights
+    ckpt["state"] = state
     ckpt["exported"] = {"dtype": "float16" if half else "float32", "optimizer": "dropped"}
-    atomic_save(ckpt, path)
-    return path
+    target = Path(out) if out is not None else path
+    atomic_save(ckpt, target)
+    return target
 
 
 def describe(path: str | Path) -> dict[str, Any]:

@@ -193,7 +193,6 @@ def keep_snapshots(run: Path, out: str | Path, *, step: int, doublings: int) -> 
     later sitting (a fresh clone) exports. The rule's earliest choice is the second doubling, so
     the first is not kept.
     """
-    import shutil
 
     from methods.checkpoints import export_weights
     from methods.training import snapshot_path
@@ -205,12 +204,7 @@ def keep_snapshots(run: Path, out: str | Path, *, step: int, doublings: int) -> 
         if not source.is_file():
             continue
         target = kept_snapshot(out, run, epochs)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = target.with_name(f".{target.name}.tmp")
-        shutil.copyfile(source, tmp)
-        export_weights(tmp)
-        tmp.replace(target)
-        kept.append(target)
+        kept.append(export_weights(source, out=target))
     return kept
 
 

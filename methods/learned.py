@@ -19,7 +19,13 @@ import torch
 from harness.errors import HarnessError
 from harness.world.observation import Observation
 from methods.base import Method
-from methods.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, atomic_save, read_checkpoint
+from methods.checkpoints import (
+    CHECKPOINT_FORMAT,
+    CHECKPOINT_VERSION,
+    atomic_save,
+    read_checkpoint,
+    scored_weights,
+)
 from methods.data import SceneBatch, make_cloud, sample_batch, scene_batch
 from methods.network import AffordanceNet, FeatureTable, resolve_device
 
@@ -75,6 +81,7 @@ class LearnedMethod(Method):
             "epochs": c.get("epochs"),
             "finished": c.get("finished"),
             "val_ap": c.get("val_ap"),
+            "weights": c.get("scored_weights"),
             "data": [d.get("dir") for d in c.get("data", [])],
             "data_info": c.get("data_info"),
             "iterations": c.get("iteration"),
@@ -207,11 +214,14 @@ class LearnedMethod(Method):
         config = ckpt.get("config", {}).get("model")
         try:
             net = cls.net_class.build(config, fresh=False)
-            net.load_state_dict(ckpt["state"]["model"], strict=True)
+            net.load_state_dict(scored_weights(ckpt, path)[1], strict=True)
+        except HarnessError:
+            raise
         except Exception as exc:
             raise HarnessError(
                 f"{path}: checkpoint config does not fit '{cls.name}' as this code builds it "
                 f"({type(exc).__name__}: {str(exc)[:300]}); retrain it"
             ) from None
         header = {k: v for k, v in ckpt.items() if k != "state"}
+        header["scored_weights"] = scored_weights(ckpt, path)[0]
         return cls(net, task=ckpt.get("task"), checkpoint=header, device=device)

@@ -34,6 +34,7 @@ from harness.errors import HarnessError
 from harness.io import holding_out
 from harness.provenance import code_version
 from harness.seeding import int_seed
+from methods.averaging import WeightAverages
 from methods.checkpoints import (
     CHECKPOINT_FORMAT,
     CHECKPOINT_VERSION,
@@ -67,6 +68,11 @@ class TrainConfig:
     """Share of the training scenes held out for the per-epoch validation AP."""
     seed: int = 0
     """Seed of every stream used in training (init, split, batch order)."""
+    ema_decay: float = 0.995
+    """Decay of the exponential moving average of the weights kept beside the last iterate
+    (:mod:`methods.averaging`; 0.995 weighs the last ~200 steps)."""
+    swa_epochs: int = 1
+    """Last epochs whose every step enters the uniform weight average (SWA) kept beside the last iterate."""
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for checkpoints."""
@@ -195,6 +201,34 @@ def average_precision(labels: np.ndarray, scores: np.ndarray) -> float | None:
     return float(average_precision_score(labels > 0.5, scores))
 
 
+def best_f_threshold(labels: np.ndarray, scores: np.ndarray) -> dict[str, float] | None:
+    """The score threshold that maximises F1 on ``labels`` (1 = success) and that F; None for one class.
+
+    The threshold is the smallest score predicted positive at the best point of sklearn's
+    precision-recall curve, so ``scores >= threshold`` reproduces that F.
+    """
+    from sklearn.metrics import precision_recall_curve
+
+    labels = np.asarray(labels) > 0.5
+    if len(labels) == 0 or labels.all() or not labels.any():
+        return None
+    precision, recall, thresholds = precision_recall_curve(labels, scores)
+    f = 2 * precision[:-1] * recall[:-1] / np.maximum(precision[:-1] + recall[:-1], 1e-12)
+    best = int(np.argmax(f))
+    return {"threshold": float(thresholds[best]), "f": float(f[best])}
+
+
+def training_machine() -> dict[str, Any]:
+    """What a training run ran on: torch's intra-op thread count and the CPU (:func:`machine`).
+
+    Float summation order follows the thread count, so the same seed on another thread count (or
+    another CPU) is another run, not a copy (checkpoints/README.md).
+    """
+    from harness.provenance import machine
+
+    return {"threads": torch.get_num_threads(), "cpu": machine(), "torch": str(torch.__version__)}
+
+
 def _seed_for(method_name: str, seed: int) -> int:
     return int_seed(seed, "init", zlib.crc32(method_name.encode()))
 
@@ -257,6 +291,7 @@ def fit_data(
         "data_info": {k: v for k, v in data.info.items() if k != "data"},
         "code_version": code_version(),
         "epochs": tc.epochs,
+        "machine": training_machine(),
     }
     state = None
     if out.exists():
@@ -324,6 +359,13 @@ def fit_data(
         )
 
     per_epoch = len(batches_of(0)) if tc.iterations_per_epoch is None else tc.iterations_per_epoch
+    averages = WeightAverages(
+        net, ema_decay=tc.ema_decay, swa_from_iteration=per_epoch * max(0, tc.epochs - tc.swa_epochs)
+    )
+    if state is not None:
+        averages.load_state_dict(state["state"]["averages"])
+    machine_now = header["machine"]
+    _note(progress, f"training on {machine_now['threads']} torch thread(s), {machine_now['cpu']}")
     is_compiled = compile_wanted(compile_mode, dev, per_epoch * (tc.epochs - start_epoch) - skip)
     step_net: torch.nn.Module = compiled(net) if is_compiled else net
     first_step = True
@@ -383,6 +425,7 @@ def fit_data(
                 "model": net.state_dict(),
                 "optimizer": optimiser.state_dict(),
                 "scheduler": scheduler.state_dict(),
+                "averages": averages.state_dict(),
             },
         }
 
@@ -404,6 +447,7 @@ def fit_data(
                 optimiser.step()
                 scheduler.step()
                 iteration += 1
+                averages.update(net, iteration)
                 samples_seen += len(rows)
                 parts["loss"] = float(loss.detach())
                 for k, v in parts.items():
@@ -424,8 +468,19 @@ def fit_data(
                     )
                     last_save = time.perf_counter()
             train_seconds += time.perf_counter() - epoch_start
+            val_labels = data.samples.label[data.val]
             val_scores = predict_rows(net, data, data.val, dev)
-            val_ap = average_precision(data.samples.label[data.val], val_scores)
+            val_ap = average_precision(val_labels, val_scores)
+            # The averages are validated too: which weights rank best, and each one's F-maximising
+            # threshold on the held-out training scenes (never a benchmark scene).
+            validation = {"last": {"ap": val_ap, "best_f": best_f_threshold(val_labels, val_scores)}}
+            for name, count in averages.counts().items():
+                if count:
+                    scores = predict_rows(averages.models[name].module, data, data.val, dev)
+                    validation[name] = {
+                        "ap": average_precision(val_labels, scores),
+                        "best_f": best_f_threshold(val_labels, scores),
+                    }
             record = {
                 "epoch": epoch + 1,
                 "val_ap": val_ap,
@@ -433,12 +488,17 @@ def fit_data(
                 "seconds": round(before + time.perf_counter() - epoch_start, 3),
                 "code_version": code_version(),  # a resumed run's epochs may come from several commits
                 "compiled": is_compiled if earlier in (None, is_compiled) else "partly",
+                "threads": torch.get_num_threads(),
+                "validation": validation,
                 **{f"train_{k}": v / max(1, len(batches)) for k, v in sums.items()},
             }
             history.append(record)
             if bar is not None:
-                ap_text = "n/a" if val_ap is None else f"{val_ap:.3f}"
-                bar.write(f"epoch {epoch + 1}/{tc.epochs}: loss {record['train_loss']:.4f}, val AP {ap_text}")
+                aps = ", ".join(
+                    f"{name} {'n/a' if v['ap'] is None else format(v['ap'], '.3f')}"
+                    for name, v in validation.items()
+                )
+                bar.write(f"epoch {epoch + 1}/{tc.epochs}: loss {record['train_loss']:.4f}, val AP {aps}")
             ckpt = state_now(epochs_done=epoch + 1, finished=epoch + 1 >= tc.epochs)
             atomic_save(ckpt, out)
             last_save = time.perf_counter()
@@ -458,14 +518,18 @@ def snapshot_path(out: str | Path, epochs: int) -> Path:
 
 
 def _write_snapshot(ckpt: dict[str, Any], out: Path, tc: TrainConfig, epochs: int) -> None:
-    """The run after ``epochs`` epochs as a finished run of that many (its config says so), weights only."""
+    """The run after ``epochs`` epochs as a finished run of that many (its config says so), weights only.
+
+    It keeps the EMA (which a run of ``epochs`` epochs would end with too) but not the SWA, whose
+    window is the planned run's last epochs, not the snapshot's.
+    """
     train = {**ckpt["config"]["train"], "epochs": epochs}
     snapshot = {
         **{k: v for k, v in ckpt.items() if k != "state"},
         "config": {**ckpt["config"], "train": train},
         "epochs": epochs,
         "finished": True,
-        "state": {"model": ckpt["state"]["model"]},
+        "state": {"model": ckpt["state"]["model"], "averages": {"ema": ckpt["state"]["averages"]["ema"]}},
         # Weights only, so it can score but never resume (train refuses an exported checkpoint).
         "exported": {"dtype": "float32", "optimizer": "dropped"},
         "snapshot_of": {"run": out.name, "epochs_planned": tc.epochs},

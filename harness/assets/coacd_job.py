@@ -4,16 +4,18 @@ CoACD is a C++ call that cannot be interrupted from Python, so a decomposition w
 runs here, in a process of its own that the caller can kill
 (:func:`harness.assets.occluders.decompose_with_limit`). ``IN`` holds ``vertices``, ``faces`` and
 the CoACD settings as JSON (``params``); ``OUT`` gets ``count`` and ``v<i>`` for each convex hull's
-vertices. Only numpy and coacd are imported, so the child starts in well under a second.
+vertices. Only numpy, coacd and harness.io (its atomic write) are imported, so the child starts in
+well under a second.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import sys
 
 import numpy as np
+
+from harness.io import replacing
 
 
 def main(src: str, dst: str) -> None:
@@ -28,9 +30,8 @@ def main(src: str, dst: str) -> None:
     arrays = {"count": np.array(len(result))}
     for i, (v, _f) in enumerate(result):
         arrays[f"v{i}"] = np.asarray(v, dtype=np.float64)
-    tmp = f"{dst}.{os.getpid()}.tmp.npz"
-    np.savez(tmp, **arrays)
-    os.replace(tmp, dst)
+    with replacing(dst, ".npz") as tmp:
+        np.savez(tmp, **arrays)
 
 
 if __name__ == "__main__":

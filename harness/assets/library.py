@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +15,7 @@ import trimesh
 
 from harness.assets.cache import cache_root
 from harness.assets.types import OccluderShape
+from harness.io import replacing, replacing_dir
 
 
 @functools.lru_cache(maxsize=256)
@@ -78,15 +78,11 @@ def scaled_folder(folder: Path, scale: float) -> Path:
             for attr in ("lower", "upper"):
                 if limit.get(attr) is not None:
                     limit.set(attr, times(limit.get(attr)))
-    tmp = out.with_name(out.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    for extra in ("meta.json", "semantics.txt", "result.json", "mobility_v2.json"):
-        if (folder / extra).is_file():
-            shutil.copy2(folder / extra, tmp / extra)
-    (tmp / urdf.name).write_bytes(ET.tostring(root, encoding="utf-8", xml_declaration=True))
-    shutil.rmtree(out, ignore_errors=True)
-    tmp.rename(out)
+    with replacing_dir(out, complete=lambda p: (p / urdf.name).is_file()) as tmp:
+        for extra in ("meta.json", "semantics.txt", "result.json", "mobility_v2.json"):
+            if (folder / extra).is_file():
+                shutil.copy2(folder / extra, tmp / extra)
+        (tmp / urdf.name).write_bytes(ET.tostring(root, encoding="utf-8", xml_declaration=True))
     return out
 
 
@@ -178,9 +174,8 @@ def _coarse_parts(shape: OccluderShape) -> tuple[tuple[np.ndarray, np.ndarray], 
         arrays = {"n": np.array(len(out))}
         for k, (v, f) in enumerate(out):
             arrays[f"v{k}"], arrays[f"f{k}"] = v, f
-        tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
-        np.savez(tmp, **arrays)
-        tmp.replace(path)
+        with replacing(path, ".npz") as tmp:
+            np.savez(tmp, **arrays)
     _COARSE[key] = out
     return out
 
@@ -220,7 +215,8 @@ def occluder_part_files(shape: OccluderShape) -> list[Path]:
         return files
     folder.mkdir(parents=True, exist_ok=True)
     for part, path in zip(shape.parts, files, strict=True):
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(trimesh.exchange.obj.export_obj(part, include_normals=False, include_texture=False))
-        tmp.replace(path)
+        with replacing(path) as tmp:
+            tmp.write_text(
+                trimesh.exchange.obj.export_obj(part, include_normals=False, include_texture=False)
+            )
     return files

@@ -63,10 +63,10 @@ class Observation:
         arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "link_names"}
         arrays["link_names"] = np.array(self.link_names, dtype=np.str_)
         arrays["segment_names"] = np.array(SEGMENT_NAMES, dtype=np.str_)
-        path = Path(path)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, **arrays)
-        tmp.replace(path)
+        from harness.io import replacing
+
+        with replacing(path, ".npz") as tmp:
+            np.savez(tmp, **arrays)
 
     @classmethod
     def load(cls, path: Path) -> Observation:

@@ -137,10 +137,9 @@ class SceneSpec:
 
     def save(self, path: Path) -> None:
         """Write the JSON to ``path`` atomically."""
-        path = Path(path)
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(self.to_json())
-        tmp.replace(path)
+        from harness.io import write_atomic
+
+        write_atomic(path, self.to_json().encode())
 
     @classmethod
     def load(cls, path: Path) -> SceneSpec:

@@ -246,8 +246,8 @@ def test_a_run_killed_inside_an_epoch_resumes_there_with_the_same_weights(tmp_pa
 
     def killed(*args, **kw):
         calls.append(1)
-        # epoch 1's 5 batches and its validation, then epoch 2's third batch
-        if len(calls) == 5 + validation + 3:
+        # epoch 1's 5 batches and its validation (of the last iterate and the EMA), then epoch 2's third batch
+        if len(calls) == 5 + 2 * validation + 3:
             raise KeyboardInterrupt
         return real(*args, **kw)
 
@@ -264,6 +264,10 @@ def test_a_run_killed_inside_an_epoch_resumes_there_with_the_same_weights(tmp_pa
     assert "epoch_progress" not in b and b["iteration"] == a["iteration"] == 10
     for key, value in a["state"]["model"].items():
         assert torch.equal(value, b["state"]["model"][key]), key
+    for name in ("ema", "swa"):  # the averages survive the interruption unchanged too
+        assert a["state"]["averages"][name]["count"] == b["state"]["averages"][name]["count"] > 0
+        for key, value in a["state"]["averages"][name]["model"].items():
+            assert torch.equal(value, b["state"]["averages"][name]["model"][key]), (name, key)
     for ha, hb in zip(a["history"], b["history"], strict=True):
         assert {k: v for k, v in ha.items() if k != "seconds"} == {
             k: v for k, v in hb.items() if k != "seconds"

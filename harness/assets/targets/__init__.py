@@ -31,9 +31,6 @@ The package: :mod:`~harness.assets.targets.catalog` (ids, splits, names),
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +62,7 @@ from harness.assets.targets.parts import (
     _clamp_ranges,
     parts_collide,
 )
+from harness.io import replacing_dir
 
 __all__ = [
     "FLIP_DOOR_FRICTION",
@@ -144,27 +142,8 @@ def generate_target(category: str, shape_id: int, out_dir: Path, scale: float = 
     if _folder_version(final) == GENERATOR_VERSION:
         return final
     spec = build_target(category, shape_id, scale)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=out_dir))
-    try:
+    with replacing_dir(final, complete=lambda p: _folder_version(p) == GENERATOR_VERSION) as tmp:
         write_target(spec, tmp)
-        if final.exists() and _folder_version(final) != GENERATOR_VERSION:
-            # An old version (or debris): move it aside first; a rename onto a non-empty dir fails.
-            trash = Path(tempfile.mkdtemp(prefix=f".{name}.old-", dir=out_dir))
-            try:
-                os.rename(final, trash / name)
-            except FileNotFoundError:
-                pass  # another process moved it first
-            shutil.rmtree(trash, ignore_errors=True)
-        try:
-            os.rename(tmp, final)
-        except OSError:
-            # Another writer won the race; its folder is as good as ours.
-            if _folder_version(final) != GENERATOR_VERSION:
-                raise
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
     return final
 
 
