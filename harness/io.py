@@ -119,18 +119,24 @@ def held(path: str | os.PathLike[str], what: str) -> Iterator[None]:
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def _locked(lock: Path, path: Path, what: str):
-    """``lock`` opened and flocked, the file still at that path (a holder may remove it on release)."""
+def _locked(lock: Path, path: Path, what: str, *, wait: bool = False, busy_is_error: bool = True):
+    """``lock`` opened and flocked, the file still at that path (a holder may remove it on release).
+
+    Held by another process: waits when ``wait``, else raises a HarnessError naming the holder, or
+    returns None when not ``busy_is_error``.
+    """
     import fcntl
 
     while True:
         f = open(lock, "a+")  # noqa: SIM115 - the caller's with-block closes it
         try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(f, fcntl.LOCK_EX if wait else fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             f.seek(0)
             holder = f.read().strip() or "?"
             f.close()
+            if not busy_is_error:
+                return None
             raise HarnessError(
                 f"{path}: another process (pid {holder}) is {what} it; wait for it to finish or stop it, "
                 "then run again (it resumes)"
@@ -138,6 +144,42 @@ def _locked(lock: Path, path: Path, what: str):
         if lock.exists() and os.stat(lock).st_ino == os.fstat(f.fileno()).st_ino:
             return f
         f.close()  # the holder before us removed this file after we opened it: lock the one there now
+
+
+@contextlib.contextmanager
+def claimed(path: str | os.PathLike[str], *, wait: bool = False) -> Iterator[bool]:
+    """Claim the building of cache entry ``path`` for the block: yields whether this process holds it.
+
+    Processes that fill one cache (two trainings loading one dataset, Ray workers) claim each entry
+    before they build it, so no two build the same one at once: with ``wait`` False a process whose
+    entry another process is building gets False at once and may build other entries first; with
+    ``wait`` True it waits for the other to finish (the entry is then there to read). The claim is an
+    advisory lock on ``.<name>.lock`` beside ``path``, like :func:`held`'s: the kernel releases it when
+    its process dies, so a killed builder never blocks anyone. Where ``fcntl`` does not exist
+    (Windows) every claim is granted.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on the platforms the harness runs on
+        yield True
+        return
+    path = Path(path)
+    lock = path.with_name(f".{path.name}.lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    f = _locked(lock, path, "building", wait=wait, busy_is_error=False)
+    if f is None:
+        yield False
+        return
+    with f:
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        try:
+            yield True
+        finally:
+            lock.unlink(missing_ok=True)
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def holding_out(what: str) -> Callable[[Callable], Callable]:

@@ -22,7 +22,7 @@ From dataset directories (``harness collect``) to what the networks eat:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -458,6 +458,37 @@ def max_occluders(ds: Any) -> int | None:
     return max(len(spec["occluders"]) for spec in specs)
 
 
+def _build_clouds(
+    ds: Any, keys: Iterable[str], *, num_points: int, config: BackboneConfig
+) -> dict[str, Cloud]:
+    """Each scene's resampled, grouped cloud, through the dataset's cache (``cache/clouds/``).
+
+    Processes that load one dataset at once (two trainings started together) share the building:
+    a scene whose cache another process is building now (:func:`harness.io.claimed`) is left for
+    the end, by when it is usually there to read, so each process builds about its share and none
+    builds one twice. The clouds do not depend on who built them.
+    """
+    from harness.io import claimed
+
+    def build(key: str) -> Cloud:
+        obs = ds.observation(key)
+        cache = ds.directory / "cache" / "clouds" / f"{key}.grouping-n{num_points}.npz"
+        return make_cloud(key, obs.xyz, obs.on_target, num_points=num_points, config=config, cache=cache)[0]
+
+    out: dict[str, Cloud] = {}
+    later: list[str] = []
+    for key in keys:
+        with claimed(ds.directory / "cache" / "clouds" / f"{key}.npz") as mine:
+            if mine:
+                out[key] = build(key)
+            else:
+                later.append(key)
+    for key in later:
+        with claimed(ds.directory / "cache" / "clouds" / f"{key}.npz", wait=True):
+            out[key] = build(key)
+    return out
+
+
 def load_training_data(
     method_name: str,
     *,
@@ -523,14 +554,10 @@ def load_training_data(
             from tqdm import tqdm
 
             iterator = tqdm(keys, desc=f"clouds {Path(directory).name}", unit="scene", leave=False)
-        for key in iterator:
-            obs = ds.observation(key)
-            cache = ds.directory / "cache" / "clouds" / f"{key}.grouping-n{num_points}.npz"
-            cloud, _ = make_cloud(
-                key, obs.xyz, obs.on_target, num_points=num_points, config=config, cache=cache
-            )
+        built = _build_clouds(ds, iterator, num_points=num_points, config=config)
+        for key in keys:
             cloud_index[(d, key)] = len(clouds)
-            clouds.append(cloud)
+            clouds.append(built[key])
         cloud = np.array([cloud_index[(d, k)] for k in frame["scene_key"]], dtype=np.int64)
         point = np.array(
             [nearest_point(_as_obs(clouds[c]), p) for c, p in zip(cloud, frame["point"], strict=True)],

@@ -52,3 +52,46 @@ def test_a_lock_file_removed_between_open_and_lock_is_not_the_one_held(tmp_path,
     with held(target, "training"):
         assert lock.read_text() == str(os.getpid())  # written into the file at the path
     assert calls == [1] and not lock.exists()
+
+
+def test_a_claimed_cache_entry_is_refused_to_others_until_released_and_waited_for_on_request(tmp_path):
+    """harness.io.claimed: another process building an entry gets False, or waits with wait=True."""
+    import time
+
+    from harness.io import claimed
+
+    entry = tmp_path / "cache" / "scene.npz"
+    code = (
+        "import sys, time\nfrom harness.io import claimed\n"
+        f"with claimed({str(entry)!r}) as mine:\n    print(mine, flush=True)\n    time.sleep(1.5)\n"
+    )
+    holder = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "True"
+    with claimed(entry) as mine:
+        assert mine is False  # busy: left for later
+    start = time.monotonic()
+    with claimed(entry, wait=True) as mine:
+        assert mine is True and time.monotonic() - start > 0.3  # waited for the holder's release
+    holder.wait(timeout=30)
+    assert not (tmp_path / "cache" / ".scene.npz.lock").exists()
+
+
+def test_no_writer_keeps_its_own_temporary_name_scheme():
+    """Every rename into place of a file or folder happens in harness/io.py (replacing, replacing_dir)."""
+    import re
+
+    from tests.conftest import ROOT
+
+    pattern = re.compile(
+        r"os\.replace\(|os\.rename\(|\.rename\(|\.replace\((tmp|path|target|out)\b|mkdtemp\(|\.tmp[\"'.]"
+    )
+    offenders = []
+    for package in ("harness", "methods", "scripts"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            if path == ROOT / "harness" / "io.py":
+                continue
+            for number, line in enumerate(path.read_text().splitlines(), 1):
+                code = line.split("#", 1)[0]
+                if pattern.search(code) and 'tempfile.mkdtemp(prefix="envaware-' not in code:
+                    offenders.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()}")
+    assert not offenders, "\n".join(offenders)
