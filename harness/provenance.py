@@ -69,6 +69,7 @@ PRESENTATION = (
     "harness/evaluation/recording.py",
     "harness/evaluation/recheck.py",
     "harness/evaluation/gallery.py",
+    "harness/evaluation/noise.py",
     "harness/evaluation/page.py",
     "methods/bench.py",
     "methods/curves.py",

@@ -25,6 +25,7 @@ from methods.checkpoints import (
     atomic_save,
     read_checkpoint,
     scored_weights,
+    weights_of,
 )
 from methods.data import SceneBatch, make_cloud, sample_batch, scene_batch
 from methods.network import AffordanceNet, FeatureTable, resolve_device
@@ -194,9 +195,18 @@ class LearnedMethod(Method):
 
     @classmethod
     def load(
-        cls, path: Path, *, task: str | None = None, device: str | torch.device = "auto"
+        cls,
+        path: Path,
+        *,
+        task: str | None = None,
+        device: str | torch.device = "auto",
+        weights: str | None = None,
     ) -> LearnedMethod:
-        """Read a checkpoint of this method (and of ``task`` when given); clear errors otherwise."""
+        """Read a checkpoint of this method (and of ``task`` when given); clear errors otherwise.
+
+        ``weights`` (:data:`methods.checkpoints.WEIGHTS`) picks which of the checkpoint's weights to
+        score with; None: the protocol's (:func:`methods.checkpoints.scored_weights`).
+        """
         ckpt = read_checkpoint(path)
         found = ckpt.get("method")
         if found != cls.name:
@@ -212,9 +222,15 @@ class LearnedMethod(Method):
                 f"version {cls.net_class.ARCH_VERSION} of '{cls.name}'; retrain it"
             )
         config = ckpt.get("config", {}).get("model")
+        if weights is None:
+            weights, chosen = scored_weights(ckpt, path)
+        else:
+            chosen = weights_of(ckpt, weights)
+            if chosen is None:
+                raise HarnessError(f"{path}: no '{weights}' weights in this checkpoint")
         try:
             net = cls.net_class.build(config, fresh=False)
-            net.load_state_dict(scored_weights(ckpt, path)[1], strict=True)
+            net.load_state_dict(chosen, strict=True)
         except HarnessError:
             raise
         except Exception as exc:
@@ -223,5 +239,5 @@ class LearnedMethod(Method):
                 f"({type(exc).__name__}: {str(exc)[:300]}); retrain it"
             ) from None
         header = {k: v for k, v in ckpt.items() if k != "state"}
-        header["scored_weights"] = scored_weights(ckpt, path)[0]
+        header["scored_weights"] = weights
         return cls(net, task=ckpt.get("task"), checkpoint=header, device=device)

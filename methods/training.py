@@ -163,7 +163,32 @@ def check_compile_mode(mode: str) -> None:
 
 def compiled(net: torch.nn.Module) -> torch.nn.Module:
     """``net`` through ``torch.compile`` as training runs it (dynamic shapes: batches' query counts vary)."""
+    _quiet_scalar_graph_break()
     return torch.compile(net, dynamic=True)
+
+
+def _quiet_scalar_graph_break() -> None:
+    """Drop TorchDynamo's one warning about the graph break at Ours' shared-R test (``envaware._keys``).
+
+    The field selection asks whether every query shares one R (``bool(...)`` of a tensor, so a
+    graph break) to take a shortcut that only dense scoring, which runs eagerly, ever meets; in
+    training the rest of the step compiles around it, and ``harness bench --only training`` times
+    the step with it. Removing the break would change the compiled graphs and so the rounding of
+    every checkpoint trained after it, mid-way through the training-noise and seed runs (docs/
+    PROTOCOL.md section 8); the warning said nothing a user could act on, so it is filtered, not fixed.
+    """
+    import logging
+
+    logger = logging.getLogger("torch._dynamo.variables.tensor")
+    if not any(isinstance(f, _ScalarBreakFilter) for f in logger.filters):
+        logger.addFilter(_ScalarBreakFilter())
+
+
+class _ScalarBreakFilter:
+    """A logging filter that drops the ``Graph break from `Tensor.item()``` record."""
+
+    def filter(self, record) -> bool:  # noqa: D102 - logging's protocol
+        return not str(record.msg).lstrip().startswith("Graph break from `Tensor.item()`")
 
 
 def compiler_found(device: torch.device) -> bool:

@@ -575,8 +575,13 @@ def cmd_checkpoints(args: argparse.Namespace) -> int:
     """Print what each checkpoint in a folder is (``methods.checkpoints.describe``) as a Markdown table."""
     from pathlib import Path
 
-    from methods.checkpoints import describe
+    from methods.checkpoints import describe, export_weights
 
+    if args.export:
+        if not args.out:
+            raise HarnessError("--export needs --out FILE (the weights-only copy to write)")
+        print(export_weights(args.export, weights=args.weights, out=args.out))
+        return 0
     folder = Path(args.dir)
     if not folder.is_dir():
         raise HarnessError(f"{folder}: no such folder; give a folder of <method>_<task>.pt files")
@@ -598,6 +603,27 @@ def cmd_checkpoints(args: argparse.Namespace) -> int:
     else:
         print(f"{folder}: no .pt files")
     return 2 if failed else 0
+
+
+def cmd_noise(args: argparse.Namespace) -> int:
+    """Score training checkpoints on frozen sets' labelled points; write the noise tables."""
+    import shlex
+
+    from harness.evaluation.noise import noise
+
+    command = "python -m harness noise " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+    frame = noise(
+        args.checkpoints,
+        sets=args.sets,
+        task=args.task,
+        out=args.out,
+        workers=args.workers,
+        scenes=args.scenes,
+        command=command,
+        progress=not args.quiet,
+    )
+    print(frame.to_string(index=False))
+    return 0
 
 
 def cmd_train(args: argparse.Namespace) -> int:

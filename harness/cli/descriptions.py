@@ -131,16 +131,30 @@ figures for its own labelled points in `results.json` (`influence`).
 Trains a learned method (Adam 1e-3, weight decay 1e-5, lr x0.9 every 5000 iterations, minority
 class oversampled, validation AP per epoch on a split of the training data), saving its state
 at every epoch's end and every 10 minutes inside an epoch; an interrupted run resumes at the batch
-it had reached and ends with the weights of a run never interrupted. Profiles: `demo` (40
-iterations: the shipped checkpoints, minutes), `cpu` (480 iterations on 14 400 samples), `paper`
-(the released schedule: 100 epochs over the whole dataset; a GPU).
+it had reached and ends with the weights of a run never interrupted. Beside the last iterate
+every checkpoint keeps an exponential moving average (EMA) of the weights and their uniform
+average over the last epoch (SWA), each validated every epoch with its F-maximising threshold;
+it records its torch thread count and CPU (the same seed on another thread count is another run).
+Profiles: `reference` (1 000 iterations: the shipped checkpoints), `cpu` (480 iterations on
+14 400 samples), `demo` (40 iterations, minutes), `paper` (the released schedule: 100 epochs over
+the whole dataset; a GPU).
 """,
     "checkpoints": """\
 What each checkpoint in a folder is and how it was made, one row per `<method>_<task>.pt`: its
 profile (and, for one exported from a learning curve, the profile it trained under), epochs x
 batches, iterations and samples seen (batches of 30), the training's wall time, the last
 validation AP and its sample count, the datasets, the code version, the stored precision and the
-file's sha256. checkpoints/README.md quotes its table for the shipped folder.
+file's sha256. checkpoints/README.md quotes its table for the shipped folder. `--export FILE
+--weights last|ema|swa --out OUT` writes a weights-only float16 copy of a finished training
+checkpoint; with `--weights` it holds those weights alone, which `harness run` then scores.
+""",
+    "noise": """\
+Training noise: scores every weights of each training checkpoint (the last iterate, the EMA and the
+SWA) on the labelled points of frozen sets, as `harness run` scores them but without SMA rollouts
+or dense scores, and writes per-run AP and F (at 0.5, and the best over thresholds) with the
+between-run mean, standard deviation and range per method, weights and thread count: `runs.csv`,
+`spread.csv` and `noise.md` under `--out`. Resumable (scores are cached per scene and checkpoint
+digest); `--workers` processes.
 """,
     "curves": """\
 Learning curves that choose the training budget: trains each method, task and seed once in

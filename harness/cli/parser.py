@@ -20,6 +20,7 @@ from harness.cli.commands import (
     cmd_interact,
     cmd_leaderboard,
     cmd_methods,
+    cmd_noise,
     cmd_recheck,
     cmd_reference_data,
     cmd_report,
@@ -203,7 +204,26 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p = sub.add_parser("checkpoints", help="what each checkpoint of a folder is and how it was made")
     p.add_argument("dir", nargs="?", default="checkpoints", help="a folder of <method>_<task>.pt files")
     p.add_argument("--json", action="store_true", help="print a JSON list")
+    p.add_argument(
+        "--export", metavar="FILE", help="write a weights-only float16 copy of this training checkpoint"
+    )
+    p.add_argument(
+        "--weights", choices=["last", "ema", "swa"], help="--export: keep these weights alone (default: all)"
+    )
+    p.add_argument("--out", help="--export: the file to write")
     p.set_defaults(func=cmd_checkpoints)
+
+    p = sub.add_parser(
+        "noise", help="training noise: runs of one method scored on frozen sets' labelled points"
+    )
+    p.add_argument("checkpoints", nargs="+", help="training checkpoint files (one per run)")
+    p.add_argument("--task", choices=["push", "pull"], required=True)
+    p.add_argument("--sets", nargs="+", default=["benchmarks/test", "benchmarks/novel"], help="frozen sets")
+    p.add_argument("--out", default="results/reference/noise", help="folder of the tables")
+    p.add_argument("--workers", type=int, default=1, help="processes (Ray) that score scenes")
+    p.add_argument("--scenes", type=int, help="only the first N scenes of each set (a quick look)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_noise)
 
     p = sub.add_parser("curves", help="learning curves: validation AP against samples seen, and the budget")
     p.add_argument("--data", default="data/reference", help="the folder of the six datasets")

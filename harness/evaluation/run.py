@@ -137,7 +137,6 @@ def evaluate_scene(
     meshes = mesh_path(Path(out), index)
     if replays and not meshes.is_file():
         recording.save_meshes(meshes, recording.body_meshes(bodies))
-    points = np.array([row["point"] for row in result["labels"]], dtype=np.int64)
     candidates = proposal_candidates(obs, ev.proposal_points)
     for name in todo:
         t1 = time.perf_counter()
@@ -150,12 +149,7 @@ def evaluate_scene(
         split: dict[str, Any] = {"load_s": round(time.perf_counter() - t1, 4)}
         if method.has_affordance:
             t2 = time.perf_counter()
-            scores = np.zeros(len(points))
-            for k in np.unique(np.array([row["robot"] for row in result["labels"]], dtype=int)):
-                sel = np.array([row["robot"] == k for row in result["labels"]])
-                rk = None if not method.uses_robot else np.asarray(spec.robots[k], dtype=float)
-                scores[sel] = method.score(obs, rk, task, points[sel])
-            entry["scores"] = [float(s) for s in scores]
+            entry["scores"] = [float(s) for s in labelled_scores(method, obs, spec, result["labels"], task)]
             split["score_s"] = round(time.perf_counter() - t2, 4)
             t2 = time.perf_counter()
             dense = method.score(obs, r_arg, task, candidates)
@@ -209,6 +203,20 @@ def evaluate_scene(
     result["machine"] = machine()  # the CPU decides the floating point of what was just simulated
     _save(cache, result)
     return result
+
+
+def labelled_scores(method, obs, spec, labels: list[dict[str, Any]], task: str) -> np.ndarray:
+    """``method``'s score of each labelled point of a scene, each from the robot placement it was labelled at.
+
+    ``harness run`` and ``harness noise`` both score through this, so their scores are the same."""
+    points = np.array([row["point"] for row in labels], dtype=np.int64)
+    robots = np.array([row["robot"] for row in labels], dtype=int)
+    scores = np.zeros(len(points))
+    for k in np.unique(robots):
+        sel = robots == k
+        rk = None if not method.uses_robot else np.asarray(spec.robots[k], dtype=float)
+        scores[sel] = method.score(obs, rk, task, points[sel])
+    return scores
 
 
 def _save(path: Path, result: dict[str, Any]) -> None:

@@ -431,3 +431,31 @@ def read_shard_spec(path) -> str:
     from harness.evaluation.frozen import read_shard
 
     return json.dumps(read_shard(path)["spec"])
+
+
+def test_noise_scores_the_labelled_points_as_a_run_does_and_resumes(frozen, tmp_path):
+    """harness noise: the shipped Ours' scores and AP of a frozen set equal `harness run`'s; cached scores are
+    reused on a second call; a checkpoint of another task is refused."""
+    run_out, noise_out = tmp_path / "run", tmp_path / "noise"
+    proc = _run_cli("run", str(frozen), "--methods", "ours", "--out", str(run_out), "--quiet", "--no-rerun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    args = ("noise", str(ROOT / "checkpoints" / "ours_push.pt"), "--task", "push", "--sets", str(frozen))
+    proc = _run_cli(*args, "--out", str(noise_out), "--quiet")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for index in range(2):
+        scene = json.loads((run_out / "cache" / "push" / f"scene_{index:04d}.json").read_text())
+        where = noise_out / "cache" / "scores" / "ours_push.last" / f"{frozen.name}-push"
+        cached = where / f"{index:04d}.json"
+        assert json.loads(cached.read_text())["scores"] == scene["methods"]["ours"]["scores"]
+    runs = pd.read_csv(noise_out / "runs.csv")
+    assert list(runs["weights"]) == ["last"]  # the shipped checkpoint predates the averages
+    results = json.loads((run_out / "results.json").read_text())
+    assert runs["ap"][0] == pytest.approx(results["metrics"]["ours"]["push"]["ap"], abs=1e-6)
+    assert runs["f"][0] == pytest.approx(results["metrics"]["ours"]["push"]["f_score"], abs=1e-6)
+    assert "| ours | push | last |" in (noise_out / "noise.md").read_text()
+    stamp = cached.stat().st_mtime_ns
+    proc = _run_cli(*args, "--out", str(noise_out), "--quiet")
+    assert proc.returncode == 0 and cached.stat().st_mtime_ns == stamp  # resumed from the cache
+    proc = _run_cli("noise", str(ROOT / "checkpoints" / "ours_pull.pt"), "--task", "push", "--sets",
+                    str(frozen), "--out", str(noise_out))  # fmt: skip
+    assert proc.returncode != 0 and "a pull checkpoint" in proc.stderr

@@ -167,3 +167,17 @@ def test_an_epoch_resumed_under_the_other_setting_says_partly(tmp_path, monkeypa
     monkeypatch.setattr(torch, "compile", lambda net, **kw: net)
     summary = fit_data("w2a_r", data, out=tmp_path / "run.pt", compile_mode="on", **kwargs)
     assert [h["compiled"] for h in summary["history"]] == ["partly", True]
+
+
+def test_the_scalar_graph_break_warning_is_dropped_and_other_warnings_are_kept(caplog):
+    """training.compiled filters Dynamo's warning about Ours' shared-R test; nothing else."""
+    import logging
+
+    training._quiet_scalar_graph_break()
+    training._quiet_scalar_graph_break()  # installed once however often it is called
+    log = logging.getLogger("torch._dynamo.variables.tensor")
+    assert sum(isinstance(f, training._ScalarBreakFilter) for f in log.filters) == 1
+    with caplog.at_level(logging.WARNING):
+        log.warning("Graph break from `Tensor.item()`, consider setting:\n    torch._dynamo.config...")
+        log.warning("some other warning")
+    assert [r.getMessage() for r in caplog.records] == ["some other warning"]

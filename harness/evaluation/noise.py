@@ -1,0 +1,313 @@
+"""Training noise: how far training runs of one method land apart on the frozen sets' labelled points.
+
+``harness noise CHECKPOINT ... --sets benchmarks/test benchmarks/novel --task push --out DIR``
+scores every weights each checkpoint holds (its last iterate and the averages of
+:mod:`methods.averaging`) on every labelled point of the frozen sets, exactly as ``harness run``
+scores them (:func:`harness.evaluation.run.labelled_scores`, the same clouds and robots), but
+without the SMA rollouts and the dense scores, which cost most of a run. AP and F-score are read
+on the run's class-balanced subset (:func:`harness.evaluation.labelled.labelled_points`, same seed,
+so the very points of the reference tables). Written to ``DIR``:
+
+- ``runs.csv``: one row per checkpoint, weights and set: seed, thread count, AP, F at 0.5, the best F
+  over thresholds, the share of scores above 0.5, the validation AP of those weights;
+- ``spread.csv``: per method, weights, thread count and set: the number of runs, mean, between-run
+  standard deviation (ddof 1) and range of AP and F;
+- ``noise.md``: both tables, with the command, commit and time that made them.
+
+Each scene's scores are cached per run under ``DIR/cache/`` (ignored by git) keyed by the
+checkpoint's sha256, so an interrupted scoring resumes and a retrained checkpoint is scored anew.
+Scenes fan out over ``--workers`` processes like a run's.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from harness.errors import HarnessError
+
+SET_COLUMNS = ("method", "task", "weights", "threads", "set")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One training checkpoint scored with one of its weights."""
+
+    path: str
+    """The checkpoint file."""
+    weights: str
+    """Which weights of it (:data:`methods.checkpoints.WEIGHTS`)."""
+    sha256: str
+    """The file's sha256: the key of its cached scores."""
+
+    @property
+    def key(self) -> str:
+        """The run's name in the cache and the tables: ``<file stem>.<weights>``."""
+        return f"{Path(self.path).stem}.{self.weights}"
+
+
+def runs_of(paths: list[str | Path], task: str) -> list[Run]:
+    """Every (checkpoint, weights) pair the checkpoints hold; HarnessError for another task's file."""
+    from methods.checkpoints import WEIGHTS, read_checkpoint, weights_of
+
+    runs = []
+    for path in paths:
+        ckpt = read_checkpoint(path)
+        if ckpt.get("task") != task:
+            raise HarnessError(f"{path}: a {ckpt.get('task')} checkpoint; pass {task} checkpoints or --task")
+        sha = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        runs += [Run(str(path), w, sha) for w in WEIGHTS if weights_of(ckpt, w) is not None]
+    keys = [r.key for r in runs]
+    if len(set(keys)) != len(keys):
+        raise HarnessError(
+            "two checkpoints share a file name; give each run its own name (<method>_<task>_s<seed>)"
+        )
+    return runs
+
+
+def _cloud(spec: dict[str, Any], cache: Path):
+    """The observed cloud of a frozen scene, rebuilt once and cached (the world a run builds, observed)."""
+    from harness.io import claimed
+    from harness.world.observation import Observation
+    from harness.world.scene import build_world
+    from harness.world.spec import SceneSpec
+
+    text = json.dumps(spec, sort_keys=True)
+    path = cache / f"{hashlib.sha256(text.encode()).hexdigest()[:16]}.npz"
+    with claimed(path, wait=True):
+        if path.is_file():
+            return Observation.load(path)
+        world = build_world(SceneSpec.from_json(json.dumps(spec)))
+        try:
+            obs = world.observe()
+        finally:
+            world.close()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        obs.save(path)
+        return obs
+
+
+@functools.lru_cache(maxsize=8)
+def _method(path: str, weights: str, sha256: str, task: str):
+    from methods.checkpoints import read_checkpoint
+    from methods.registry import method_class
+
+    return method_class(read_checkpoint(path)["method"]).load(Path(path), task=task, weights=weights)
+
+
+def score_file(out: Path, run: Run, benchmark: str, task: str, index: int) -> Path:
+    """Where scene ``index``'s scores of ``run`` on ``benchmark`` are cached."""
+    return out / "cache" / "scores" / run.key / f"{Path(benchmark).name}-{task}" / f"{index:04d}.json"
+
+
+def score_scene(
+    benchmark: str, task: str, runs: tuple[Run, ...], out: str, index: int
+) -> dict[str, list[float] | None]:
+    """Each run's scores of scene ``index``'s labelled points (None for a scene that failed to freeze)."""
+    from harness.evaluation.frozen import frozen_scene
+    from harness.evaluation.run import labelled_scores
+    from harness.io import write_atomic
+    from harness.world.spec import SceneSpec
+
+    result = frozen_scene(benchmark, task, index)
+    if result.get("failed"):
+        return {r.key: None for r in runs}
+    scores: dict[str, list[float] | None] = {}
+    obs = None
+    for run in runs:
+        path = score_file(Path(out), run, benchmark, task, index)
+        if path.is_file():
+            cached = json.loads(path.read_text())
+            if cached.get("sha256") == run.sha256:
+                scores[run.key] = cached["scores"]
+                continue
+        if obs is None:
+            obs = _cloud(result["spec"], Path(out) / "cache" / "clouds")
+        spec = SceneSpec.from_json(json.dumps(result["spec"]))
+        values = labelled_scores(
+            _method(run.path, run.weights, run.sha256, task), obs, spec, result["labels"], task
+        )
+        scores[run.key] = [float(v) for v in values]
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, json.dumps({"sha256": run.sha256, "scores": scores[run.key]}).encode())
+    return scores
+
+
+def run_metrics(labels: np.ndarray, scores: np.ndarray) -> dict[str, float | None]:
+    """AP, F at 0.5, the best F over thresholds and the share of scores above 0.5 of one balanced set."""
+    from harness.evaluation import metrics
+    from methods.training import best_f_threshold
+
+    best = best_f_threshold(labels, scores)
+    return {
+        "ap": metrics.average_precision(labels, scores),
+        "f": metrics.f_score(labels, scores),
+        "best_f": None if best is None else best["f"],
+        "above_half": float(np.mean(scores > metrics.THRESHOLD)) if len(scores) else None,
+    }
+
+
+def _run_info(run: Run) -> dict[str, Any]:
+    from methods.checkpoints import read_checkpoint
+
+    ckpt = read_checkpoint(run.path)
+    history = ckpt.get("history") or [{}]
+    validation = (history[-1].get("validation") or {}).get(run.weights) or {}
+    machine = ckpt.get("machine") or {}
+    return {
+        "run": run.key,
+        "method": ckpt.get("method"),
+        "task": ckpt.get("task"),
+        "seed": ckpt.get("config", {}).get("train", {}).get("seed"),
+        "weights": run.weights,
+        "threads": machine.get("threads", history[-1].get("threads")),
+        "val_ap": validation.get("ap", ckpt.get("val_ap", [None])[-1] if run.weights == "last" else None),
+    }
+
+
+def noise(
+    checkpoints: list[str | Path],
+    *,
+    sets: list[str | Path],
+    task: str,
+    out: str | Path,
+    workers: int = 1,
+    scenes: int | None = None,
+    command: str = "",
+    progress: bool = True,
+) -> pd.DataFrame:
+    """Score ``checkpoints`` on ``sets`` (module docstring); write the tables to ``out``; return the runs.
+
+    ``scenes``: only the first that many scenes of each set (a quick look; the tables say how many).
+    """
+    from harness.evaluation.frozen import is_frozen_set, load_benchmark
+    from harness.evaluation.labelled import labelled_points
+    from harness.parallel import OrderedRunner
+
+    out = Path(out)
+    runs = runs_of(list(checkpoints), task)
+    if not runs:
+        raise HarnessError("no checkpoints given: pass the training checkpoints to score")
+    started = time.perf_counter()
+    rows = []
+    for benchmark in map(str, sets):
+        if not is_frozen_set(benchmark):
+            raise HarnessError(f"{benchmark}: not a frozen set; pass a folder made by `harness freeze`")
+        scenario = load_benchmark(benchmark)
+        runner = OrderedRunner(
+            score_scene, (str(Path(benchmark).resolve()), task, tuple(runs), str(out)), workers=workers
+        )
+        done, per_run = [], {r.key: [] for r in runs}
+        items = list(range(scenario.scenes if scenes is None else min(scenes, scenario.scenes)))
+        iterator = runner.results(items)
+        if progress:
+            from tqdm import tqdm
+
+            iterator = tqdm(iterator, total=len(items), desc=f"score {Path(benchmark).name}", unit="scene")
+        from harness.evaluation.frozen import frozen_scene
+
+        for index, scores, _failures in iterator:
+            if scores is None:
+                raise HarnessError(
+                    f"{benchmark}: scene {index} could not be scored: {runner.errors.get(index)}"
+                )
+            frozen = frozen_scene(benchmark, task, index)
+            if frozen.get("failed"):
+                continue
+            done.append({"scene": index, "labels": frozen["labels"], "occluders": frozen.get("occluders", 0)})
+            for key, values in scores.items():
+                per_run[key].append(values)
+        labelled = labelled_points(done, scenario.seed, task)
+        balanced = labelled[labelled["balanced"]]
+        y = balanced["label"].to_numpy()
+        for run in runs:
+            flat = np.array([v for scene in per_run[run.key] for v in scene], dtype=float)
+            picked = flat[balanced.index.to_numpy()]
+            rows.append(
+                {
+                    **_run_info(run),
+                    "set": Path(benchmark).name,
+                    "n_balanced": len(y),
+                    "scenes": len(done),
+                    **run_metrics(y, picked),
+                }
+            )
+    frame = pd.DataFrame(rows)
+    write_tables(frame, out, command=command, seconds=time.perf_counter() - started)
+    return frame
+
+
+def spread(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per method, task, weights, thread count and set: runs, mean, between-run sd and range of AP and F."""
+    out = []
+    for key, group in frame.groupby(list(SET_COLUMNS), sort=True, dropna=False):
+        row = dict(zip(SET_COLUMNS, key, strict=True))
+        row["runs"] = len(group)
+        row["seeds"] = ",".join(str(s) for s in sorted(group["seed"]))
+        for metric in ("ap", "f", "best_f"):
+            values = group[metric].to_numpy(dtype=float)
+            row[f"{metric}_mean"] = float(values.mean())
+            row[f"{metric}_sd"] = float(values.std(ddof=1)) if len(values) > 1 else None
+            row[f"{metric}_min"] = float(values.min())
+            row[f"{metric}_max"] = float(values.max())
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def write_tables(frame: pd.DataFrame, out: Path, *, command: str, seconds: float) -> None:
+    """runs.csv, spread.csv and noise.md under ``out`` (module docstring)."""
+    from harness.io import write_atomic
+    from harness.provenance import code_version, machine
+
+    out.mkdir(parents=True, exist_ok=True)
+    frame = frame.sort_values(["method", "weights", "set", "threads", "seed"]).reset_index(drop=True)
+    table = spread(frame)
+    write_atomic(out / "runs.csv", frame.to_csv(index=False, float_format="%.6f").encode())
+    write_atomic(out / "spread.csv", table.to_csv(index=False, float_format="%.6f").encode())
+
+    def pct(v: Any) -> str:
+        return "" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{100 * v:.2f}"
+
+    lines = [
+        "# Training noise on the frozen sets' labelled points",
+        "",
+        f"Generated by `{command or 'harness noise'}` at commit {code_version()[:12]}, "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, in {seconds:.0f} s on {machine()}.",
+        "AP and F (at 0.5) in points on each set's class-balanced labelled points (those of the reference "
+        "tables); best F: the best F over all thresholds; above 0.5: share of scores above 0.5. "
+        "sd: between-run standard deviation (ddof 1).",
+        "",
+        "## Spread over runs",
+        "",
+        "| method | task | weights | threads | set | runs | seeds | AP mean | AP sd | AP range "
+        "| F mean | F sd | F range |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in table.itertuples(index=False):
+        lines.append(
+            f"| {r.method} | {r.task} | {r.weights} | {r.threads} | {r.set} | {r.runs} | {r.seeds} | "
+            f"{pct(r.ap_mean)} | {pct(r.ap_sd)} | {pct(r.ap_min)}-{pct(r.ap_max)} | {pct(r.f_mean)} | "
+            f"{pct(r.f_sd)} | {pct(r.f_min)}-{pct(r.f_max)} |"
+        )
+    lines += [
+        "",
+        "## Every run",
+        "",
+        "| run | method | seed | weights | threads | set | AP | F | best F | above 0.5 | val AP |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in frame.itertuples(index=False):
+        lines.append(
+            f"| {r.run} | {r.method} | {r.seed} | {r.weights} | {r.threads} | {r.set} | {pct(r.ap)} | "
+            f"{pct(r.f)} | {pct(r.best_f)} | {pct(r.above_half)} | "
+            f"{'' if pd.isna(r.val_ap) else f'{r.val_ap:.3f}'} |"
+        )
+    write_atomic(out / "noise.md", ("\n".join(lines) + "\n").encode())
