@@ -171,7 +171,8 @@ def describe(path: str | Path) -> dict[str, Any]:
     Method, task, profile (and, for one exported from a learning curve, the profile it trained
     under), iterations, samples seen (iterations x the batch's 3 x triplets), training wall time
     (the sum of its epochs' seconds), the last validation AP and its sample count, the datasets,
-    the code version, the stored precision and the file's sha256. HarnessError for a file that
+    the code version, the stored precision, the weights it holds (:data:`WEIGHTS`), the torch thread
+    count it trained on (None before it was recorded) and the file's sha256. HarnessError for a file that
     is not a checkpoint of this harness (:func:`read_checkpoint`).
     """
     import hashlib
@@ -199,5 +200,7 @@ def describe(path: str | Path) -> dict[str, Any]:
         "data": ", ".join(d["dir"] for d in ckpt.get("data", [])),
         "code_version": str(ckpt.get("code_version", ""))[:12],
         "dtype": (ckpt.get("exported") or {}).get("dtype", "float32, with optimiser"),
+        "weights": "+".join(w for w in WEIGHTS if weights_of(ckpt, w) is not None),
+        "threads": (ckpt.get("machine") or {}).get("threads"),
         "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
     }
