@@ -90,12 +90,16 @@ def scene_code_digest() -> str:
     return _digest(PRESENTATION)
 
 
+LINEAGE = "harness/scene_lineage.py"
+"""The declared equivalences of scene-code digests: left out of every digest (it names them)."""
+
+
 def _digest(skip: tuple[str, ...]) -> str:
     digest = hashlib.sha256()
     files = [p for package in SOURCES for p in (ROOT / package).rglob("*.py")] + [ROOT / "pyproject.toml"]
     for path in sorted(files):
         name = path.relative_to(ROOT).as_posix()
-        if path.is_file() and name not in skip:
+        if path.is_file() and name not in skip and name != LINEAGE:
             body = path.read_bytes() if path.suffix != ".py" else code_text(path.read_bytes())
             digest.update(name.encode() + b"\0" + body + b"\0")
     return digest.hexdigest()[:16]

@@ -50,6 +50,21 @@ def scene_inputs(scenario) -> dict[str, str]:
     return {"scenario": scenario.scene_digest(), "code": scene_code_digest()}
 
 
+def same_scene_inputs(found: dict[str, Any] | None, key: dict[str, str]) -> bool:
+    """Whether a cached result made from inputs ``found`` holds for ``key`` (:func:`scene_inputs`).
+
+    The scenario must be the same; the code the same or declared equivalent to it
+    (:mod:`harness.scene_lineage`: a change that alters no scene's result).
+    """
+    from harness.scene_lineage import accepted
+
+    return (
+        isinstance(found, dict)
+        and found.get("scenario") == key["scenario"]
+        and found.get("code") in accepted(key["code"])
+    )
+
+
 def evaluate_scene(
     scenario_path: str,
     task: str,
@@ -84,7 +99,7 @@ def evaluate_scene(
     # The cache is complete; without it, the committed archive (harness.evaluation.archive) has
     # everything but what only the recording draws, so a later checkout resumes the run from it.
     result: dict[str, Any] = scene_result(Path(out), task, index) or {}
-    if result and result.get("inputs") != key:
+    if result and not same_scene_inputs(result.get("inputs"), key):
         result = {}  # made from another scenario or code version: every label is stale
     inputs = {m: method_inputs(m, task, checkpoints) for m in methods}
     done = result.get("methods", {})

@@ -1,0 +1,28 @@
+"""Scene-code digests declared equivalent: code changes that alter no scene's result.
+
+A run's per-scene results are keyed by :func:`harness.provenance.scene_code_digest`, a digest of
+every module a scene's work may run, so any edit of that code makes a resumed run simulate every
+scene again (a reference run: many hours). Some edits cannot change a result: how a cache file is
+written, what a training checkpoint keeps beside its weights. Each such edit is declared here,
+from the digest after it to the digest before it, with what changed and the recheck that showed
+the new code gives the same results (``harness recheck RUN --sample N``: every rechecked scene
+identical, re-simulated from nothing by the new code). A run then reuses results whose digest
+leads back to the current one (:func:`accepted`). Declare nothing that could move a label, a
+score or a rollout: that is another result, and its run must be simulated again.
+
+This module is left out of both digests (it names them, so it cannot be part of what it names).
+"""
+
+from __future__ import annotations
+
+EQUIVALENT: dict[str, dict[str, str]] = {}
+"""Digest after a change -> ``same_as`` (the digest before it), ``change`` and ``checked``."""
+
+
+def accepted(digest: str) -> set[str]:
+    """``digest`` and every digest it was declared equivalent to, transitively."""
+    out = {digest}
+    while digest in EQUIVALENT and EQUIVALENT[digest]["same_as"] not in out:
+        digest = EQUIVALENT[digest]["same_as"]
+        out.add(digest)
+    return out
