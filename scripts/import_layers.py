@@ -23,6 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "harness.provenance",
         "harness.parallel",
         "harness.shipped",
+        "harness.scene_lineage",
     ),
     ("harness.assets",),
     ("harness.scenario", "methods.registry"),
@@ -31,7 +32,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("harness.data",),
     ("methods",),
     ("harness.evaluation",),
-    ("harness.bench", "harness.bench_world", "harness.bench_dense", "harness.bench_pipeline"),
+    ("harness.bench",),
     ("harness.cli", "harness.__main__", "harness"),
 )
 """Module prefixes per layer, bottom first (the longest prefix that names a module decides)."""

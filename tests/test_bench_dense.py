@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from harness import bench_dense
+from harness.bench import dense as bench_dense
 from harness.cli.parser import build_parser
 from harness.errors import HarnessError
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from harness import bench_pipeline as bp
+from harness.bench import pipeline as bp
 
 
 def _split() -> dict:

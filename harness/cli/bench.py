@@ -12,12 +12,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Measure every stage and write results/BENCHMARKS.md (and print JSON with --json)."""
     from pathlib import Path
 
-    from harness import bench
-
     if args.only == "influence":
-        summaries = bench.bench_influence(workers=args.workers, quick=args.quick)
+        from harness.bench import influence
+
+        summaries = influence.bench_influence(workers=args.workers, quick=args.quick)
         command = f"python -m harness bench --only influence --workers {args.workers}"
-        section = bench.influence_markdown(summaries, command + (" --quick" if args.quick else ""))
+        section = influence.influence_markdown(summaries, command + (" --quick" if args.quick else ""))
         if not args.quick:
             _splice_benchmarks("influence", section)
         print(json.dumps(summaries, default=str) if args.json else section)
@@ -25,7 +25,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.only == "agreement":
         return _bench_agreement(args)
     if args.only in ("settle", "world"):
-        from harness import bench_world
+        from harness.bench import world as bench_world
 
         args.scenes = args.scenes or 100
         if args.only == "settle":
@@ -52,7 +52,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         import torch
 
-        from methods import bench as method_bench
+        from harness.bench import training as method_bench
 
         threads, load = _threads(args), os.getloadavg()
         methods = ("w2a_r",) if args.quick else method_bench.LEARNED
@@ -64,13 +64,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
         )
         command = f"python -m harness bench --only training --threads {args.threads} --repeats {args.repeats}"
         command += " --quick" if args.quick else ""
-        section = bench.training_markdown(result, command)
+        section = method_bench.training_markdown(result, command)
         if not args.quick:
             _splice_benchmarks("training", section)
         print(json.dumps(result, default=str) if args.json else section)
         return 0
     if args.only == "dense":
-        from harness import bench_dense
+        from harness.bench import dense as bench_dense
 
         if not args.base:
             raise HarnessError("--only dense needs --base COMMIT (the code whose dense scoring is compared)")
@@ -86,7 +86,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(json.dumps(result, default=str) if args.json else section)
         return 0
     if args.only == "pipeline":
-        from harness import bench_pipeline
+        from harness.bench import pipeline as bench_pipeline
 
         scenes = args.scenes or 2
         result = bench_pipeline.bench_pipeline(scenes)
@@ -97,24 +97,30 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(json.dumps(result, default=str) if args.json else section)
         return 0
     if args.only == "outside":
-        result = bench.bench_outside(args.folder, workers=args.workers)
+        from harness.bench import outside
+
+        result = outside.bench_outside(args.folder, workers=args.workers)
         command = "python -m harness bench --only outside" + (
             f" --folder {args.folder}" if args.folder else ""
         )
         command += f" --workers {args.workers}"
-        section = bench.outside_markdown(result, command)
+        section = outside.outside_markdown(result, command)
         _splice_benchmarks("outside", section)
         print(json.dumps(result, default=str) if args.json else section)
         return 0
     if args.only == "assets":
         if not args.folder:
             raise HarnessError("--only assets needs --folder PATH (an outside mesh folder)")
-        result = bench.bench_assets(args.folder, workers=args.workers)
+        from harness.bench import assets
+
+        result = assets.bench_assets(args.folder, workers=args.workers)
         command = f"python -m harness bench --only assets --folder {args.folder} --workers {args.workers}"
-        section = bench.assets_markdown(result, command)
+        section = assets.assets_markdown(result, command)
         _splice_benchmarks("assets", section)
         print(json.dumps(result, default=str) if args.json else section)
         return 0
+    from harness import bench
+
     report = bench.run(quick=args.quick)
     command = "python -m harness bench" + (" --quick" if args.quick else "")
     text = bench.markdown(report, command)
@@ -151,7 +157,7 @@ def _bench_agreement(args: argparse.Namespace) -> int:
     """Label the fixed attempt list; with --before, compare labels and times and write the section."""
     from pathlib import Path
 
-    from harness import bench
+    from harness.bench import agreement
     from harness.interaction.agreement import compare, label_attempts
 
     before = None
@@ -190,7 +196,7 @@ def _bench_agreement(args: argparse.Namespace) -> int:
             f"the label files list {before.get('n')} and {after.get('n')} attempts: not one list"
         )
     result = compare(before, after)
-    section = bench.agreement_markdown(before, after, command, side_by_side=bool(args.after))
+    section = agreement.agreement_markdown(before, after, command, side_by_side=bool(args.after))
     if not args.quick:
         _splice_benchmarks("agreement", section)
     print(json.dumps(result, default=str) if args.json else section)

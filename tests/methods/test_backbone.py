@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from harness.bench.training import NaiveBackbone, naive_grouping
 from methods.backbone import (
     PAPER_BACKBONE,
     Grouping,
@@ -13,7 +14,6 @@ from methods.backbone import (
     precompute_grouping,
     stack_groupings,
 )
-from methods.bench import NaiveBackbone, naive_grouping
 
 
 def _cloud(seed: int, n: int) -> np.ndarray:

@@ -117,7 +117,7 @@ def test_a_failure_to_compile_trains_eagerly_from_the_same_state_or_stops(tmp_pa
 
 
 def test_the_methods_section_shows_eager_and_compiled_side_by_side():
-    from harness.bench import methods_markdown, training_markdown
+    from harness.bench.training import methods_markdown, training_markdown
 
     section = {
         "device": "cpu",

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import torch
 
+from harness.bench.training import synthetic_observation
 from harness.evaluation.run import CHECKPOINTS, load_method
-from methods import backbone, bench
+from methods import backbone
 from methods.backbone import SharedMLP, reference_eval
 from methods.network import FeatureTable
 from methods.registry import METHODS
@@ -75,7 +76,7 @@ def test_shipped_method_scores_equal_on_both_paths(name):
         pytest.fail(f"shipped checkpoint {name}_push.pt missing (checkpoints/README.md)")
     method, _, missing = load_method(name, "push", str(CHECKPOINTS))
     assert missing is None, missing
-    obs = bench.synthetic_observation(5, n=3000)
+    obs = synthetic_observation(5, n=3000)
     points = np.arange(60, 3000, 15)
     robot = np.array([-2.0, 0.4, 0.0])
 
@@ -99,7 +100,7 @@ def test_o2o_pool_with_several_robot_bases_matches_reference(monkeypatch):
     net = O2ONet.build(O2ONet.default_config("o2o"), fresh=True)
     _randomise_batchnorm(net, 3)
     net.eval()
-    obs = bench.synthetic_observation(9, n=3000)
+    obs = synthetic_observation(9, n=3000)
     scene = scene_batch([make_cloud("score", obs.xyz, obs.on_target, num_points=3000)[0]], "cpu")
     points = np.arange(0, 3000, 300)
     robots = np.array([[-2.0, 0.4, 0.0], [-1.5, -0.6, 0.0]])[np.arange(len(points)) % 2]
@@ -117,7 +118,7 @@ def test_o2o_neighbours_equal_scipy():
     from methods.data import make_cloud, scene_batch
     from methods.o2o import _knn_kdtree, place_robot, robot_surface_points
 
-    obs = bench.synthetic_observation(7, n=3000)
+    obs = synthetic_observation(7, n=3000)
     cloud, _ = make_cloud("score", obs.xyz, obs.on_target, num_points=3000)
     scene = scene_batch([cloud], "cpu")
     rng = np.random.default_rng(0)

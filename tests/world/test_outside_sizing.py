@@ -127,7 +127,7 @@ def test_a_broken_sizing_file_names_itself(tmp_path):
 
 def test_the_benchmarks_outside_folder(tmp_path):
     """``bench --only outside`` writes its folder from the novel shapes: small files, declared heights."""
-    from harness.bench import STAND_HEIGHTS_M, write_outside_folder
+    from harness.bench.outside import STAND_HEIGHTS_M, write_outside_folder
 
     scenario_path = write_outside_folder(tmp_path / "outside", shapes=6)
     scenario = load_scenario(scenario_path)

@@ -5,8 +5,8 @@ with them): a harness run of ``scenes`` scenes of scenarios/novel.yaml (world 3)
 methods on one worker gives each stage's seconds per scene and task (draft and settle, world
 build and observation, each labelled attempt with and without the occluders, each method's
 scoring, dense scoring, proposals and every SMA rollout); training samples per second per learned
-method come from :func:`methods.bench.training_speed` (one thread, the paper's batch, 10 000-point
-clouds); the reference datasets' hours are read from their committed shards (`harness
+method come from :func:`harness.bench.training.training_speed` (one thread, the paper's batch,
+10 000-point clouds); the reference datasets' hours are read from their committed shards (`harness
 reference-data --status`: hours spent, and hours left estimated from each dataset's yields).
 
 The pipeline table multiplies these by the paper's quotas and the set sizes: the six datasets,
@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from harness.bench import markers
 from methods.curves import BUDGET, DOUBLINGS, REFERENCE_METHODS, REFERENCE_SEEDS, REFERENCE_TASKS, STEP
 
 SCENARIO = "scenarios/novel.yaml"
@@ -121,12 +122,12 @@ def time_split(out: Path, scenes: int) -> dict[str, Any]:
 def training_data(n: int = 10_000):
     """The synthetic data :func:`training_rates` times: batches laid out as a reference batch is.
 
-    As many scenes as :func:`methods.bench.synthetic_training_data` makes by default (40): a batch of
-    10 triplets then draws 10 distinct scenes, so the backbone runs on the 20 clouds a reference batch
-    has (anchor and negative share one, the positive has its own). Eight scenes gave 14 clouds a
-    batch and a rate 1.8x that of a batch of the reference data.
+    As many scenes as :func:`harness.bench.training.synthetic_training_data` makes by default (40): a
+    batch of 10 triplets then draws 10 distinct scenes, so the backbone runs on the 20 clouds a
+    reference batch has (anchor and negative share one, the positive has its own). Eight scenes gave
+    14 clouds a batch and a rate 1.8x that of a batch of the reference data.
     """
-    from methods import bench as method_bench
+    from harness.bench import training as method_bench
 
     return method_bench.synthetic_training_data(n=n)
 
@@ -134,7 +135,7 @@ def training_data(n: int = 10_000):
 def training_rates(compiled: bool, iterations: int = 3) -> dict[str, float]:
     """Training samples per second of each learned method at one thread (:func:`training_data`),
     ``compiled`` as a reference run trains: through ``torch.compile`` where a compiler is found."""
-    from methods import bench as method_bench
+    from harness.bench import training as method_bench
 
     data = training_data()
     return {
@@ -287,8 +288,6 @@ def bench_pipeline(scenes: int = 2) -> dict[str, Any]:
 
 def pipeline_markdown(r: dict[str, Any], command: str) -> str:
     """The pipeline section of BENCHMARKS.md (between its markers, so a full ``bench`` keeps it)."""
-    from harness.bench import markers
-
     begin, end = markers("pipeline")
     s = r["split"]
     per = s["per_scene_task"]

@@ -9,7 +9,6 @@ this checkout, one after the other in the same call, so both run on the same mac
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys
@@ -18,7 +17,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from harness.provenance import machine
+from harness.bench import archive, markers, run_probe
+from harness.provenance import ROOT, machine
 
 RELEASED_REST_STEPS = 5000
 """The released code's settling rule: the scene is at rest after this many still steps."""
@@ -115,8 +115,6 @@ def bench_settle(scenario_path: str, scenes: int) -> dict[str, Any]:
 
 def settle_markdown(r: dict[str, Any], command: str) -> str:
     """The BENCHMARKS.md section of :func:`bench_settle`."""
-    from harness.bench import markers
-
     begin, end = markers("settle")
     old, new = r["rules"]
     lines = [
@@ -171,45 +169,18 @@ print(json.dumps({
 """Run inside each tree: the mean scene (draft + build + settle) and labelled push attempt."""
 
 
-def run_probe(tree: Path, script: str, args: list[str], env: dict[str, str] | None = None) -> dict[str, Any]:
-    """Run ``script`` (``python -c``) in ``tree`` with that tree's code first on the path; its last
-    stdout line, parsed as JSON. ``env`` adds to (or overrides) this process's environment."""
-    import os
-
-    proc = subprocess.run(
-        [sys.executable, "-c", script, *args],
-        cwd=tree,
-        env={**os.environ, "PYTHONPATH": str(tree), **(env or {})},
-        capture_output=True,
-        text=True,
-    )
-    if proc.returncode != 0:
-        raise RuntimeError(f"probe {args} in {tree} failed:\n{proc.stderr[-3000:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
-
-
 def _probe(tree: Path, scenario: str, scenes: int, attempts: int) -> dict[str, Any]:
     return run_probe(tree, WORLD_PROBE, [scenario, str(scenes), str(attempts)], {"PATH": "/usr/bin:/bin"})
 
 
-def archive(base: str, into: Path) -> Path:
-    """The files of commit ``base`` of this repository, extracted under ``into`` (``git archive``)."""
-    root = Path(__file__).resolve().parent.parent
-    into.mkdir(parents=True, exist_ok=True)
-    tar = subprocess.run(["git", "archive", base], cwd=root, capture_output=True, check=True)
-    subprocess.run(["tar", "-x", "-C", str(into)], input=tar.stdout, check=True)
-    return into
-
-
 def bench_world(base: str, *, scenario: str, scenes: int, attempts: int) -> dict[str, Any]:
     """The probe on commit ``base`` (from ``git archive``) and on this checkout, in that order."""
-    root = Path(__file__).resolve().parent.parent
     with tempfile.TemporaryDirectory() as tmp:
         before = _probe(archive(base, Path(tmp) / "base"), scenario, scenes, attempts)
-    after = _probe(root, scenario, scenes, attempts)
+    after = _probe(ROOT, scenario, scenes, attempts)
     world_before = subprocess.run(
         [sys.executable, "-c", "from harness.world.spec import SPEC_VERSION; print(SPEC_VERSION)"],
-        cwd=root, capture_output=True, text=True,
+        cwd=ROOT, capture_output=True, text=True,
     )  # fmt: skip
     return {
         "base": base,
@@ -259,8 +230,6 @@ def coarse_agreement(shapes: int = COARSE_SHAPES) -> dict[str, dict[str, Any]]:
 
 def world_markdown(r: dict[str, Any], command: str) -> str:
     """The BENCHMARKS.md section of :func:`bench_world`."""
-    from harness.bench import markers
-
     begin, end = markers("world")
     b, a = r["before"], r["after"]
     lines = [

@@ -4,8 +4,9 @@ by this checkout, interleaved in one call.
 Each measurement is a fresh process in its tree (the other commit from ``git archive``), so both
 trees see the same machine and the same load; the two alternate (base, this, base, this, ...)
 ``repeats`` times per method and thread count, and the section reports the medians. Both score
-the same synthetic scene with the same untrained weights (``methods.bench.scoring_time``: seed 0),
-one warm-up call first, so the largest difference between their scores is part of the result.
+the same synthetic scene with the same untrained weights
+(``harness.bench.training.scoring_time``: seed 0), one warm-up call first, so the largest
+difference between their scores is part of the result.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.bench_world import archive, run_probe
-from harness.provenance import machine
+from harness.bench import archive, run_probe
+from harness.provenance import ROOT, machine
 
 DENSE_METHODS = ("ours", "o2o", "o2o_m")
 """The methods whose dense scoring has targets (docs: results/BENCHMARKS.md, dense section)."""
@@ -27,7 +28,10 @@ DENSE_METHODS = ("ours", "o2o", "o2o_m")
 PROBE = """
 import json, sys, time
 import numpy as np
-from methods.bench import scoring_time, synthetic_observation
+try:
+    from harness.bench.training import scoring_time, synthetic_observation
+except ImportError:  # a commit from before harness/bench/: the helpers were in methods/bench.py
+    from methods.bench import scoring_time, synthetic_observation
 method, threads, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 obs = synthetic_observation(0)
 scoring_time(method, obs, threads=threads)
@@ -51,7 +55,6 @@ def bench_dense(
     repeats: int = 2,
 ) -> dict[str, Any]:
     """Median seconds of dense scoring per method and thread count on ``base`` and on this checkout."""
-    root = Path(__file__).resolve().parent.parent
     rows: dict[str, dict[str, Any]] = {}
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
@@ -60,7 +63,7 @@ def bench_dense(
             for t in threads:
                 times: dict[str, list[float]] = {"before": [], "after": []}
                 for _ in range(repeats):
-                    for side, tree in (("before", old), ("after", root)):
+                    for side, tree in (("before", old), ("after", ROOT)):
                         times[side].append(_probe(tree, method, t, Path(tmp) / f"{side}.npy"))
                 a, b = (np.load(Path(tmp) / f"{side}.npy") for side in ("before", "after"))
                 diff = float(np.max(np.abs(a - b)))

@@ -1,4 +1,5 @@
-"""Speed of the learned methods on the CPU (or GPU): ``python -m harness bench`` calls :func:`run`.
+"""Speed of the learned methods on the CPU (or GPU): the Methods section of ``python -m harness bench``
+(:func:`run`) and ``harness bench --only training`` (:func:`training_comparison`).
 
 Measures, on synthetic scenes of 10 000 points (no simulation):
 
@@ -13,7 +14,8 @@ Measures, on synthetic scenes of 10 000 points (no simulation):
 The naive reference (:func:`naive_grouping`, :class:`NaiveBackbone`) lives here and in the
 tests only: it shows what the cache buys and checks that the cached forward is the same function.
 
-The figures, with the command and the machine, are in results/BENCHMARKS.md (section Methods).
+The figures, with the command and the machine, are in results/BENCHMARKS.md (section Methods,
+:func:`methods_markdown`, and the training section between its markers, :func:`training_markdown`).
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from harness.bench import markers
+from harness.provenance import machine
 from harness.world.observation import (
     SEGMENT_OCCLUDER,
     SEGMENT_TARGET_BODY,
@@ -37,6 +41,8 @@ from harness.world.observation import (
 from methods.backbone import PAPER_BACKBONE, BackboneConfig, GroupingBatch, PointNet2Seg
 
 LEARNED = ("w2a", "w2a_r", "o2o", "o2o_m", "ours_no_of", "ours_no_cl", "ours")
+
+TRAINING_BEGIN, TRAINING_END = markers("training")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -443,3 +449,95 @@ def _print_table(result: dict[str, Any]) -> None:
             file=out,
         )
     print(f"peak RSS {result['max_rss_mib']} MiB", file=out)
+
+
+# ---------------------------------------------------------------------------------------------
+# The sections of results/BENCHMARKS.md
+
+
+def methods_markdown(m: dict[str, Any]) -> list[str]:
+    """The Methods section: training speed, and dense scoring before and after the speed-up."""
+    if "error" in m:
+        return ["## Methods", "", m["error"], ""]
+    g = m["grouping"]
+    lines = [
+        "## Methods",
+        "",
+        f"Device {m['device']}, torch {m['torch']}; synthetic scenes of 10 000 points. Backbone forward + "
+        f"backward on {g['clouds']} clouds: cached grouping {g['cached_s']} s, naive {g['naive_s']} s "
+        f"({g['speedup']}x); grouping precompute {g['precompute_grouping_s_per_cloud']} s per cloud. "
+        f"Peak RSS {m['max_rss_mib']} MiB.",
+        "",
+    ]
+    lines += training_table(m)
+    dense = m["dense_scoring"]
+    threads = list(next(iter(dense.values())).keys())
+    lines += [
+        "",
+        "Dense scoring of every point of one 10 000-point scene, one call: the evaluation path from "
+        "before the speed-up (`methods.backbone.reference_eval`) and today's, the same weights, in "
+        "the same run; the last column is the largest difference between their scores.",
+        "",
+        "| method | "
+        + " | ".join(f"before {t}t | after {t}t | ratio {t}t" for t in threads)
+        + " | max diff |",
+        "|---|" + "---|---|---|" * len(threads) + "---|",
+    ]
+    for name, row in dense.items():
+        cells = " | ".join(
+            f"{row[t]['before_s']:.2f} s | {row[t]['after_s']:.2f} s | {row[t]['ratio']:.2f}x"
+            for t in threads
+        )
+        diff = max(row[t]["max_score_difference"] for t in threads)
+        lines.append(f"| {name} | {cells} | {diff:.1e} |")
+    return [*lines, ""]
+
+
+def training_table(m: dict[str, Any]) -> list[str]:
+    """Training samples/s per method and thread count, eager and compiled side by side when measured."""
+    lines: list[str] = []
+    speeds = m["training_samples_per_s"]
+    compiled = m.get("training_samples_per_s_compiled") or {}
+    threads = list(next(iter(speeds.values())).keys())
+    if compiled:
+        lines += [
+            "Training samples per second, eager and through `torch.compile` (what `harness train` uses "
+            "where a C++ compiler is found), measured one after the other in this run, compiling "
+            "excluded; the ratio is compiled over eager step time:",
+            "",
+            "| method | " + " | ".join(f"eager {t}t | compiled {t}t | ratio {t}t" for t in threads) + " |",
+            "|---|" + "---|---|---|" * len(threads),
+        ]
+        for name, v in speeds.items():
+            c = compiled[name]
+            cells = " | ".join(f"{v[t]} | {c[t]} | {v[t] / c[t]:.2f}x" for t in threads)
+            lines.append(f"| {name} | {cells} |")
+    else:
+        lines += [
+            "Training samples per second (eager; no C++ compiler found for `torch.compile`):",
+            "",
+            "| method | " + " | ".join(f"{t} thread{'s' if t != '1' else ''}" for t in threads) + " |",
+            "|---|" + "---|" * len(threads),
+        ]
+        lines += [f"| {n} | " + " | ".join(str(v[t]) for t in threads) + " |" for n, v in speeds.items()]
+    return lines
+
+
+def training_markdown(m: dict[str, Any], command: str) -> str:
+    """The BENCHMARKS.md section of ``--only training``: the training step, eager and compiled."""
+    lines = [
+        TRAINING_BEGIN,
+        "## Training step: eager and torch.compile",
+        "",
+        f"Command: `{command}`  ",
+        f"Machine: {machine()}; torch {m['torch']}; load average {m['load_average']} (before, after); "
+        f"generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        "",
+        f"Synthetic training data of 10 000-point clouds, the paper's batch (10 triplets, 30 samples), "
+        f"{m['iterations']} timed steps per cell after the warm-up.",
+        "",
+        *training_table(m),
+        "",
+        TRAINING_END,
+    ]
+    return "\n".join(lines)
