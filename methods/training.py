@@ -98,7 +98,7 @@ only, the backbone's cost hardly depends on the cloud size (its SA levels work o
 64 / 16 centroids whatever N is; dropping to 4096 points would save little), so the paper's
 10 000 points and batch of 10 triplets are kept and only the number of iterations shrinks:
 4 epochs of 120 iterations (480 iterations, 14 400 samples, ~2.7 balanced passes over the push
-data). Measured with ``methods.bench.run()`` (synthetic 10 000-point scenes, one cloud per
+data). Measured with ``harness.bench.training.run()`` (synthetic 10 000-point scenes, one cloud per
 scene and its positive, full training step), 1 thread on the shared 2-core machine, samples/s:
 w2a 9.1, w2a_r 9.3, o2o 7.1, o2o_m 8.3, ours_no_of 12.6, ours_no_cl 12.2, ours 13.4 (2 threads:
 15.9, 12.8, 9.3, 11.2, 21.8, 17.9, 18.6); on real data (data/train_push, 1 thread) ours 12.0,

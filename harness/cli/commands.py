@@ -763,7 +763,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     from harness.evaluation.report import regenerate
     from harness.evaluation.tables import tables
 
-    results = regenerate(args.dir, replays=args.replays, gallery=args.gallery)
+    results = regenerate(args.dir, replays=args.replays, gallery=args.gallery, recording_only=args.recording)
+    if args.recording:
+        print(f"wrote {args.dir}/recording.rrd (open it with `rerun {args.dir}/recording.rrd`)")
+        return 0
     for name, frame in tables(results).items():
         print(f"\n{name}:\n{frame.to_string(index=False)}")
     return 0

@@ -326,6 +326,11 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("dir", help="run output directory")
     p.add_argument("--replays", type=int, default=1, help="captured rollouts per method in the recording")
     p.add_argument("--gallery", type=int, help="scenes in the gallery (default: the run's)")
+    p.add_argument(
+        "--recording",
+        action="store_true",
+        help="write only DIR/recording.rrd, from the saved data (a clone of a committed run has none)",
+    )
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="measure every stage; writes results/BENCHMARKS.md")

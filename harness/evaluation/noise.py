@@ -181,12 +181,15 @@ def noise(
     out: str | Path,
     workers: int = 1,
     scenes: int | None = None,
+    reference_runs: str | Path = "results/reference",
     command: str = "",
     progress: bool = True,
 ) -> pd.DataFrame:
     """Score ``checkpoints`` on ``sets`` (module docstring); write the tables to ``out``; return the runs.
 
     ``scenes``: only the first that many scenes of each set (a quick look; the tables say how many).
+    ``reference_runs``: the folder of each set's reference run (``<folder>/<set name>/results.json``),
+    whose widest scene-only paired AP half-width enters the runs a verdict needs.
     """
     from harness.evaluation.frozen import is_frozen_set, load_benchmark
     from harness.evaluation.labelled import labelled_points
@@ -241,7 +244,16 @@ def noise(
                 }
             )
     frame = pd.DataFrame(rows)
-    write_tables(frame, out, command=command, seconds=time.perf_counter() - started)
+    widths = {}
+    for benchmark in map(str, sets):
+        reference = Path(reference_runs) / Path(benchmark).name / "results.json"
+        if reference.is_file():
+            from harness.evaluation.tables import half_widths
+
+            found = half_widths(json.loads(reference.read_text())).get(task)
+            if found is not None:
+                widths[Path(benchmark).name] = found
+    write_tables(frame, out, command=command, seconds=time.perf_counter() - started, scene_widths=widths)
     return frame
 
 
@@ -262,8 +274,66 @@ def spread(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def write_tables(frame: pd.DataFrame, out: Path, *, command: str, seconds: float) -> None:
-    """runs.csv, spread.csv and noise.md under ``out`` (module docstring)."""
+TARGET_HALF_WIDTH = 0.03
+"""The paired AP half-width a verdict is to reach (3 points, the frozen sets' design resolution)."""
+
+
+def runs_needed(
+    sd_a: float, sd_b: float, scene_half_width: float, target: float = TARGET_HALF_WIDTH
+) -> int | None:
+    """Runs per method for a paired AP difference of two methods' means to reach a 95% half-width ``target``.
+
+    The difference of the means over n runs each has two parts of variance: the scenes' (what the
+    scene bootstrap measures with one run each, ``scene_half_width`` / 1.96, the same labelled
+    points whatever n) and the runs' ((sd_a^2 + sd_b^2) / n, from the between-run standard
+    deviations). n = ceil(1.96^2 (sd_a^2 + sd_b^2) / (target^2 - scene_half_width^2)); None when the
+    scenes alone are already as wide as ``target`` (no number of runs helps: more scenes would).
+    """
+    import math
+
+    room = target**2 - scene_half_width**2
+    if room <= 0:
+        return None
+    return max(1, math.ceil(1.96**2 * (sd_a**2 + sd_b**2) / room))
+
+
+def verdict_runs(table: pd.DataFrame, scene_widths: dict[str, float]) -> pd.DataFrame:
+    """Per set, weights and thread count, for every pair of methods measured (a method with itself: two
+    methods of its spread): the runs per method a paired AP interval of +-3 points needs
+    (:func:`runs_needed`), with the set's scene-only half-width (``scene_widths``, from its reference run)."""
+    rows = []
+    for (set_name, weights, threads), group in table.groupby(["set", "weights", "threads"], sort=True):
+        if set_name not in scene_widths:
+            continue
+        h = scene_widths[set_name]
+        measured = [r for r in group.itertuples(index=False) if r.ap_sd is not None and not pd.isna(r.ap_sd)]
+        for i, a in enumerate(measured):
+            for b in measured[i:]:
+                rows.append(
+                    {
+                        "set": set_name,
+                        "weights": weights,
+                        "threads": threads,
+                        "methods": a.method if a.method == b.method else f"{a.method} vs {b.method}",
+                        "sd_a": a.ap_sd,
+                        "sd_b": b.ap_sd,
+                        "scene_half_width": h,
+                        "runs": runs_needed(a.ap_sd, b.ap_sd, h),
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def write_tables(
+    frame: pd.DataFrame,
+    out: Path,
+    *,
+    command: str,
+    seconds: float,
+    scene_widths: dict[str, float] | None = None,
+) -> None:
+    """runs.csv, spread.csv and noise.md under ``out`` (module docstring); ``scene_widths``: per set, the
+    widest scene-only paired AP half-width of its reference run, for the runs a verdict needs."""
     from harness.io import write_atomic
     from harness.provenance import code_version, machine
 
@@ -297,6 +367,27 @@ def write_tables(frame: pd.DataFrame, out: Path, *, command: str, seconds: float
             f"{pct(r.ap_mean)} | {pct(r.ap_sd)} | {pct(r.ap_min)}-{pct(r.ap_max)} | {pct(r.f_mean)} | "
             f"{pct(r.f_sd)} | {pct(r.f_min)}-{pct(r.f_max)} |"
         )
+    needs = verdict_runs(table, scene_widths or {})
+    if len(needs):
+        lines += [
+            "",
+            "## Runs a verdict needs",
+            "",
+            "Runs per method for a paired AP difference of two methods' means over their runs to have a 95% "
+            "half-width of 3 points: n = 1.96^2 (sd_a^2 + sd_b^2) / (0.03^2 - h^2), where h is the set's "
+            "widest scene-only paired half-width in its reference run (the same labelled points for any n); "
+            "'none' where h alone reaches 3 points. A method paired with itself stands for two methods of "
+            "that spread.",
+            "",
+            "| set | weights | threads | methods | sd a | sd b | scene half-width | runs for ±3 |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in needs.itertuples(index=False):
+            lines.append(
+                f"| {r.set} | {r.weights} | {r.threads} | {r.methods} | {pct(r.sd_a)} | {pct(r.sd_b)} | "
+                f"{pct(r.scene_half_width)} | "
+                f"{'none' if r.runs is None or pd.isna(r.runs) else int(r.runs)} |"
+            )
     lines += [
         "",
         "## Every run",

@@ -51,10 +51,33 @@ def _csv_table(out: Path, name: str) -> str:
         frame = pd.read_csv(path, keep_default_na=False)
     except pd.errors.EmptyDataError:
         return f"<p class='note'>the {_e(name)} table is empty</p>"
-    return frame.to_html(index=False, escape=True, border=0) + (
-        f"<p class='note'>Also <a href='{name}.md'>{name}.md</a>, <a href='{name}.csv'>{name}.csv</a>, "
-        f"<a href='{name}.tex'>{name}.tex</a>.</p>"
-    )
+    return frame.to_html(index=False, escape=True, border=0) + _also(out, name)
+
+
+def _breakdown(out: Path, results: dict[str, Any]) -> str:
+    """The breakdown as one small table per task and grouping, AP and SMA under each group's name."""
+    from harness.evaluation.tables import breakdown_tables
+
+    tables = breakdown_tables(results)
+    if not tables:
+        return "<p class='note'>no breakdown in this run</p>"
+    parts = [
+        "<p>AP and SMA in %, on the labelled points and SMA trials of each group's scenes (a scene "
+        "counts for each of its occluder categories); no intervals.</p>"
+    ]
+    for title, (frame, caption) in tables.items():
+        parts.append(f"<h3>{_e(title[0].upper() + title[1:])}</h3>")
+        parts.append(frame.to_html(index=False, escape=True, border=0, sparsify=True))
+        parts.append(f"<p class='note'>{_e(caption)}</p>")
+    parts.append(_also(out, "breakdown"))
+    return "".join(parts)
+
+
+def _also(out: Path, name: str) -> str:
+    files = [f"{name}.{ext}" for ext in ("md", "csv", "tex") if (out / f"{name}.{ext}").is_file()]
+    if not files:
+        return ""
+    return "<p class='note'>Also " + ", ".join(f"<a href='{f}'>{f}</a>" for f in files) + ".</p>"
 
 
 def checkpoint_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
@@ -157,12 +180,40 @@ def _gallery(gallery: dict[str, Any] | None) -> str:
     return "".join(parts)
 
 
+def committed_elsewhere(out: Path, name: str) -> bool:
+    """Whether ``out``'s page is committed but ``out/name`` is ignored by git: a link to it would be dead
+    in every clone. False outside a git checkout, or where git cannot say."""
+    import subprocess
+
+    from harness.provenance import ROOT
+
+    def ignored(path: Path) -> bool | None:
+        try:
+            proc = subprocess.run(
+                ["git", "-C", str(ROOT), "check-ignore", "-q", str(path.resolve())],
+                capture_output=True,
+                timeout=10,
+            )
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return {0: True, 1: False}.get(proc.returncode)  # 128: not in this checkout
+
+    return ignored(out / "index.html") is False and ignored(out / name) is True
+
+
 def _files(out: Path) -> str:
     items = []
-    if (out / "recording.rrd").is_file():
+    recording = "the Rerun recording (clouds, affordance maps, SMA proposals, replays, metric series)"
+    if (out / "recording.rrd").is_file() and not committed_elsewhere(out, "recording.rrd"):
         items.append(
-            "<li><a href='recording.rrd'>recording.rrd</a>: the Rerun recording (clouds, heatmaps, "
-            "proposals, replays); open it with <code>rerun recording.rrd</code></li>"
+            f"<li><a href='recording.rrd'>recording.rrd</a>: {recording}; open it with "
+            "<code>rerun recording.rrd</code></li>"
+        )
+    else:
+        items.append(
+            f"<li>recording.rrd: {recording}, is not kept with the run; "
+            f"<code>python -m harness report {_e(_shown(out))} --recording</code> writes it from the saved "
+            "data without simulating, then <code>rerun recording.rrd</code> in this folder opens it</li>"
         )
     for name, what in (
         ("results.json", "every number of this page, with the checkpoints' hashes and the code versions"),
@@ -172,6 +223,12 @@ def _files(out: Path) -> str:
         if (out / name).is_file():
             items.append(f"<li><a href='{name}'>{name}</a>: {what}</li>")
     return "<ul>" + "".join(items) + "</ul>"
+
+
+def _shown(out: Path) -> str:
+    from harness.provenance import display_path
+
+    return display_path(out)
 
 
 def write_page(out: Path, results: dict[str, Any], gallery: dict[str, Any] | None) -> Path:
@@ -206,7 +263,7 @@ def write_page(out: Path, results: dict[str, Any], gallery: dict[str, Any] | Non
         "<h2 id='sma'>Sample Manipulation Accuracy</h2>" + _csv_table(out, "sma"),
         "<h2 id='differences'>Paired differences</h2><p>Each method against Ours and against the best "
         "other, paired over scenes (95% bootstrap intervals).</p>" + _csv_table(out, "differences"),
-        "<h2 id='breakdown'>By occluder count and category</h2>" + _csv_table(out, "breakdown"),
+        "<h2 id='breakdown'>By occluder count and category</h2>" + _breakdown(out, results),
         "<h2 id='influence'>Occluder influence</h2>" + _influence(results),
         "<h2 id='plots'>Plots</h2>"
         + "".join(

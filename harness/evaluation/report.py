@@ -441,12 +441,17 @@ def open_run(directory: str | Path) -> tuple[dict[str, Any], Path, Scenario]:
     return results, benchmark, load_benchmark(benchmark)
 
 
-def regenerate(directory: str | Path, *, replays: int = 1, gallery: int | None = None) -> dict[str, Any]:
+def regenerate(
+    directory: str | Path, *, replays: int = 1, gallery: int | None = None, recording_only: bool = False
+) -> dict[str, Any]:
     """``harness report DIR``: metrics, tables, plots and the recording again, from the saved raw data.
 
     Each scene's result is read from the run's cache, else from its archive
     (:mod:`harness.evaluation.archive`): a fresh checkout of a committed run reports the same
     numbers. Nothing is simulated: the recording's replays are the trajectories the run captured.
+    ``recording_only`` writes ``DIR/recording.rrd`` alone (``--recording``): the recording is never
+    committed, so a clone of a committed run makes it this way, from the archive's detail scenes
+    (their clouds, affordance maps, proposals and replays) and every scene's metrics.
     """
     from harness.provenance import resolve_display_path
 
@@ -472,6 +477,11 @@ def regenerate(directory: str | Path, *, replays: int = 1, gallery: int | None =
     results["plugins"] = old.get("plugins", {})
     results["replays"] = old.get("replays", replays)
     results["gallery"] = old.get("gallery", 4) if gallery is None else gallery
+    if recording_only:
+        from harness.evaluation.recording import write_recording
+
+        write_recording(out / "recording.rrd", results, per_task, scenario, out, replays=replays)
+        return results
     write_all(
         results,
         per_task,

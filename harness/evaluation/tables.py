@@ -148,28 +148,85 @@ def footer(results: dict[str, Any]) -> list[str]:
     return lines
 
 
-def breakdown_tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
-    """AP / SMA per method by occluder count and by occluder category (a scene counts for each of its
-    categories), one table per task and grouping: where the premise predicts methods separate most."""
-    out = {}
-    for key, label in (("breakdown", "occluders"), ("breakdown_category", "category")):
+BREAKDOWNS = (
+    ("breakdown", "occluders", "by occluder count"),
+    ("breakdown_category", "category", "by occluder category"),
+)
+"""The two groupings of the breakdown: (results key, CSV grouping name, title)."""
+
+
+def _group_name(group: str, grouping: str) -> str:
+    return f"{group} occluder{'s' if group != '1' else ''}" if grouping == "occluders" else group
+
+
+def breakdown_rows(results: dict[str, Any]) -> pd.DataFrame:
+    """The breakdown in long form: one row per task, grouping, group and method, with AP, SMA (fractions)
+    and the group's balanced labelled points and SMA trials (breakdown.csv)."""
+    rows = []
+    for key, grouping, _title in BREAKDOWNS:
         per_method = results.get(key, {})
-        tasks = sorted({t for per in per_method.values() for t in per}, key=["push", "pull"].index)
-        for task in tasks:
-            rows = []
+        for task in ("push", "pull"):
             for name in results["methods"]:
                 groups = per_method.get(name, {}).get(task, {})
                 if not groups or results["metrics"][name][task]["missing"]:
                     continue
-                row = {"method": results["metrics"][name][task]["title"] or name}
                 for group, m in groups.items():
-                    column = (
-                        f"{group} occluder{'s' if group != '1' else ''}" if label == "occluders" else group
+                    rows.append(
+                        {
+                            "task": task,
+                            "grouping": grouping,
+                            "group": _group_name(group, grouping),
+                            "method": results["metrics"][name][task]["title"] or name,
+                            "ap": m["ap"],
+                            "sma": m["sma"],
+                            "n_balanced": m["n_balanced"],
+                            "n_sma": m["n_sma"],
+                        }
                     )
-                    row[column] = f"{_pct(m['ap'])} / {_pct(m['sma'])} (n={m['n_balanced']}, {m['n_sma']})"
-                rows.append(row)
-            out[f"{task} by {label}"] = pd.DataFrame(rows)
+    columns = ["task", "grouping", "group", "method", "ap", "sma", "n_balanced", "n_sma"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def breakdown_tables(results: dict[str, Any]) -> dict[str, tuple[pd.DataFrame, str]]:
+    """AP and SMA per method by occluder count and by occluder category (a scene counts for each of its
+    categories), one table per task and grouping, as a paper lays out per-condition results: methods
+    in the main table's order as rows, a column pair (AP, SMA, in %) per group, and a caption that
+    gives each group's balanced labelled points and SMA trials. Keys: ``"push by occluder count"``..."""
+    long = breakdown_rows(results)
+    out: dict[str, tuple[pd.DataFrame, str]] = {}
+    for _key, grouping, title in BREAKDOWNS:
+        for task in ("push", "pull"):
+            part = long[(long["task"] == task) & (long["grouping"] == grouping)]
+            if part.empty:
+                continue
+            groups = list(dict.fromkeys(part["group"]))
+            methods = list(dict.fromkeys(part["method"]))
+            columns = pd.MultiIndex.from_tuples(
+                [("", "method")] + [(g, metric) for g in groups for metric in ("AP", "SMA")]
+            )
+            cells = []
+            for method in methods:
+                row = [method]
+                for g in groups:
+                    hit = part[(part["method"] == method) & (part["group"] == g)]
+                    values = [hit[k].iloc[0] if len(hit) else None for k in ("ap", "sma")]
+                    row += [_pct(None if v is None or pd.isna(v) else float(v)) for v in values]
+                cells.append(row)
+            counts = part.drop_duplicates("group").set_index("group")
+            caption = (
+                "Balanced labelled points / SMA trials per group: "
+                + "; ".join(
+                    f"{g} {int(counts.loc[g, 'n_balanced'])} / {int(counts.loc[g, 'n_sma'])}" for g in groups
+                )
+                + "."
+            )
+            out[f"{task} {title}"] = (pd.DataFrame(cells, columns=columns), caption)
     return out
+
+
+def flat_columns(frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` with its two header levels joined into one (``"1 occluder AP"``), for Markdown."""
+    return frame.set_axis([" ".join(part for part in c if part) for c in frame.columns], axis=1)
 
 
 def _delta(d: dict[str, Any] | None) -> str:
@@ -284,20 +341,25 @@ def write_tables(results: dict[str, Any], out: Path) -> None:
     diff.to_csv(out / "differences.csv", index=False)
     (out / "differences.tex").write_text(diff.to_latex(index=False, escape=True))
     parts = [
-        _header(results, "Breakdown: AP / SMA by occluder count and category"),
+        _header(results, "Breakdown: AP and SMA by occluder count and category"),
         "",
-        "> Cells: AP / SMA in %, then (balanced labelled points, SMA trials) of that group; no intervals.",
+        "> AP and SMA in %, one table per task and grouping (a scene counts for each of its occluder "
+        "categories); no intervals.",
     ]
-    frames = []
-    for title, frame in breakdown_tables(results).items():
-        if frame.empty:
-            continue
-        parts += ["", f"## {title}", "", frame.to_markdown(index=False)]
-        frames.append(frame.assign(table=title))
+    tex = []
+    for title, (frame, caption) in breakdown_tables(results).items():
+        parts += [
+            "",
+            f"## {title}",
+            "",
+            flat_columns(frame).to_markdown(index=False, disable_numparse=True),
+            "",
+            caption,
+        ]
+        tex.append(f"% {title}. {caption}\n" + frame.to_latex(index=False, escape=True, multicolumn=True))
     (out / "breakdown.md").write_text("\n".join(parts) + "\n")
-    merged = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-    merged.to_csv(out / "breakdown.csv", index=False)
-    (out / "breakdown.tex").write_text(merged.to_latex(index=False, escape=True) if len(merged) else "")
+    breakdown_rows(results).to_csv(out / "breakdown.csv", index=False, float_format="%.6f")
+    (out / "breakdown.tex").write_text("\n".join(tex))
 
 
 def write_plots(results: dict[str, Any], preds: pd.DataFrame, out: Path) -> None:

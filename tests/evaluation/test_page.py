@@ -100,3 +100,110 @@ def test_page_in_a_headless_browser(smoke_runs, tmp_path):
 
     pixels = matplotlib.image.imread(shot)
     assert pixels.shape[0] > 100 and float(np.std(pixels[..., :3])) > 0.02  # not a blank page
+
+
+class _Tables(HTMLParser):
+    """Every <table> of a page as rows of cell texts (header rows included)."""
+
+    def __init__(self):
+        super().__init__()
+        self.tables: list[list[list[str]]] = []
+        self._cell: list[str] | None = None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "table":
+            self.tables.append([])
+        elif tag == "tr" and self.tables:
+            self.tables[-1].append([])
+        elif tag in ("td", "th"):
+            self._cell = []
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell.append(data)
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th") and self._cell is not None and self.tables and self.tables[-1]:
+            self.tables[-1][-1].append("".join(self._cell).strip())
+            self._cell = None
+
+
+def _mostly_empty_columns(page: Path) -> list[str]:
+    parser = _Tables()
+    parser.feed(page.read_text())
+    found = []
+    for t, rows in enumerate(parser.tables):
+        body = [r for r in rows if r]
+        width = max((len(r) for r in body), default=0)
+        for c in range(width):
+            cells = [r[c] if c < len(r) else "" for r in body]
+            if len(cells) > 2 and sum(not cell for cell in cells) > len(cells) / 2:
+                found.append(f"{page}: table {t} column {c} ({cells[:3]})")
+    return found
+
+
+def _committed_pages() -> list[Path]:
+    import subprocess
+
+    from tests.conftest import ROOT
+
+    listed = subprocess.run(
+        ["git", "-C", str(ROOT), "ls-files", "*index.html"], capture_output=True, text=True, check=True
+    ).stdout.split()
+    return [ROOT / p for p in listed]
+
+
+def test_no_table_has_a_column_empty_in_most_rows(smoke_runs):
+    pages = [smoke_runs[0] / "index.html", *_committed_pages()]
+    assert len(pages) > 1
+    problems = [p for page in pages for p in _mostly_empty_columns(page)]
+    assert not problems, problems
+
+
+def test_every_local_link_and_image_of_a_committed_page_resolves_in_a_clone():
+    """A committed page links only to committed files (the recording, never committed, is a command)."""
+    import subprocess
+
+    from tests.conftest import ROOT
+
+    tracked = set(
+        subprocess.run(
+            ["git", "-C", str(ROOT), "ls-files"], capture_output=True, text=True, check=True
+        ).stdout.split()
+    )
+    pages = _committed_pages()
+    assert pages
+    for page in pages:
+        parsed = _parse(page)
+        for link in parsed.links:
+            if link.startswith("#"):
+                assert link[1:] in parsed.ids, (page, link)
+                continue
+            assert "://" not in link and not link.startswith("/"), (page, link)
+            target = (page.parent / link).resolve().relative_to(ROOT).as_posix()
+            assert target in tracked, f"{page.relative_to(ROOT)} links {link}, which a clone does not have"
+        if (page.parent / "archive").is_dir():
+            assert "harness report" in page.read_text() and "--recording" in page.read_text(), page
+
+
+def test_report_writes_the_recording_of_a_committed_run_from_its_archive(tmp_path):
+    """`harness report DIR --recording` on a copy of results/novel (no cache, no recording): the detail
+    scenes' clouds and affordance maps are in a recording the Rerun SDK reads; no table is rewritten."""
+    import subprocess
+    import sys
+
+    from harness.recording import entity_paths
+    from tests.conftest import ROOT
+
+    run = tmp_path / "novel"
+    shutil.copytree(ROOT / "results" / "novel", run)
+    before = (run / "affordance.md").read_bytes()
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness", "report", str(run), "--recording"],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    paths = entity_paths(run / "recording.rrd")
+    assert "/world/scene/cloud" in paths
+    assert {f"/world/{task}/methods/ours/affordance" for task in ("push", "pull")} <= paths
+    assert (run / "affordance.md").read_bytes() == before

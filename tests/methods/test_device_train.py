@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from methods.bench import synthetic_observation
+from harness.bench.training import synthetic_observation
 from methods.checkpoints import read_checkpoint
 from methods.registry import method_class
 from tests.conftest import ROOT
@@ -41,7 +41,8 @@ def test_dry_run_trains_exports_and_resumes(tmp_path):
     assert "device cpu" in proc.stdout and "done ours_push" in proc.stdout
     shipped = read_checkpoint(tmp_path / "out" / "ours_push.pt")
     state = read_checkpoint(tmp_path / "state" / "ours_push.pt")
-    assert shipped["exported"]["dtype"] == "float16" and set(shipped["state"]) == {"model"}
+    # the last iterate and both averages, until the protocol picks one (docs/PROTOCOL.md section 8)
+    assert shipped["exported"]["dtype"] == "float16" and set(shipped["state"]) == {"model", "averages"}
     assert "optimizer" in state["state"] and state["finished"]
     assert shipped["config"]["train"]["iterations_per_epoch"] == 1
     method = method_class("ours").load(tmp_path / "out" / "ours_push.pt", device="cpu")
