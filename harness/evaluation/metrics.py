@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -143,3 +144,52 @@ def paired_bootstrap(
     alpha = (1.0 - level) / 2.0
     ci = [float(np.quantile(values, alpha)), float(np.quantile(values, 1.0 - alpha))]
     return {"delta": delta, "ci": ci, "significant": bool(ci[0] > 0 or ci[1] < 0)}
+
+
+def seed_bootstrap(
+    groups: np.ndarray,
+    per_seed: list[Callable[[np.ndarray], float | None]],
+    *,
+    n: int,
+    rng: np.random.Generator,
+    level: float = 0.95,
+) -> dict[str, Any]:
+    """The mean over training seeds of a metric, with a percentile interval over seeds and scenes.
+
+    ``per_seed[s]`` is seed ``s``'s metric (or paired difference) of drawn group ids (with repeats,
+    as :func:`paired_bootstrap`'s metrics take them). Every seed is scored on the same scenes, so
+    seeds and scenes are crossed, not nested: each resample draws the seeds with replacement and
+    one draw of the scenes with replacement that every drawn seed is read on, and takes the mean.
+    Its spread then holds both the seed-to-seed spread (/ the number of seeds) and the scenes'
+    (not divided by the number of seeds, since more seeds do not bring new scenes); drawing scenes
+    anew for each seed would divide the latter too. With one seed no seed is drawn and this is the
+    scene bootstrap, draw for draw. Coverage of the true mean, measured on synthetic values whose
+    seed spread equals the scenes' (tests/evaluation/test_seed_bootstrap.py, 40 scenes): 91.5 % with
+    8 seeds (nested draws: 87.5 %), 78 % with 3: a percentile bootstrap over few seeds is narrower
+    than their t interval would be, so an interval over three seeds errs towards deciding. Returns ``mean``, ``ci``, ``seeds``,
+    ``per_seed`` (each seed's value on every scene) and ``significant`` (the interval excludes 0).
+    """
+    unique = np.unique(np.asarray(groups))
+    values_per_seed = [m(unique) if unique.size else None for m in per_seed]
+    known = [v for v in values_per_seed if v is not None]
+    out: dict[str, Any] = {
+        "mean": float(np.mean(known)) if known and len(known) == len(per_seed) else None,
+        "ci": None,
+        "seeds": len(per_seed),
+        "per_seed": [None if v is None else float(v) for v in values_per_seed],
+        "significant": False,
+    }
+    if out["mean"] is None or not per_seed:
+        return out
+    values = []
+    for _ in range(n):
+        seeds = rng.integers(0, len(per_seed), size=len(per_seed)) if len(per_seed) > 1 else [0]
+        drawn = rng.choice(unique, size=unique.size)
+        got = [per_seed[s](drawn) for s in seeds]
+        if all(v is not None for v in got):
+            values.append(float(np.mean(got)))
+    if values:
+        alpha = (1.0 - level) / 2.0
+        out["ci"] = [float(np.quantile(values, alpha)), float(np.quantile(values, 1.0 - alpha))]
+        out["significant"] = bool(out["ci"][0] > 0 or out["ci"][1] < 0)
+    return out

@@ -1,0 +1,47 @@
+"""The interval over training seeds and scenes (metrics.seed_bootstrap): its coverage, spread known."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from harness.evaluation import metrics
+
+
+def _experiment(rng, seeds: int, scenes: int, seed_sd: float, scene_sd: float = 0.05, noise_sd: float = 0.05):
+    """Per-scene values of each seed: mu (0.5) + seed offset + scene effect (shared by all seeds) + noise."""
+    a = rng.normal(0, seed_sd, size=seeds)
+    b = rng.normal(0, scene_sd, size=scenes)
+    x = 0.5 + a[:, None] + b[None, :] + rng.normal(0, noise_sd, size=(seeds, scenes))
+    return [lambda drawn, row=row: float(row[drawn].mean()) for row in x]
+
+
+def test_it_is_the_scene_bootstrap_with_one_seed():
+    g = np.random.default_rng(0)
+    x = g.normal(size=30)
+    groups = np.arange(30)
+    one = metrics.seed_bootstrap(groups, [lambda d: float(x[d].mean())], n=300, rng=np.random.default_rng(5))
+    scene = metrics.bootstrap_ci(groups, lambda i: float(x[i].mean()), n=300, rng=np.random.default_rng(5))
+    assert one["seeds"] == 1 and one["mean"] == float(x.mean()) and one["ci"] == scene
+
+
+def test_it_widens_when_seeds_disagree():
+    widths = {}
+    for seed_sd in (0.0, 0.05):
+        fns = _experiment(np.random.default_rng(1), seeds=5, scenes=60, seed_sd=seed_sd)
+        r = metrics.seed_bootstrap(np.arange(60), fns, n=400, rng=np.random.default_rng(2))
+        widths[seed_sd] = r["ci"][1] - r["ci"][0]
+        assert len(r["per_seed"]) == 5 and r["mean"] == np.mean(r["per_seed"])
+    assert widths[0.05] > 1.5 * widths[0.0]
+
+
+def test_its_coverage_of_the_true_mean_is_about_nominal_when_the_seed_spread_is_known():
+    """200 experiments of 8 seeds x 40 scenes with a between-seed sd equal to the scenes': the 95%
+    interval holds the true mean (0.5) in 88-99% of them (91.5% measured; drawing scenes anew for
+    each seed, nested rather than crossed, gave 87.5%)."""
+    rng = np.random.default_rng(11)
+    hits = 0
+    for _ in range(200):
+        fns = _experiment(rng, seeds=8, scenes=40, seed_sd=0.05)
+        lo, hi = metrics.seed_bootstrap(np.arange(40), fns, n=300, rng=rng)["ci"]
+        hits += lo <= 0.5 <= hi
+    assert 0.88 <= hits / 200 <= 0.99, hits
