@@ -166,8 +166,9 @@ def seed_bootstrap(
     scene bootstrap, draw for draw. Coverage of the true mean, measured on synthetic values whose
     seed spread equals the scenes' (tests/evaluation/test_seed_bootstrap.py, 40 scenes): 91.5 % with
     8 seeds (nested draws: 87.5 %), 78 % with 3: a percentile bootstrap over few seeds is narrower
-    than their t interval would be, so an interval over three seeds errs towards deciding. Returns ``mean``, ``ci``, ``seeds``,
-    ``per_seed`` (each seed's value on every scene) and ``significant`` (the interval excludes 0).
+    than their t interval would be, so an interval over three seeds errs towards deciding.
+    Returns ``mean``, ``ci``, ``seeds``, ``per_seed`` (each seed's value on every scene) and
+    ``significant`` (the interval excludes 0).
     """
     unique = np.unique(np.asarray(groups))
     values_per_seed = [m(unique) if unique.size else None for m in per_seed]
