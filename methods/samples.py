@@ -3,7 +3,8 @@
 A sample is one simulated interaction of a dataset (``harness collect``): the observed cloud of
 its scene, the index of the interacted point in that cloud, the robot base R and the label. A
 triplet is an anchor with its positive pair (the same attempt with an extra occluder that does
-not change the label) and its negative pair (an extra occluder that flips it). The built-in
+not change the label) and its negative pair (the same scene, cloud and R with the point drawn again
+on another movable link, simulated like any interaction: docs/PROTOCOL.md section 7). The built-in
 learned methods read the same records through :func:`methods.data.load_training_data`, which
 adds resampling and cached grouping for the PointNet++ backbone; a plugin that needs neither
 iterates here.
