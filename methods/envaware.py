@@ -241,13 +241,36 @@ class PointNetEncoder(nn.Module):
         return self.fc(self.conv2.max_pool(x, dim=1))
 
 
+TRIPLET_DISTANCES = ("squared", "plain")
+"""The triplet loss's distance: ``squared`` L2 (the paper's equation, FaceNet's) or ``plain`` L2
+(the released code's ``torch.nn.TripletMarginLoss``)."""
+
+
 def triplet_loss(
-    anchor: Tensor, positive: Tensor, negative: Tensor, margin: float = TRIPLET_MARGIN
+    anchor: Tensor,
+    positive: Tensor,
+    negative: Tensor,
+    margin: float = TRIPLET_MARGIN,
+    distance: str = "squared",
 ) -> Tensor:
-    """Mean over rows of ``max(0, |a - p|^2 - |a - n|^2 + margin)`` (FaceNet; paper Eq. triplet)."""
+    """Mean over rows of ``max(0, d(a, p) - d(a, n) + margin)``.
+
+    ``distance`` ``squared``: d = |a - b|^2 (FaceNet; the paper's Eq. triplet); ``plain``: d = |a - b|,
+    as the released code computes it with PyTorch's triplet margin loss (which adds 1e-6 to each
+    difference before the norm).
+    """
+    if distance == "plain":
+        return nn.functional.triplet_margin_loss(anchor, positive, negative, margin=margin, p=2.0)
+    if distance != "squared":
+        raise ValueError(f"unknown triplet distance '{distance}'; allowed: {', '.join(TRIPLET_DISTANCES)}")
     d_pos = ((anchor - positive) ** 2).sum(dim=-1)
     d_neg = ((anchor - negative) ** 2).sum(dim=-1)
     return torch.relu(d_pos - d_neg + margin).mean()
+
+
+RELEASED = {"triplet_distance": "plain", "field_robot_raise": 1.0}
+"""The released code's two departures from the paper, as model config keys (docs/PROTOCOL.md section
+10): the triplet on plain distances, and R raised by 1 m (z + 1) where the field is computed."""
 
 
 class EnvAwareNet(AffordanceNet):
@@ -269,10 +292,20 @@ class EnvAwareNet(AffordanceNet):
         self.mode = str(config["field"])
         self.lambda_cl = float(config["lambda_cl"])
         self.margin = float(config["margin"])
+        # Absent from the paper's configs (and from every checkpoint before them): the paper's choices.
+        self.distance = str(config.get("triplet_distance", "squared"))
+        if self.distance not in TRIPLET_DISTANCES:
+            raise ValueError(f"triplet_distance '{self.distance}'; allowed: {', '.join(TRIPLET_DISTANCES)}")
+        self.robot_raise = float(config.get("field_robot_raise", 0.0))
 
     @classmethod
     def default_config(cls, method_name: str) -> dict[str, Any]:
-        """ours: field + triplet; ours_no_cl: lambda_CL = 0; ours_no_of: k nearest xyz, not the field."""
+        """ours: field + triplet; ours_no_cl: lambda_CL = 0; ours_no_of: k nearest xyz, not the field;
+        ours_released: the paper's Ours with the released code's choices (:data:`RELEASED`).
+
+        ``triplet_distance`` (``squared``) and ``field_robot_raise`` (0 m) are only written where they
+        differ from the paper's, so the paper's methods keep the config their checkpoints hold."""
+        released = RELEASED if method_name == "ours_released" else {}
         return {
             **super().default_config(method_name),
             "dim": 128,
@@ -282,15 +315,24 @@ class EnvAwareNet(AffordanceNet):
             "encoder_fc": list(POINTNET_FC),
             "field": "nearest" if method_name == "ours_no_of" else "field",
             "lambda_cl": 0.0 if method_name == "ours_no_cl" else 1.0,
+            **released,
         }
 
     def prepare(self, scene: SceneBatch, samples: SampleBatch) -> dict[str, Any]:
-        """The scene branch's input (S, k, 3): field vectors F(x), or x - p, of the selected points."""
+        """The scene branch's input (S, k, 3): field vectors F(x), or x - p, of the selected points.
+
+        With ``field_robot_raise`` (the released code's 1 m) the field, and so the selection, is
+        computed from R raised by that much; the robot feature still reads R itself.
+        """
         inputs = torch.empty((len(samples), self.k, 3), dtype=scene.xyz.dtype, device=scene.device)
         for slot in torch.unique(samples.slot).tolist():
             rows = torch.nonzero(samples.slot == slot).reshape(-1)
             xyz = scene.xyz[slot]
             robot, target = samples.robot[rows], samples.target[rows]
+            if self.robot_raise and self.mode == "field":
+                robot = robot + torch.tensor(
+                    [0.0, 0.0, self.robot_raise], dtype=robot.dtype, device=robot.device
+                )
             index = select_field_points(xyz, scene.on_target[slot], robot, target, self.k, mode=self.mode)
             pts = xyz[index]  # (s, k, 3)
             if self.mode == "field":
@@ -314,7 +356,7 @@ class EnvAwareNet(AffordanceNet):
             return bce, parts
         t = samples.triplets
         emb = out.embedding
-        cl = triplet_loss(emb[t[:, 0]], emb[t[:, 1]], emb[t[:, 2]], self.margin)
+        cl = triplet_loss(emb[t[:, 0]], emb[t[:, 1]], emb[t[:, 2]], self.margin, self.distance)
         parts["triplet"] = float(cl.detach())
         return bce + self.lambda_cl * cl if self.lambda_cl else bce, parts
 
@@ -341,6 +383,20 @@ class OursNoField(LearnedMethod):
     """Ours w/o OF: the scene branch reads the xyz (relative to p) of the k nearest non-target points."""
 
     name = "ours_no_of"
+    uses_robot = True
+    needs_triplets = True
+    net_class = EnvAwareNet
+
+
+class OursReleased(LearnedMethod):
+    """Ours as its authors released it: the triplet on plain L2 distances and R raised by 1 m in the field.
+
+    Not in the registry yet: its rows join the tables once its checkpoints are trained (every
+    seed the paper's Ours has); until then ``methods.envaware:OursReleased`` trains and runs it as
+    an import path.
+    """
+
+    name = "ours_released"
     uses_robot = True
     needs_triplets = True
     net_class = EnvAwareNet

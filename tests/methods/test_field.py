@@ -181,3 +181,58 @@ def test_selection_with_one_robot_for_all_queries_equals_per_query_robots():
         [select_field_points(xyz, exclude, robot, targets[i : i + 1], 20) for i in range(len(targets))]
     )
     assert torch.equal(shared, per_query)
+
+
+def test_the_released_triplet_uses_plain_distances_with_the_margin():
+    """a = 0, p at 1, n at 1.5 on one axis: squared distances 1 and 2.25, plain 1 and 1.5 (margin 2)."""
+    a, p, n = torch.zeros(1, 2), torch.tensor([[0.0, 1.0]]), torch.tensor([[0.0, 1.5]])
+    assert float(triplet_loss(a, p, n)) == pytest.approx(1 - 2.25 + 2)
+    assert float(triplet_loss(a, p, n, distance="plain")) == pytest.approx(1 - 1.5 + 2, abs=1e-5)
+    far = torch.tensor([[0.0, 4.0]])  # |a - n| = 4 > |a - p| + margin: no loss either way
+    assert float(triplet_loss(a, p, far, distance="plain")) == 0.0 == float(triplet_loss(a, p, far))
+    with pytest.raises(ValueError, match="allowed: squared, plain"):
+        triplet_loss(a, p, n, distance="cosine")
+
+
+def test_the_raised_robot_moves_the_field_selection_to_the_line_from_above_the_robot():
+    """R at the origin, p = (1, 0, 0.5): the point on the segment R-p has the smallest |F| with the paper's
+    R; raised by 1 m (the released code's R + (0, 0, 1)) the point on the segment from (0, 0, 1) to p does."""
+    from methods.data import make_cloud, sample_batch, scene_batch
+    from methods.envaware import RELEASED, EnvAwareNet
+    from tests.methods.conftest import TINY_BACKBONE, tiny_model_config
+
+    g = np.random.default_rng(0)
+    target = np.array([[1.0, 0.0, 0.5]]) + g.normal(0, 0.01, size=(8, 3))
+    target[0] = [1.0, 0.0, 0.5]
+    on_line, above = [0.5, 0.0, 0.25], [0.5, 0.0, 0.75]
+    filler = g.uniform([3, -1, 0], [4, 1, 1], size=(80, 3))
+    xyz = np.vstack([target, [on_line, above], filler]).astype(np.float32)
+    on_target = np.arange(len(xyz)) < len(target)
+    cloud, _ = make_cloud("s", xyz, on_target, config=TINY_BACKBONE)
+    scene = scene_batch([cloud], "cpu")
+    samples = sample_batch(scene, np.array([0]), np.array([0]), np.zeros((1, 3)))
+    chosen = {}
+    for raise_m in (0.0, RELEASED["field_robot_raise"]):
+        config = {**tiny_model_config("ours"), "k": 1, "field_robot_raise": raise_m}
+        net = EnvAwareNet.build(config, fresh=True)
+        field = net.prepare(scene, samples)["field"][0, 0].numpy()
+        robot = np.array([0.0, 0.0, raise_m])
+        for name, point in (("on_line", on_line), ("above", above)):
+            if np.allclose(
+                field,
+                occlusion_field(
+                    np.array(point) - cloud.centre, robot - cloud.centre, target[0] - cloud.centre
+                ),
+                atol=1e-5,
+            ):
+                chosen[raise_m] = name  # fmt: skip
+    assert chosen == {0.0: "on_line", 1.0: "above"}
+
+
+def test_the_released_variant_is_the_paper_config_with_the_two_switches():
+    from methods.envaware import RELEASED, OursReleased
+    from methods.registry import method_class
+
+    paper = method_class("ours").default_model_config()
+    assert "triplet_distance" not in paper and "field_robot_raise" not in paper  # shipped configs unchanged
+    assert OursReleased.default_model_config() == {**paper, **RELEASED}
