@@ -15,7 +15,18 @@ This module is left out of both digests (it names them, so it cannot be part of 
 
 from __future__ import annotations
 
-EQUIVALENT: dict[str, dict[str, str]] = {}
+EQUIVALENT: dict[str, dict[str, str]] = {
+    "3539ff5eeb8e3d7a": {
+        "same_as": "224b7779f3fb92e3",
+        "change": "cache and result writes through harness.io's per-process temporary names; training "
+        "keeps weight averages and records its threads; checkpoints say which weights they score with "
+        "(the last iterate, as before) and method metadata names them; the dataset cloud cache is "
+        "built in claimed order; labelled_scores factored out of evaluate_scene; the bench package; "
+        "the released code's two switches of the full model, off in the paper's configs",
+        "checked": "harness recheck results/reference/test --sample 2 and "
+        "harness recheck results/reference/novel --sample 2: 8 of 8 scene-tasks bit for bit (only newer: the code digest and each method's meta.weights)",
+    },
+}
 """Digest after a change -> ``same_as`` (the digest before it), ``change`` and ``checked``."""
 
 
