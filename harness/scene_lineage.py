@@ -24,7 +24,8 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "built in claimed order; labelled_scores factored out of evaluate_scene; the bench package; "
         "the released code's two switches of the full model, off in the paper's configs",
         "checked": "harness recheck results/reference/test --sample 2 and "
-        "harness recheck results/reference/novel --sample 2: 8 of 8 scene-tasks bit for bit (only newer: the code digest and each method's meta.weights)",
+        "harness recheck results/reference/novel --sample 2: 8 of 8 scene-tasks bit for bit "
+        "(only newer: the code digest and each method's meta.weights)",
     },
 }
 """Digest after a change -> ``same_as`` (the digest before it), ``change`` and ``checked``."""
