@@ -207,3 +207,26 @@ def test_report_writes_the_recording_of_a_committed_run_from_its_archive(tmp_pat
     assert "/world/scene/cloud" in paths
     assert {f"/world/{task}/methods/ours/affordance" for task in ("push", "pull")} <= paths
     assert (run / "affordance.md").read_bytes() == before
+
+
+def test_every_local_link_and_image_of_the_readmes_is_committed():
+    """A README's pictures and relative links name committed files (a redrawn gallery prunes pictures)."""
+    import re
+    import subprocess
+
+    from tests.conftest import ROOT
+
+    listed = subprocess.run(["git", "-C", str(ROOT), "ls-files"], capture_output=True, text=True, check=True)
+    tracked = set(listed.stdout.split())
+    folders = {str(Path(t).parent) for t in tracked} | {str(p) for t in tracked for p in Path(t).parents}
+    missing = []
+    for readme in sorted(t for t in tracked if t.endswith(".md")):
+        text = (ROOT / readme).read_text()
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text):
+            if "://" in target or target.startswith(("mailto:", "/")):
+                continue
+            path = (Path(readme).parent / target).as_posix()
+            resolved = str(Path(path)) if ".." not in path else str((ROOT / path).resolve().relative_to(ROOT))
+            if resolved not in tracked and resolved.rstrip("/") not in folders:
+                missing.append(f"{readme}: {target}")
+    assert not missing, missing
