@@ -392,12 +392,14 @@ def write_tables(
         "",
         "## Every run",
         "",
-        "| run | method | seed | weights | threads | set | AP | F | best F | above 0.5 | val AP |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| run | method | seed | weights | threads | set | scenes | points | AP | F | best F | above 0.5 "
+        "| val AP |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in frame.itertuples(index=False):
         lines.append(
-            f"| {r.run} | {r.method} | {r.seed} | {r.weights} | {r.threads} | {r.set} | {pct(r.ap)} | "
+            f"| {r.run} | {r.method} | {r.seed} | {r.weights} | {r.threads} | {r.set} | {r.scenes} | "
+            f"{r.n_balanced} | {pct(r.ap)} | "
             f"{pct(r.f)} | {pct(r.best_f)} | {pct(r.above_half)} | "
             f"{'' if pd.isna(r.val_ap) else f'{r.val_ap:.3f}'} |"
         )
