@@ -324,6 +324,22 @@ def verdict_runs(table: pd.DataFrame, scene_widths: dict[str, float]) -> pd.Data
     return pd.DataFrame(rows)
 
 
+def validation_ranks(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per set and weights, over the runs of each method and over all runs: the Spearman rank correlation
+    of the runs' validation AP (held-out training scenes) and their AP on the set. An epoch or a
+    threshold chosen on validation carries over to the frozen sets only as far as this ranks alike."""
+    rows = []
+    for (set_name, weights), group in frame.groupby(["set", "weights"], sort=True):
+        for method, part in [("all", group), *group.groupby("method", sort=True)]:
+            part = part.dropna(subset=["val_ap", "ap"])
+            varied = len(part) >= 3 and part["val_ap"].nunique() > 1 and part["ap"].nunique() > 1
+            rho = part["val_ap"].corr(part["ap"], method="spearman") if varied else None
+            rows.append(
+                {"set": set_name, "weights": weights, "methods": method, "runs": len(part), "spearman": rho}
+            )
+    return pd.DataFrame(rows)
+
+
 def write_tables(
     frame: pd.DataFrame,
     out: Path,
@@ -388,6 +404,21 @@ def write_tables(
                 f"{pct(r.scene_half_width)} | "
                 f"{'none' if r.runs is None or pd.isna(r.runs) else int(r.runs)} |"
             )
+    ranks = validation_ranks(frame)
+    if len(ranks):
+        lines += [
+            "",
+            "## Does validation rank the runs as the frozen sets do?",
+            "",
+            "Spearman rank correlation, over runs, of the validation AP (held-out training scenes, the last "
+            "epoch, of the same weights) and the AP on the set; blank for fewer than 3 runs.",
+            "",
+            "| set | weights | methods | runs | Spearman |",
+            "|---|---|---|---|---|",
+        ]
+        for r in ranks.itertuples(index=False):
+            rho = "" if r.spearman is None or pd.isna(r.spearman) else f"{r.spearman:+.2f}"
+            lines.append(f"| {r.set} | {r.weights} | {r.methods} | {r.runs} | {rho} |")
     lines += [
         "",
         "## Every run",

@@ -60,3 +60,15 @@ def test_run_metrics_reads_f_at_half_and_the_best_f():
     m = run_metrics(labels, scores)
     assert m["ap"] == pytest.approx(1.0) and m["best_f"] == pytest.approx(1.0)
     assert m["f"] == pytest.approx(2 / 3) and m["above_half"] == pytest.approx(0.25)
+
+
+def test_validation_ranks_are_the_spearman_correlation_over_runs():
+    from harness.evaluation.noise import validation_ranks
+
+    frame = _frame()
+    frame["val_ap"] = frame["ap"]  # validation that ranks exactly as the set does
+    ranks = validation_ranks(frame)
+    row = ranks[(ranks["methods"] == "ours") & (ranks["weights"] == "last")].iloc[0]
+    assert row["runs"] == 4 and row["spearman"] == pytest.approx(1.0)
+    frame["val_ap"] = -frame["ap"]
+    assert validation_ranks(frame)["spearman"].max() == pytest.approx(-1.0)
