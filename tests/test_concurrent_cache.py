@@ -6,7 +6,8 @@ coarse pieces in the cache), its spec and cloud (saved to one shared path) and t
 grouping cache (one shared path, as two trainings on one dataset write it); then the same writers
 again and again into new shared entries, so that their writes of one file overlap many times.
 Each round starts from an empty cache; every process must succeed and every file must come out
-identical.
+identical. One round of 80 writes per entry failed on the code before harness.io's per-process
+names three times in three (at entry 3, 6 and 19); 30 writes had failed one time in two.
 """
 
 from __future__ import annotations
@@ -67,8 +68,8 @@ print("FILES " + json.dumps(files))
 """
 
 PROCESSES = 3
-ROUNDS = 2
-ITERATIONS = 30
+ROUNDS = 1
+ITERATIONS = 80
 
 
 def _round(shared: Path) -> list[dict[str, str]]:
