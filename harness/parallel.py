@@ -23,7 +23,8 @@ class OrderedRunner:
     ``result`` is None when every try failed (then ``failures`` == MAX_TRIES and the last error
     is in ``self.errors[item]``). ``extra``, when given, is called as the item is handed out (so
     it may read what the results consumed so far have changed): its arguments must never change
-    what ``fn`` returns for the parts the caller keeps.
+    what ``fn`` returns for the parts the caller keeps. ``cpus``: the cores one item holds (Ray
+    schedules that many per item, and a local Ray gets ``workers x cpus``).
     """
 
     def __init__(
@@ -34,6 +35,7 @@ class OrderedRunner:
         workers: int = 1,
         address: str | None = None,
         extra: Callable[[int], tuple] | None = None,
+        cpus: int = 1,
     ):
         self.fn = fn
         self.args = args
@@ -53,10 +55,10 @@ class OrderedRunner:
                     # other job (a training beside `nice -n 10 make reference-data`) took the CPU from
                     # the workers that do all the work: a local run's workers keep the driver's.
                     os.environ.setdefault("RAY_worker_niceness", "0")
-                    ray.init(num_cpus=self.workers, log_to_driver=False, include_dashboard=False)
+                    ray.init(num_cpus=self.workers * cpus, log_to_driver=False, include_dashboard=False)
                 self._started_ray = True
             self.ray = ray
-            self.remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+            self.remote = ray.remote(num_cpus=cpus, max_retries=0)(fn)
 
     def results(
         self, items: list[int], *, stop: Callable[[], bool] = lambda: False

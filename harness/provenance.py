@@ -77,6 +77,7 @@ PRESENTATION = (
     "harness/evaluation/noise.py",
     "harness/evaluation/page.py",
     "methods/curves.py",
+    "methods/train_set.py",
 )
 """Modules that present or drive results and compute none of a scene's: the command line,
 benchmarks, learning curves, tables, leaderboard, the paper's claims, the Rerun recording and

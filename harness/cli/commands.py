@@ -542,6 +542,19 @@ def cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def _grid(args: argparse.Namespace) -> dict[str, list]:
+    """``--methods``, ``--tasks`` and ``--seeds`` (comma lists) as the lists a training grid takes."""
+    try:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    except ValueError as exc:
+        raise HarnessError(f"--seeds {args.seeds!r}: a comma list of integers, e.g. 0,1") from exc
+    return {
+        "methods": [m.strip() for m in args.methods.split(",") if m.strip()],
+        "tasks": [t.strip() for t in args.tasks.split(",") if t.strip()],
+        "seeds": seeds,
+    }
+
+
 def cmd_curves(args: argparse.Namespace) -> int:
     """Learning curves of learned methods on the reference data, and the budget they choose."""
     from methods.curves import export_reference, learning_curves
@@ -550,14 +563,8 @@ def cmd_curves(args: argparse.Namespace) -> int:
         for path in export_reference(args.out, args.export):
             print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
         return 0
-    try:
-        seeds = [int(s) for s in args.seeds.split(",")]
-    except ValueError as exc:
-        raise HarnessError(f"--seeds {args.seeds!r}: a comma list of integers, e.g. 0,1") from exc
     budget = learning_curves(
-        methods=[m.strip() for m in args.methods.split(",") if m.strip()],
-        tasks=[t.strip() for t in args.tasks.split(",") if t.strip()],
-        seeds=seeds,
+        **_grid(args),
         data_root=args.data,
         out=args.out,
         step=args.step,
@@ -668,6 +675,32 @@ def cmd_train(args: argparse.Namespace) -> int:
             method.save(Path(args.out))
     print(json.dumps(summary, default=str))
     return 0
+
+
+def cmd_train_set(args: argparse.Namespace) -> int:
+    """Train a set of checkpoints (methods x tasks x seeds) as independent resumable jobs."""
+    from methods.train_set import train_set
+
+    records = train_set(
+        **_grid(args),
+        data_root=args.data,
+        export=args.export,
+        runs=args.runs,
+        profile=args.profile,
+        epochs=args.epochs,
+        iterations=args.iterations,
+        workers=args.workers,
+        address=args.address or os.environ.get("RAY_ADDRESS") or None,
+        threads=args.threads,
+        compile_mode=args.compile,
+        device=args.device,
+        progress=not args.quiet,
+    )
+    failed = [r["job"] for r in records if r["state"] == "failed"]
+    done = sum(r["state"] != "failed" for r in records)
+    tail = f"; failed: {', '.join(failed)}" if failed else ""
+    print(f"{done} of {len(records)} trainings exported{tail}")
+    return 1 if failed else 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:

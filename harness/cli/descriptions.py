@@ -139,6 +139,18 @@ Profiles: `reference` (1 000 iterations: the shipped checkpoints), `cpu` (480 it
 14 400 samples), `demo` (40 iterations, minutes), `paper` (the released schedule: 100 epochs over
 the whole dataset; a GPU).
 """,
+    "train-set": """\
+Trains a set of checkpoints, every method of `--methods` x task of `--tasks` x seed of `--seeds`,
+as independent jobs: `--workers` at a time on this machine (one thread each, `--threads` to
+change it) or spread over a Ray cluster (`--address`). Each job is an ordinary resumable
+`harness train` into `--runs` and ends by exporting its checkpoint weights only in float16 with
+its log: seed 0 into the `--export` folder as `<method>_<task>.pt`, seed K into `seedK/` under
+it, or wherever a template such as `DIR/{method}_{task}_s{seed}.pt` says. An exported job is
+skipped and a started one resumes, so the same command continues an interrupted set; an export
+that holds another training is refused, never overwritten. Each method trains on its reference
+dataset under `--data` (`train_{task}`, W2A on `train_{task}_gripper`, O2O-M on
+`train_multi_{task}`).
+""",
     "checkpoints": """\
 What each checkpoint in a folder is and how it was made, one row per `<method>_<task>.pt`: its
 profile (and, for one exported from a learning curve, the profile it trained under), epochs x

@@ -29,6 +29,7 @@ from harness.cli.commands import (
     cmd_scene,
     cmd_stats,
     cmd_train,
+    cmd_train_set,
     cmd_validate,
 )
 from harness.cli.descriptions import DESCRIPTIONS
@@ -200,6 +201,30 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     _compile_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser(
+        "train-set", help="train methods x tasks x seeds as independent resumable jobs, and export each"
+    )
+    p.add_argument("--methods", required=True, help="comma list of learned methods")
+    p.add_argument("--tasks", default="push,pull", help="comma list")
+    p.add_argument("--seeds", required=True, help="comma list of training seeds, e.g. 1,2")
+    p.add_argument("--data", default="data/reference", help="the folder of the six datasets")
+    p.add_argument(
+        "--export",
+        default="checkpoints",
+        help="a folder (seed 0 in it, seed K in seedK/) or a template naming {method}, {task} and {seed}",
+    )
+    p.add_argument("--runs", default="runs/train_set", help="the jobs' resumable training states (ignored)")
+    p.add_argument("--profile", default="reference", help="training scale (methods.training.PROFILES)")
+    p.add_argument("--epochs", type=int, help="epochs (default: the profile's)")
+    p.add_argument("--iterations", type=int, help="batches per epoch (default: the profile's)")
+    p.add_argument("--workers", type=int, default=2, help="jobs at a time on this machine (Ray)")
+    p.add_argument("--address", help="Ray cluster address: a job per cluster slot of --threads cores")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (and cores) per job")
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
+    _compile_argument(p)
+    p.add_argument("--quiet", action="store_true", help="no line per finished job")
+    p.set_defaults(func=cmd_train_set)
 
     p = sub.add_parser("checkpoints", help="what each checkpoint of a folder is and how it was made")
     p.add_argument("dir", nargs="?", default="checkpoints", help="a folder of <method>_<task>.pt files")
