@@ -75,6 +75,7 @@ PRESENTATION = (
     "harness/evaluation/recheck.py",
     "harness/evaluation/gallery.py",
     "harness/evaluation/noise.py",
+    "harness/evaluation/reliance.py",
     "harness/evaluation/page.py",
     "methods/curves.py",
     "methods/train_set.py",

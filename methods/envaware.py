@@ -278,6 +278,7 @@ class EnvAwareNet(AffordanceNet):
 
     uses_triplets = True
     score_chunk = 512
+    context_name = "occlusion-field feature"
 
     def __init__(self, config: dict[str, Any]):
         super().__init__(config)
@@ -345,9 +346,16 @@ class EnvAwareNet(AffordanceNet):
         self, scene: SceneBatch, samples: SampleBatch, prep: dict[str, Any], table: FeatureTable
     ) -> NetOutput:
         """MLP on [feature at p, robot feature, field feature]; the field feature is the embedding."""
-        field = self.field_encoder(prep["field"])
+        field = self._context(scene, samples, prep, table)
         x = torch.cat([table(samples.slot, samples.point), self.robot_encoder(samples.robot), field], dim=-1)
         return NetOutput(self.mlp(x).squeeze(-1), field)
+
+    def context(
+        self, scene: SceneBatch, samples: SampleBatch, prep: dict[str, Any], table: FeatureTable
+    ) -> Tensor:
+        """The field feature: the PointNet encoding of the selected points' field vectors (or, w/o OF,
+        of the k nearest points' offsets)."""
+        return self.field_encoder(prep["field"])
 
     def loss(self, out: NetOutput, samples: SampleBatch) -> tuple[Tensor, dict[str, float]]:
         """BCE + lambda_CL * triplet on the field features of the batch's triplets."""

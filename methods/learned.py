@@ -177,6 +177,35 @@ class LearnedMethod(Method):
         self._score_cache = (key, scores.copy())
         return scores
 
+    def context_reliance(
+        self, obs: Observation, robots: np.ndarray | None, task: str, points: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Logits of ``points`` as scored, and with the head's context feature made uniform.
+
+        ``robots``: each point's R (rows, world frame), or None for a method without a robot. The
+        context (:meth:`methods.network.AffordanceNet.context`: Ours' field feature, O2O's pooled
+        robot-point feature, W2A-R's robot feature) of every point is replaced by its mean over
+        ``points``, everything else kept: how far the scores move is how much the method reads it
+        (``harness reliance``). None when the network has no context (W2A).
+        """
+        self._check_task(task)
+        if getattr(self.net, "context_name", None) is None:
+            return None
+        points = np.asarray(points, dtype=np.int64).reshape(-1)
+        if robots is None:
+            robots = np.full((len(points), 3), np.nan)
+        robots = np.asarray(robots, dtype=np.float64).reshape(len(points), 3)
+        self.net.eval()
+        scene, table, index = self._scene(obs)
+        samples = sample_batch(scene, np.zeros(len(points), dtype=np.int64), index[points], robots)
+        with torch.no_grad():
+            prep = self.net.prepare(scene, samples)
+            context = self.net.context(scene, samples, prep, table)
+            scored = self.net.head(scene, samples, {**prep, "context": context}, table).logits
+            uniform = context.mean(dim=0, keepdim=True).expand_as(context)
+            replaced = self.net.head(scene, samples, {**prep, "context": uniform}, table).logits
+        return scored.double().cpu().numpy(), replaced.double().cpu().numpy()
+
     # -- checkpoints
     def save(self, path: Path) -> None:
         """Write the weights with the header they were loaded or trained with."""

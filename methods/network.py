@@ -123,6 +123,9 @@ class AffordanceNet(nn.Module):
     """Whether batches are triplets and the loss has a triplet term."""
     score_chunk: ClassVar[int] = 4096
     """Target points per chunk in dense scoring (bounds memory)."""
+    context_name: ClassVar[str | None] = None
+    """What :meth:`context` is (for example "occlusion-field feature"); None when the head reads
+    nothing of the environment or the robot beyond the point's own backbone feature."""
 
     backbone: nn.Module
 
@@ -155,6 +158,23 @@ class AffordanceNet(nn.Module):
     ) -> NetOutput:
         """Logits (and embedding) from the features."""
         raise NotImplementedError
+
+    def context(
+        self, scene: SceneBatch, samples: SampleBatch, prep: dict[str, Any], table: FeatureTable
+    ) -> Tensor:
+        """The head's input that carries the environment (:attr:`context_name`), one row per sample.
+
+        :meth:`head` reads ``prep["context"]`` instead when it is there, which is how the
+        field-reliance diagnostic (``LearnedMethod.context_reliance``) replaces it by its mean.
+        """
+        raise NotImplementedError(f"{type(self).__name__} has no context feature")
+
+    def _context(
+        self, scene: SceneBatch, samples: SampleBatch, prep: dict[str, Any], table: FeatureTable
+    ) -> Tensor:
+        """``prep["context"]`` when a caller put one there, else :meth:`context` (for :meth:`head`)."""
+        given = prep.get("context")
+        return self.context(scene, samples, prep, table) if given is None else given
 
     def features(self, scene: SceneBatch, query: tuple[Tensor, Tensor] | None = None) -> FeatureTable:
         """Backbone features, dense (``query=None``) or at the (deduplicated) query pairs."""

@@ -74,6 +74,7 @@ class O2ONet(AffordanceNet):
     """Scene PointNet++ + robot PointNet++ + interpolation at the translated robot + pooling PointNet."""
 
     score_chunk = 1024
+    context_name = "pooled robot-point feature"
     pool_chunk = 32
     """Samples per pooling pass outside training (bounds the (samples x robot points x F) tensors)."""
     pool_block_rows = 16384
@@ -184,6 +185,23 @@ class O2ONet(AffordanceNet):
         xyz = prep["robot_xyz"]
         robot_points, robot_global = self.robot_net(xyz, self._grouping(len(xyz)), return_global=True)
         which = prep["robot_of_sample"]
+        pooled = prep.get("context")
+        if pooled is None:
+            pooled = self._pooled(samples, prep, table, robot_points)
+        x = torch.cat([table(samples.slot, samples.point), robot_global[which], pooled], dim=-1)
+        return NetOutput(self.mlp(x).squeeze(-1))
+
+    def context(
+        self, scene: SceneBatch, samples: SampleBatch, prep: dict[str, Any], table: FeatureTable
+    ) -> Tensor:
+        """The pooled feature of the robot's points translated to p (scene features interpolated there)."""
+        xyz = prep["robot_xyz"]
+        return self._pooled(samples, prep, table, self.robot_net(xyz, self._grouping(len(xyz))))
+
+    def _pooled(
+        self, samples: SampleBatch, prep: dict[str, Any], table: FeatureTable, robot_points: Tensor
+    ) -> Tensor:
+        which = prep["robot_of_sample"]
         scene_part = table.mapped(self.pool_scene, key="o2o.pool_scene")
         robot_part = self.pool_robot(robot_points)
         step = len(samples) if self.training else self.pool_chunk
@@ -200,8 +218,7 @@ class O2ONet(AffordanceNet):
                 for i in range(0, len(samples), max(1, step))
             ]
         )
-        x = torch.cat([table(samples.slot, samples.point), robot_global[which], pooled], dim=-1)
-        return NetOutput(self.mlp(x).squeeze(-1))
+        return pooled
 
     def _pool(
         self,

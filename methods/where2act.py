@@ -36,6 +36,7 @@ class Where2ActNet(AffordanceNet):
         self.backbone = PointNet2Seg(BackboneConfig.from_dict(config["backbone"]))
         feat = self.backbone.feat_dim
         self.use_robot = bool(config["use_robot"])
+        self.context_name = "robot feature" if self.use_robot else None
         self.robot_encoder = RobotEncoder(int(config["robot_dim"])) if self.use_robot else None
         width = feat + (int(config["robot_dim"]) if self.use_robot else 0)
         self.mlp = MLP([width, int(config["hidden"]), 1])
@@ -56,8 +57,16 @@ class Where2ActNet(AffordanceNet):
         """MLP on [feature at p (, robot feature)]."""
         x = table(samples.slot, samples.point)
         if self.robot_encoder is not None:
-            x = torch.cat([x, self.robot_encoder(samples.robot)], dim=-1)
+            x = torch.cat([x, self._context(scene, samples, prep, table)], dim=-1)
         return NetOutput(self.mlp(x).squeeze(-1))
+
+    def context(
+        self, scene: SceneBatch, samples: SampleBatch, prep: dict[str, Any], table: FeatureTable
+    ) -> torch.Tensor:
+        """W2A-R's robot feature (its only input beyond the point's own feature); W2A has none."""
+        if self.robot_encoder is None:
+            return super().context(scene, samples, prep, table)
+        return self.robot_encoder(samples.robot)
 
 
 class Where2Act(LearnedMethod):

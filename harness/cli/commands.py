@@ -633,6 +633,28 @@ def cmd_noise(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reliance(args: argparse.Namespace) -> int:
+    """Field reliance of a run's learned methods; written to the run and its results.json and page."""
+    import shlex
+
+    from harness.evaluation.reliance import reliance
+    from harness.evaluation.report import regenerate
+
+    command = "python -m harness reliance " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+    summary = reliance(
+        args.dir, scenes=args.scenes, workers=args.workers, command=command, progress=not args.quiet
+    )
+    regenerate(args.dir)
+    for name, tasks in summary["methods"].items():
+        for task, row in tasks.items():
+            numbers = ", ".join(f"{k} {v:.3f}" for k, v in row.items() if isinstance(v, float))
+            print(
+                f"{name} {task}: {row.get('context') or 'no context'}" + (f": {numbers}" if numbers else "")
+            )
+    print(f"wrote {args.dir}/reliance.json; results.json and index.html carry it")
+    return 0
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """Train a method on datasets; checkpoint every epoch, resume when interrupted.
 

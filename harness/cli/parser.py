@@ -23,6 +23,7 @@ from harness.cli.commands import (
     cmd_noise,
     cmd_recheck,
     cmd_reference_data,
+    cmd_reliance,
     cmd_report,
     cmd_run,
     cmd_scenarios,
@@ -249,6 +250,15 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--scenes", type=int, help="only the first N scenes of each set (a quick look)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_noise)
+
+    p = sub.add_parser(
+        "reliance", help="how far learned methods' scores move when their environment input is made uniform"
+    )
+    p.add_argument("dir", help="a run directory of a frozen set (harness run benchmarks/...)")
+    p.add_argument("--scenes", type=int, help="only the first N scenes of each task (the file says so)")
+    p.add_argument("--workers", type=int, default=1, help="processes (Ray) that score scenes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_reliance)
 
     p = sub.add_parser("curves", help="learning curves: validation AP against samples seen, and the budget")
     p.add_argument("--data", default="data/reference", help="the folder of the six datasets")

@@ -338,3 +338,32 @@ def load_benchmark(path: str | Path):
     if is_frozen_set(path):
         return load_frozen(path)[0]
     return load_scenario(path)
+
+
+def frozen_cloud(spec: dict[str, Any], cache: str | Path | None = None):
+    """The observed cloud of a frozen scene's spec: its world built and observed once, then cached.
+
+    Passes that score a frozen set's labelled points without simulating (``harness noise``,
+    ``harness reliance``) read the clouds from here: ``cache`` (default ``<asset cache>/frozen_clouds``,
+    :func:`harness.assets.cache.cache_root`) holds one file per spec digest, shared by concurrent jobs.
+    """
+    from harness.assets.cache import cache_root
+    from harness.io import claimed
+    from harness.world.observation import Observation
+    from harness.world.scene import build_world
+    from harness.world.spec import SceneSpec
+
+    text = json.dumps(spec, sort_keys=True)
+    folder = Path(cache) if cache is not None else cache_root() / "frozen_clouds"
+    path = folder / f"{hashlib.sha256(text.encode()).hexdigest()[:16]}.npz"
+    with claimed(path, wait=True):
+        if path.is_file():
+            return Observation.load(path)
+        world = build_world(SceneSpec.from_json(json.dumps(spec)))
+        try:
+            obs = world.observe()
+        finally:
+            world.close()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        obs.save(path)
+        return obs

@@ -8,6 +8,13 @@ Runs of different benchmarks go to different tables; a run that names the same s
 differs in digest, seed or world version is refused with the reason (its numbers are not
 comparable).
 
+Runs of one method that differ in its checkpoints' training seed (``harness run --checkpoints
+checkpoints/seed1`` beside the default) are one row: the mean over the seeds, with a 95% interval
+from a bootstrap over seeds and scenes (:func:`harness.evaluation.metrics.seed_bootstrap`), and its
+differences pair by seed (where both rows hold the same seeds) and scene
+(:func:`~harness.evaluation.metrics.seed_difference`). A row of one seed keeps the scene-only interval
+and says so in its ``seeds`` column.
+
 Inputs per run directory: ``results.json``, ``predictions.parquet`` and ``rollouts.parquet``
 (all written by ``harness run``). Outputs: a Markdown file (default results/LEADERBOARD.md) and
 CSV and LaTeX beside it.
@@ -93,10 +100,45 @@ def group_runs(runs: list[Run]) -> dict[tuple, list[Run]]:
     return groups
 
 
+def train_seed(run: Run, name: str, task: str) -> int | None:
+    """The training seed of the checkpoint ``run`` scored ``name`` with on ``task`` (None: no checkpoint)."""
+    ck = (run.results.get("checkpoints", {}).get(name) or {}).get(task) or {}
+    seed = ((ck.get("config") or {}).get("train") or {}).get("seed")
+    return None if seed is None else int(seed)
+
+
 def _rows(runs: list[Run], task: str) -> list[dict[str, Any]]:
+    """One row per method with metrics, checkpoint budget and provenance: a method's runs of distinct
+    training seeds merged into one row (``members``, one per seed), any other repeat a row of its own."""
+    rows: list[dict[str, Any]] = []
+    for row in _run_rows(runs, task):
+        merge = next(
+            (
+                r
+                for r in rows
+                if r["name"] == row["name"]
+                and row["seed"] is not None
+                and all(m["seed"] is not None and m["seed"] != row["seed"] for m in r["members"])
+            ),
+            None,
+        )
+        if merge is None:
+            rows.append({**row, "members": [row]})
+        else:
+            merge["members"].append(row)
+    titles = {r["name"]: sum(x["name"] == r["name"] for x in rows) for r in rows}
+    for r in rows:
+        r["members"].sort(key=lambda m: m["seed"])
+        if titles[r["name"]] > 1:  # the same method twice: each row names its runs
+            r["method"] += " (" + ", ".join(str(m["run"].directory) for m in r["members"]) + ")"
+        if len(r["members"]) > 1:
+            r["metrics"] = _seed_metrics(r["members"], task)
+    return rows
+
+
+def _run_rows(runs: list[Run], task: str) -> list[dict[str, Any]]:
     """One row per (run, method) with metrics, checkpoint budget and provenance."""
     rows = []
-    several = len(runs) > 1
     for run in runs:
         res = run.results
         for name in res["methods"]:
@@ -108,8 +150,9 @@ def _rows(runs: list[Run], task: str) -> list[dict[str, Any]]:
             rows.append(
                 {
                     "key": (str(run.directory), name),
-                    "method": (m["title"] or name) + (f" ({run.directory})" if several else ""),
+                    "method": m["title"] or name,
                     "name": name,
+                    "seed": train_seed(run, name, task),
                     "run": run,
                     "metrics": m,
                     "iterations": ck.get("iterations"),
@@ -122,8 +165,56 @@ def _rows(runs: list[Run], task: str) -> list[dict[str, Any]]:
     return rows
 
 
+def _per_seed(member: dict[str, Any], task: str, metric: str) -> tuple[np.ndarray, Any] | None:
+    """(scene of each row, metric of drawn scenes) of one seed's run: AP or F on its balanced points, or
+    SMA on its rollouts; None when it has none."""
+    name, run = member["name"], member["run"]
+    if metric == "sma":
+        frame = run.rollouts[(run.rollouts["method"] == name) & (run.rollouts["task"] == task)]
+        if frame.empty:
+            return None
+        y = frame["label"].to_numpy(dtype=float)
+        rows = metrics.rows_of(frame["scene"].to_numpy())
+        return frame["scene"].to_numpy(), lambda drawn: metrics.sma(y[rows(drawn)])
+    p = run.predictions
+    frame = p[(p["method"] == name) & (p["task"] == task) & p["balanced"]]
+    if frame.empty:
+        return None
+    y, score = frame["label"].to_numpy(), frame["score"].to_numpy()
+    rows = metrics.rows_of(frame["scene"].to_numpy())
+    fn = metrics.average_precision if metric == "ap" else metrics.f_score
+    return frame["scene"].to_numpy(), lambda drawn: fn(y[rows(drawn)], score[rows(drawn)])
+
+
+def _seed_metrics(members: list[dict[str, Any]], task: str) -> dict[str, Any]:
+    """A row's metrics over its seeds: the mean and the seed-and-scene interval of F, AP and SMA."""
+    rng = seeding.rng(members[0]["run"].results["scenario"]["seed"], f"leaderboard/seeds/{task}")
+    out = dict(members[0]["metrics"])
+    for key, metric in (("f_score", "f"), ("ap", "ap"), ("sma", "sma")):
+        found = [_per_seed(m, task, metric) for m in members]
+        if any(f is None for f in found):
+            out[key], out[f"{key}_ci"] = None, None
+            continue
+        groups = np.unique(np.concatenate([f[0] for f in found]))
+        got = metrics.seed_bootstrap(groups, [f[1] for f in found], n=BOOTSTRAP, rng=rng)
+        out[key], out[f"{key}_ci"], out[f"{key}_per_seed"] = got["mean"], got["ci"], got["per_seed"]
+    out["n_sma"] = sum(int(m["metrics"].get("n_sma") or 0) for m in members)
+    out["n_sma_points"] = sum(int(m["metrics"].get("n_sma_points") or 0) for m in members)
+    return out
+
+
+def _seeds_text(row: dict[str, Any]) -> str:
+    seeds = [m["seed"] for m in row["members"]]
+    if seeds == [None]:
+        return "–"
+    return f"{len(seeds)} ({', '.join(map(str, seeds))})" if len(seeds) > 1 else f"1 ({seeds[0]})"
+
+
 def _paired(a: dict[str, Any], b: dict[str, Any], task: str, rng: np.random.Generator) -> dict[str, Any]:
-    """Paired bootstrap over scenes of a - b in AP (shared balanced points) and SMA (shared scenes)."""
+    """Paired bootstrap over scenes of a - b in AP (shared balanced points) and SMA (shared scenes);
+    over seeds and scenes when either row holds several seeds (:func:`_paired_seeds`)."""
+    if len(a["members"]) > 1 or len(b["members"]) > 1:
+        return _paired_seeds(a, b, task, rng)
     out: dict[str, Any] = {"ap": None, "sma": None}
     pa, pb = (r["run"].predictions for r in (a, b))
     sel_a = pa[(pa["method"] == a["name"]) & (pa["task"] == task) & pa["balanced"]]
@@ -147,6 +238,26 @@ def _paired(a: dict[str, Any], b: dict[str, Any], task: str, rng: np.random.Gene
         diff = (wa[scenes] - wb[scenes]).to_numpy(dtype=float)
         ci = metrics.bootstrap_ci(np.arange(len(diff)), lambda i: float(diff[i].mean()), n=BOOTSTRAP, rng=rng)
         out["sma"] = {"delta": float(diff.mean()), "ci": ci, "scenes": int(len(scenes))}
+    return out
+
+
+def _paired_seeds(
+    a: dict[str, Any], b: dict[str, Any], task: str, rng: np.random.Generator
+) -> dict[str, Any]:
+    """a - b over seeds and scenes: AP and SMA, seed paired with seed where both rows hold the same."""
+    seeds_a, seeds_b = ([m["seed"] for m in r["members"]] for r in (a, b))
+    out: dict[str, Any] = {"ap": None, "sma": None}
+    for metric in ("ap", "sma"):
+        fa = [_per_seed(m, task, metric) for m in a["members"]]
+        fb = [_per_seed(m, task, metric) for m in b["members"]]
+        if any(f is None for f in fa + fb):
+            continue
+        groups = np.intersect1d(*(np.unique(np.concatenate([f[0] for f in side])) for side in (fa, fb)))
+        got = metrics.seed_difference(
+            groups, [f[1] for f in fa], [f[1] for f in fb], paired_seeds=seeds_a == seeds_b,
+            n=BOOTSTRAP, rng=rng,
+        )  # fmt: skip
+        out[metric] = {"delta": got["delta"], "ci": got["ci"], "seeds": got["seeds"]}
     return out
 
 
@@ -196,6 +307,7 @@ def table(runs: list[Run], task: str, seed: int) -> pd.DataFrame:
         out.append(
             {
                 "method": r["method"],
+                "seeds": _seeds_text(r),
                 "F-score": _pct(m["f_score"], m["f_score_ci"]),
                 "AP": _pct(m["ap"], m["ap_ci"]),
                 "AP vs best other": _diff_text(ap_diff, best_ap["method"]) if ap_diff else "–",
@@ -229,7 +341,9 @@ def leaderboard(directories: list[str | Path], out: str | Path) -> dict[str, Any
         "",
         f"Generated by `{command_line()}` from {', '.join(f'`{r.directory}`' for r in runs)}; "
         "never edited by hand.",
-        "Values in %, 95% bootstrap intervals over scenes in brackets. *vs best other*: the paired "
+        "Values in %, 95% bootstrap intervals over scenes in brackets (over seeds and scenes for a row "
+        "of several training seeds, whose values are the means over its seeds; *seeds* counts them and "
+        "names them). *vs best other*: the paired "
         "difference to the best other row (AP: on the balanced labelled points both scored; SMA: "
         "per-scene success rates on the scenes both ran), bootstrapped over scenes; `*` marks an "
         "interval that excludes 0. Rows: best AP first. A method whose checkpoint was missing has no row. "

@@ -194,3 +194,71 @@ def seed_bootstrap(
         out["ci"] = [float(np.quantile(values, alpha)), float(np.quantile(values, 1.0 - alpha))]
         out["significant"] = bool(out["ci"][0] > 0 or out["ci"][1] < 0)
     return out
+
+
+def seed_difference(
+    groups: np.ndarray,
+    per_seed_a: list[Callable[[np.ndarray], float | None]],
+    per_seed_b: list[Callable[[np.ndarray], float | None]],
+    *,
+    paired_seeds: bool,
+    n: int,
+    rng: np.random.Generator,
+    level: float = 0.95,
+) -> dict[str, Any]:
+    """The difference of two methods' means over their seeds, with an interval over seeds and scenes.
+
+    ``paired_seeds``: both lists hold the same training seeds in the same order (the same split and
+    batch order), so seed ``s`` of one is drawn with seed ``s`` of the other
+    (:func:`seed_bootstrap` of the per-seed differences); otherwise each method's seeds are drawn
+    on their own, and one draw of the scenes serves both. With one seed each it is
+    :func:`paired_bootstrap`, draw for draw. Returns ``delta``, ``ci``, ``significant`` and
+    ``seeds`` (a's and b's counts).
+    """
+    if paired_seeds:
+        if len(per_seed_a) != len(per_seed_b):
+            raise ValueError("paired seeds need as many seeds on both sides")
+
+        def diff(fa: Callable, fb: Callable) -> Callable[[np.ndarray], float | None]:
+            def value(drawn: np.ndarray) -> float | None:
+                a, b = fa(drawn), fb(drawn)
+                return None if a is None or b is None else float(a - b)
+
+            return value
+
+        out = seed_bootstrap(
+            groups,
+            [diff(a, b) for a, b in zip(per_seed_a, per_seed_b, strict=True)],
+            n=n,
+            rng=rng,
+            level=level,
+        )
+        return {"delta": out["mean"], "ci": out["ci"], "significant": out["significant"],
+                "seeds": [len(per_seed_a), len(per_seed_b)]}  # fmt: skip
+    unique = np.unique(np.asarray(groups))
+
+    def mean(fns: list[Callable], drawn: np.ndarray, seeds) -> float | None:
+        got = [fns[s](drawn) for s in seeds]
+        return None if any(v is None for v in got) else float(np.mean(got))
+
+    def draw(k: int):
+        return rng.integers(0, k, size=k) if k > 1 else [0]
+
+    ka, kb = len(per_seed_a), len(per_seed_b)
+    a, b = mean(per_seed_a, unique, range(ka)), mean(per_seed_b, unique, range(kb))
+    out: dict[str, Any] = {"delta": None if a is None or b is None else a - b, "ci": None,
+                           "significant": False, "seeds": [ka, kb]}  # fmt: skip
+    if out["delta"] is None or not unique.size:
+        return out
+    values = []
+    for _ in range(n):
+        sa, sb = draw(ka), draw(kb)
+        drawn = rng.choice(unique, size=unique.size)
+        x, z = mean(per_seed_a, drawn, sa), mean(per_seed_b, drawn, sb)
+        if x is not None and z is not None:
+            values.append(x - z)
+    if values:
+        alpha = (1.0 - level) / 2.0
+        out["ci"] = [float(np.quantile(values, alpha)), float(np.quantile(values, 1.0 - alpha))]
+        out["significant"] = bool(out["ci"][0] > 0 or out["ci"][1] < 0)
+    return out

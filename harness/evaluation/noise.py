@@ -73,28 +73,6 @@ def runs_of(paths: list[str | Path], task: str) -> list[Run]:
     return runs
 
 
-def _cloud(spec: dict[str, Any], cache: Path):
-    """The observed cloud of a frozen scene, rebuilt once and cached (the world a run builds, observed)."""
-    from harness.io import claimed
-    from harness.world.observation import Observation
-    from harness.world.scene import build_world
-    from harness.world.spec import SceneSpec
-
-    text = json.dumps(spec, sort_keys=True)
-    path = cache / f"{hashlib.sha256(text.encode()).hexdigest()[:16]}.npz"
-    with claimed(path, wait=True):
-        if path.is_file():
-            return Observation.load(path)
-        world = build_world(SceneSpec.from_json(json.dumps(spec)))
-        try:
-            obs = world.observe()
-        finally:
-            world.close()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        obs.save(path)
-        return obs
-
-
 @functools.lru_cache(maxsize=8)
 def _method(path: str, weights: str, sha256: str, task: str):
     from methods.checkpoints import read_checkpoint
@@ -112,7 +90,7 @@ def score_scene(
     benchmark: str, task: str, runs: tuple[Run, ...], out: str, index: int
 ) -> dict[str, list[float] | None]:
     """Each run's scores of scene ``index``'s labelled points (None for a scene that failed to freeze)."""
-    from harness.evaluation.frozen import frozen_scene
+    from harness.evaluation.frozen import frozen_cloud, frozen_scene
     from harness.evaluation.run import labelled_scores
     from harness.io import write_atomic
     from harness.world.spec import SceneSpec
@@ -130,7 +108,7 @@ def score_scene(
                 scores[run.key] = cached["scores"]
                 continue
         if obs is None:
-            obs = _cloud(result["spec"], Path(out) / "cache" / "clouds")
+            obs = frozen_cloud(result["spec"])
         spec = SceneSpec.from_json(json.dumps(result["spec"]))
         values = labelled_scores(
             _method(run.path, run.weights, run.sha256, task), obs, spec, result["labels"], task

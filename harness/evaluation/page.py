@@ -33,6 +33,7 @@ SECTIONS = (
     ("differences", "Paired differences"),
     ("breakdown", "By occluder count and category"),
     ("influence", "Occluder influence"),
+    ("reliance", "Environment reliance"),
     ("plots", "Plots"),
     ("gallery", "Gallery"),
     ("files", "Files"),
@@ -143,6 +144,51 @@ def _influence(results: dict[str, Any]) -> str:
         "is what a method that ignores the occluders gets wrong.</p>"
         + pd.DataFrame(rows).to_html(index=False, escape=True, border=0)
         + (pd.DataFrame(sources).to_html(index=False, escape=True, border=0) if sources else "")
+    )
+
+
+def reliance_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per learned method and task of the run's field-reliance diagnostic (``harness reliance``)."""
+    from methods.registry import entry
+
+    found = results.get("reliance") or {}
+    rows = []
+    for name, tasks in (found.get("methods") or {}).items():
+        for task, r in tasks.items():
+            scenes = (found.get("scenes") or {}).get(task) or {}
+            rows.append(
+                {
+                    "method": entry(name).title,
+                    "task": task,
+                    "context made uniform": r.get("context") or "none (reads only the point's feature)",
+                    "mean |d logit|": _round(r.get("mean_abs_logit")),
+                    "mean |d score|": _round(r.get("mean_abs_score")),
+                    "AP": _round(r.get("ap")),
+                    "AP, context uniform": _round(r.get("ap_uniform")),
+                    "scenes": f"{scenes.get('scored')} of {scenes.get('of')}",
+                }
+            )
+    return rows
+
+
+def _round(value: Any) -> Any:
+    return round(value, 3) if isinstance(value, float) else value
+
+
+def _reliance(out: Path, results: dict[str, Any]) -> str:
+    from harness.provenance import display_path
+
+    rows = reliance_rows(results)
+    if not rows:
+        return (
+            "<p class='note'>not measured for this run: <code>python -m harness reliance "
+            f"{_e(display_path(out))}</code> adds it</p>"
+        )
+    return (
+        "<p>How far each learned method's scores move when its environment input (the occlusion-field "
+        "feature, O2O's pooled robot-point feature, W2A-R's robot feature) is replaced by its mean over "
+        "the scene's labelled points: a method that reads its environment moves.</p>"
+        + pd.DataFrame(rows).to_html(index=False, escape=True, border=0)
     )
 
 
@@ -265,6 +311,7 @@ def write_page(out: Path, results: dict[str, Any], gallery: dict[str, Any] | Non
         "other, paired over scenes (95% bootstrap intervals).</p>" + _csv_table(out, "differences"),
         "<h2 id='breakdown'>By occluder count and category</h2>" + _breakdown(out, results),
         "<h2 id='influence'>Occluder influence</h2>" + _influence(results),
+        "<h2 id='reliance'>Environment reliance</h2>" + _reliance(out, results),
         "<h2 id='plots'>Plots</h2>"
         + "".join(
             f"<img src='{name}' alt='{name}'>"

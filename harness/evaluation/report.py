@@ -364,11 +364,15 @@ def write_all(
     Where ``out`` already holds these very numbers, the files keep their provenance
     (:func:`with_kept_provenance`).
     """
+    from harness.evaluation import reliance
     from harness.evaluation.gallery import write_gallery
     from harness.evaluation.page import write_page
     from harness.evaluation.tables import write_plots, write_tables
     from harness.io import write_atomic
 
+    found = reliance.read(out)
+    if found is not None:
+        results["reliance"] = found
     names = tuple(results["methods"])
     preds = predictions(names, per_task, scenario)
     preds.to_parquet(out / "predictions.parquet", index=False)

@@ -62,9 +62,27 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
             s[f"{task} trials"] = f"{r.get('n_sma', 0)} ({r.get('n_sma_points', 0)} points)"
         aff_rows.append(a)
         sma_rows.append(s)
+    trivial = {"method": ALL_SUCCESS}
+    for task in tasks:
+        trivial[task] = all_success(results, task)
+    if any(trivial[t] for t in tasks):
+        aff_rows.append({k: v or "–" for k, v in trivial.items()})
     order = ["method", *tasks, *(f"{t} trials" for t in tasks)]
     sma = pd.DataFrame(sma_rows)
     return {"affordance": pd.DataFrame(aff_rows), "sma": sma[[c for c in order if c in sma]]}
+
+
+ALL_SUCCESS = "(success at every point)"
+"""The affordance table's last row: the F and AP of answering success everywhere, which places every
+F-score (on the balanced set: precision 1/2, recall 1, F 66.7; AP the share of successes, 50)."""
+
+
+def all_success(results: dict[str, Any], task: str) -> str | None:
+    """F / AP in % of the constant answer "success" on the run's balanced labelled set of ``task``."""
+    if not ((results.get("labels") or {}).get(task) or {}).get("balanced"):
+        return None
+    share = 0.5  # the balanced set holds every minority-class point and as many of the other class
+    return f"{_pct(2 * share / (1 + share))} / {_pct(share)}"
 
 
 def _header(results: dict[str, Any], what: str) -> str:

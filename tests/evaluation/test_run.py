@@ -433,12 +433,19 @@ def read_shard_spec(path) -> str:
     return json.dumps(read_shard(path)["spec"])
 
 
-def test_noise_scores_the_labelled_points_as_a_run_does_and_resumes(frozen, tmp_path):
+@pytest.fixture(scope="module")
+def frozen_run(frozen, tmp_path_factory):
+    """The shipped Ours run on the frozen smoke set (for the passes that score its points again)."""
+    out = tmp_path_factory.mktemp("frozen_run") / "run"
+    proc = _run_cli("run", str(frozen), "--methods", "ours", "--out", str(out), "--quiet", "--no-rerun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out
+
+
+def test_noise_scores_the_labelled_points_as_a_run_does_and_resumes(frozen, frozen_run, tmp_path):
     """harness noise: the shipped Ours' scores and AP of a frozen set equal `harness run`'s; cached scores are
     reused on a second call; a checkpoint of another task is refused."""
-    run_out, noise_out = tmp_path / "run", tmp_path / "noise"
-    proc = _run_cli("run", str(frozen), "--methods", "ours", "--out", str(run_out), "--quiet", "--no-rerun")
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    run_out, noise_out = frozen_run, tmp_path / "noise"
     args = ("noise", str(ROOT / "checkpoints" / "ours_push.pt"), "--task", "push", "--sets", str(frozen))
     proc = _run_cli(*args, "--out", str(noise_out), "--quiet")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -459,3 +466,27 @@ def test_noise_scores_the_labelled_points_as_a_run_does_and_resumes(frozen, tmp_
     proc = _run_cli("noise", str(ROOT / "checkpoints" / "ours_pull.pt"), "--task", "push", "--sets",
                     str(frozen), "--out", str(noise_out))  # fmt: skip
     assert proc.returncode != 0 and "a pull checkpoint" in proc.stderr
+
+
+def test_reliance_measures_each_learned_method_into_the_run_and_its_page(frozen_run):
+    """harness reliance: Ours' scores move when its field feature is made uniform (W2A's lack of a context
+    is tests/methods' part); the numbers reach reliance.json, results.json and the page, and a second
+    call reads its cache."""
+    proc = _run_cli("reliance", str(frozen_run), "--quiet")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    found = json.loads((frozen_run / "reliance.json").read_text())
+    assert found["scenes"]["push"]["scored"] == found["scenes"]["push"]["of"] == 2
+    for task in ("push", "pull"):
+        ours = found["methods"]["ours"][task]
+        assert ours["context"] == "occlusion-field feature" and ours["mean_abs_logit"] > 0
+        assert ours["points"] > 0 and 0 <= ours["ap_uniform"] <= 1
+    results = json.loads((frozen_run / "results.json").read_text())
+    assert results["reliance"]["methods"] == found["methods"]
+    # the diagnostic's first pass is the run's own scoring: its AP is the run's
+    assert found["methods"]["ours"]["push"]["ap"] == pytest.approx(results["metrics"]["ours"]["push"]["ap"])
+    page = (frozen_run / "index.html").read_text()
+    assert "Environment reliance" in page and "occlusion-field feature" in page
+    cached = sorted((frozen_run / "cache" / "reliance" / "ours-push").glob("*.json"))
+    stamps = [p.stat().st_mtime_ns for p in cached]
+    proc = _run_cli("reliance", str(frozen_run), "--quiet")
+    assert proc.returncode == 0 and [p.stat().st_mtime_ns for p in cached] == stamps

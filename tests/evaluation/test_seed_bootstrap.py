@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from harness.evaluation import metrics
 
@@ -45,3 +46,33 @@ def test_its_coverage_of_the_true_mean_is_about_nominal_when_the_seed_spread_is_
         lo, hi = metrics.seed_bootstrap(np.arange(40), fns, n=300, rng=rng)["ci"]
         hits += lo <= 0.5 <= hi
     assert 0.88 <= hits / 200 <= 0.99, hits
+
+
+def test_a_difference_of_one_seed_each_is_the_paired_scene_bootstrap():
+    g = np.random.default_rng(3)
+    x, z = g.normal(size=30), g.normal(size=30)
+    groups = np.arange(30)
+    fa, fb = (lambda d: float(x[d].mean())), (lambda d: float(z[d].mean()))
+    for paired in (True, False):
+        got = metrics.seed_difference(
+            groups, [fa], [fb], paired_seeds=paired, n=300, rng=np.random.default_rng(4)
+        )
+        want = metrics.paired_bootstrap(groups, fa, fb, n=300, rng=np.random.default_rng(4))
+        assert got["delta"] == pytest.approx(want["delta"]) and got["ci"] == pytest.approx(want["ci"])
+        assert got["seeds"] == [1, 1]
+
+
+def test_a_difference_over_seeds_widens_with_their_spread_and_pairs_what_it_is_told():
+    a = _experiment(np.random.default_rng(1), seeds=4, scenes=60, seed_sd=0.05)
+    b = _experiment(np.random.default_rng(2), seeds=2, scenes=60, seed_sd=0.05)
+    flat = _experiment(np.random.default_rng(1), seeds=4, scenes=60, seed_sd=0.0)
+    groups = np.arange(60)
+    spread = metrics.seed_difference(groups, a, b, paired_seeds=False, n=400, rng=np.random.default_rng(5))
+    calm = metrics.seed_difference(
+        groups, flat, b[:1], paired_seeds=False, n=400, rng=np.random.default_rng(5)
+    )
+    assert spread["seeds"] == [4, 2] and spread["ci"][1] - spread["ci"][0] > calm["ci"][1] - calm["ci"][0]
+    means = [np.mean([f(groups) for f in fns]) for fns in (a, b)]
+    assert spread["delta"] == pytest.approx(means[0] - means[1])
+    with pytest.raises(ValueError, match="as many seeds"):
+        metrics.seed_difference(groups, a, b, paired_seeds=True, n=10, rng=np.random.default_rng(0))

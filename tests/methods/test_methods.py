@@ -333,3 +333,33 @@ def test_a_second_training_of_the_same_file_stops_before_touching_it(tmp_path):
         fit_data("w2a_r", data, out=out, **kwargs)
     assert out.read_bytes() == before
     assert torch.load(out, weights_only=True)["finished"]
+
+
+@pytest.mark.parametrize("name", ["w2a_r", "o2o", "ours", "ours_no_of"])
+def test_context_reliance_scores_as_score_does_and_moves_when_the_context_is_made_uniform(trained, name):
+    """The diagnostic's first pass is exactly Method.score; its second changes only the context feature."""
+    import methods.o2o as o2o
+
+    path, _, _ = trained[name]
+    method = method_class(name).load(path)
+    obs = synthetic_observation(100)
+    points = np.flatnonzero(obs.movable)[:40]
+    robots = np.tile([-2.5, 0.4, 0.0], (len(points), 1))
+    robots[20:] = [-2.5, -0.4, 0.0]  # two placements: W2A-R's robot feature differs between them
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(o2o, "robot_surface_points", lambda n=64: synthetic_robot(n))
+        scored, uniform = method.context_reliance(obs, robots, "push", points)
+        for rows in (slice(0, 20), slice(20, 40)):
+            expected = method.score(obs, robots[rows][0], "push", points[rows])
+            np.testing.assert_allclose(1 / (1 + np.exp(-scored[rows])), expected, rtol=1e-5, atol=1e-6)
+    assert scored.shape == uniform.shape == points.shape
+    assert np.abs(uniform - scored).mean() > 1e-4  # the context matters to a trained head
+    # with one point the mean is the point's own context: nothing moves
+    one = method.context_reliance(obs, robots[:1], "push", points[:1])
+    np.testing.assert_allclose(one[0], one[1], rtol=1e-6, atol=1e-6)
+
+
+def test_a_method_that_reads_no_context_has_no_reliance(trained):
+    path, _, _ = trained["w2a"]
+    obs = synthetic_observation(100)
+    assert method_class("w2a").load(path).context_reliance(obs, None, "push", np.arange(5)) is None
