@@ -547,9 +547,10 @@ class Scenario(StrictModel):
     """Evaluation sizes and thresholds."""
     collection: CollectionConfig = Field(default_factory=CollectionConfig)
     """Data collection quotas and pairs."""
-    methods: Literal["all"] | list[str] = "all"
-    """Methods to run: ``all`` (the built-in ones) or a list of registry names, entry-point names of
-    installed plugins, or import paths ``package.module:Class``."""
+    methods: Literal["all", "learned"] | list[str] = "all"
+    """Methods to run: ``all`` (the built-in ones), ``learned`` (the built-in ones that score with a
+    checkpoint: a run of another seed's checkpoints) or a list of registry names, entry-point names
+    of installed plugins, or import paths ``package.module:Class``."""
     source_file: Path | None = Field(default=None, exclude=True)
     """The file the scenario was read from (set by the loader, not written in YAML)."""
 
@@ -558,7 +559,7 @@ class Scenario(StrictModel):
     def _methods(cls, value: Any) -> Any:
         from methods.registry import canonical_name, is_import_path
 
-        if value == "all":
+        if value in ("all", "learned"):
             return value
         try:
             # Import paths (plugins) are resolved when the run starts, not when the file is read:
@@ -601,9 +602,12 @@ class Scenario(StrictModel):
         return TASKS if self.task == "both" else (self.task,)
 
     def method_names(self) -> list[str]:
-        """The methods as listed (``all``: every built-in); import paths are resolved by the run."""
-        from methods.registry import METHODS
+        """The methods as listed (``all``: every built-in; ``learned``: those that need a checkpoint);
+        import paths are resolved by the run."""
+        from methods.registry import METHODS, entry
 
+        if self.methods == "learned":
+            return [name for name in METHODS if entry(name).needs_training]
         return list(METHODS) if self.methods == "all" else list(self.methods)
 
 

@@ -300,11 +300,20 @@ def resolve_methods(specs: Iterable[str]) -> tuple[list[str], dict[str, str]]:
     """(method names, errors by spec): each spec resolved and its class checked, the broken ones set aside.
 
     A run evaluates the methods that resolve and reports the others (exit 2 at the end), so one
-    broken plugin does not stop the comparison of the rest.
+    broken plugin does not stop the comparison of the rest. ``all`` stands for every built-in
+    method and ``learned`` for the built-in ones that need a checkpoint.
     """
     names: list[str] = []
     errors: dict[str, str] = {}
-    for spec in specs:
+    expanded: list[str] = []
+    for spec in specs:  # the scenario file's keywords work on the command line too
+        if spec == "all":
+            expanded += list(METHODS)
+        elif spec == "learned":
+            expanded += [name for name in METHODS if METHODS[name].needs_training]
+        else:
+            expanded.append(spec)
+    for spec in expanded:
         try:
             name = canonical_name(spec)
             row = entry(name)

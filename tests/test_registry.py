@@ -86,3 +86,12 @@ def test_proposals_are_distinct_points():
     rrt = registry.method_class("rrt_ca")()
     picks = rrt.propose(_obs(), None, "push", np.random.default_rng(0), n=80, threshold=0.5)
     assert len(picks) == len(set(picks.tolist())) == 50
+
+
+def test_the_keywords_all_and_learned_stand_for_the_built_in_methods_and_those_with_checkpoints():
+    from methods.registry import METHODS, resolve_methods
+
+    learned, errors = resolve_methods(["learned"])
+    assert not errors and learned == [n for n in METHODS if METHODS[n].needs_training]
+    assert "random" not in learned and "rrt_ca" not in learned and "ours" in learned
+    assert resolve_methods(["all", "ours"])[0] == list(METHODS)  # no method twice

@@ -127,6 +127,13 @@ def test_bad_literal_and_method(write_yaml):
     assert "methods" in msg and "did you mean 'o2o'" in msg
 
 
+def test_methods_learned_lists_the_built_in_methods_that_need_a_checkpoint(write_yaml):
+    from harness.scenario import load_scenario
+
+    names = load_scenario(write_yaml("l.yaml", "name: a\nmethods: learned\n")).method_names()
+    assert "ours" in names and "w2a" in names and "random" not in names and "rrt_ca" not in names
+
+
 def test_camera_near_far(write_yaml):
     msg = _error(write_yaml, "name: a\ncamera:\n  near: 5\n  far: 1\n")
     assert "camera" in msg and "near" in msg

@@ -293,7 +293,8 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory (harness freeze)")
     p.add_argument(
         "--methods",
-        help="comma-separated method names, installed plugins or import paths (default: the scenario's)",
+        help="comma-separated method names, installed plugins or import paths, or `learned` (every "
+        "built-in method that needs a checkpoint) or `all` (default: the scenario's)",
     )
     p.add_argument("--checkpoints", help="checkpoint directory (default: the shipped checkpoints/)")
     p.add_argument("--out", help="output directory (default: results/<scenario name>/)")
