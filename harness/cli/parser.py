@@ -340,8 +340,13 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_leaderboard)
 
     p = sub.add_parser("claims", help="the paper's claims checked on test and novel runs; REPRODUCTION.md")
-    p.add_argument("--test", help="run directory of the test split (harness run --out)")
-    p.add_argument("--novel", help="run directory of the novel split")
+    p.add_argument(
+        "--test",
+        nargs="+",
+        help="run directory of the test split (harness run --out); more than one: one per training seed, "
+        "the first holding every method",
+    )
+    p.add_argument("--novel", nargs="+", help="run directory (or one per training seed) of the novel split")
     p.add_argument(
         "--out", default="results/reference/REPRODUCTION.md", help="Markdown file (claims.json beside it)"
     )

@@ -193,39 +193,91 @@ CLAIMS: tuple[Claim, ...] = (
 """The paper's claims this benchmark checks (the reference issue lists them)."""
 
 
+def _metric_fn(run: Run, name: str, task: str, metric: str) -> tuple[np.ndarray, Any] | None:
+    """(scene of each row, the metric of drawn scenes) of ``name`` on ``task`` in ``run``: F-score and AP
+    on the balanced labelled points, SMA pooled over the rollouts of the drawn scenes (the definitions
+    of :func:`harness.evaluation.report.differences`); None when the method has no value there."""
+    if metric == "sma":
+        r = run.rollouts
+        r = r[(r["method"] == name) & (r["task"] == task)]
+        if r.empty:
+            return None
+        groups, wins = r["scene"].to_numpy(), r["label"].to_numpy(dtype=float)
+        rows = metrics.rows_of(groups)
+        return groups, lambda d: metrics.sma(wins[rows(d)])
+    p = run.predictions
+    p = p[(p["method"] == name) & (p["task"] == task) & p["balanced"]]
+    if p.empty:
+        return None
+    groups, y, s = p["scene"].to_numpy(), p["label"].to_numpy(), p["score"].to_numpy(dtype=float)
+    rows = metrics.rows_of(groups)
+    fn = metrics.f_score if metric == "f_score" else metrics.average_precision
+    return groups, lambda d: fn(y[rows(d)], s[rows(d)])
+
+
+def compare(
+    side_a: list[tuple[int | None, Run]],
+    side_b: list[tuple[int | None, Run]],
+    a: str,
+    b: str,
+    task: str,
+    metric: str,
+    rng: np.random.Generator,
+    *,
+    n: int,
+) -> dict[str, Any] | None:
+    """``a - b`` in ``metric`` on ``task``: each side a list of (training seed, run that scored it).
+
+    Over seeds and scenes (:func:`harness.evaluation.metrics.seed_difference`), seed paired with seed
+    when both sides hold the same seeds, on the scenes both are defined on; with one run each, the
+    paired scene bootstrap. None when either side has no value.
+    """
+    fa = [_metric_fn(run, a, task, metric) for _, run in side_a]
+    fb = [_metric_fn(run, b, task, metric) for _, run in side_b]
+    if not fa or not fb or any(f is None for f in fa + fb):
+        return None
+    shared = np.intersect1d(
+        np.unique(np.concatenate([f[0] for f in fa])), np.unique(np.concatenate([f[0] for f in fb]))
+    )
+    if shared.size == 0:
+        return None
+    seeds_a, seeds_b = [k for k, _ in side_a], [k for k, _ in side_b]
+    out = metrics.seed_difference(
+        shared, [f[1] for f in fa], [f[1] for f in fb], paired_seeds=seeds_a == seeds_b, n=n, rng=rng
+    )
+    return {**out, "scenes": int(shared.size)} if out["delta"] is not None else None
+
+
 def paired(
     run: Run, a: str, b: str, task: str, metric: str, rng: np.random.Generator, *, n: int
 ) -> dict[str, Any] | None:
-    """``a - b`` in ``metric`` on ``task`` of one run, bootstrapped over the scenes both are defined on.
+    """``a - b`` in ``metric`` on ``task`` of one run, bootstrapped over the scenes both are defined on."""
+    return compare([(None, run)], [(None, run)], a, b, task, metric, rng, n=n)
 
-    F-score and AP on the balanced labelled points, SMA pooled over the rollouts of the drawn
-    scenes: the definitions of :func:`harness.evaluation.report.differences`. None when either
-    method has no value on the task.
-    """
-    fns = []
-    for name in (a, b):
-        if metric == "sma":
-            r = run.rollouts
-            r = r[(r["method"] == name) & (r["task"] == task)]
-            if r.empty:
-                return None
-            groups, wins = r["scene"].to_numpy(), r["label"].to_numpy(dtype=float)
-            rows = metrics.rows_of(groups)
-            fns.append((groups, lambda d, w=wins, rows=rows: metrics.sma(w[rows(d)])))
-        else:
-            p = run.predictions
-            p = p[(p["method"] == name) & (p["task"] == task) & p["balanced"]]
-            if p.empty:
-                return None
-            groups, y, s = p["scene"].to_numpy(), p["label"].to_numpy(), p["score"].to_numpy(dtype=float)
-            rows = metrics.rows_of(groups)
-            fn = metrics.f_score if metric == "f_score" else metrics.average_precision
-            fns.append((groups, lambda d, y=y, s=s, rows=rows, fn=fn: fn(y[rows(d)], s[rows(d)])))
-    shared = np.intersect1d(fns[0][0], fns[1][0])
-    if shared.size == 0:
-        return None
-    out = metrics.paired_bootstrap(shared, fns[0][1], fns[1][1], n=n, rng=rng)
-    return {**out, "scenes": int(shared.size)} if out["delta"] is not None else None
+
+def seeds_of(runs: list[Run], name: str, task: str) -> list[tuple[int | None, Run]]:
+    """(training seed, run) of every seed of ``name`` on ``task`` among ``runs``, by seed; a method without
+    a checkpoint (seed None) once, from the first run that has it; a seed twice: its first run."""
+    from harness.evaluation.leaderboard import train_seed
+
+    found: dict[int | None, Run] = {}
+    for run in runs:
+        m = run.results["metrics"].get(name, {}).get(task)
+        if m is None or m.get("missing"):
+            continue
+        found.setdefault(train_seed(run, name, task), run)
+    return sorted(found.items(), key=lambda kv: (kv[0] is not None, kv[0] or 0))
+
+
+def _per_seed_pairs(side_a, side_b):
+    """The single-seed comparisons behind one over seeds: seed with seed where both sides have it, each
+    seed of one side with the other's only run where that side has no checkpoint (RRT-CA)."""
+    if side_b and side_b[0][0] is None:
+        return [(k, [(k, r)], side_b) for k, r in side_a]
+    if side_a and side_a[0][0] is None:
+        return [(k, side_a, [(k, r)]) for k, r in side_b]
+    b = dict(side_b)
+    return [(k, [(k, r)], [(k, b[k])]) for k, r in side_a if k in b]
 
 
 def verdict_of(d: dict[str, Any] | None) -> str:
@@ -245,22 +297,39 @@ def claim_verdict(verdicts: list[str]) -> str:
     return "confirmed" if all(v == "confirmed" for v in verdicts) else "undecided"
 
 
-def check(runs: dict[str, Run], bootstrap: dict[str, int]) -> dict[str, Any]:
-    """Every claim's comparisons on the runs given per split (``{"test": Run, "novel": Run}``), each
-    bootstrapped with that split's ``bootstrap`` resamples (its scenario's ``evaluation.bootstrap``)."""
+def check(runs: dict[str, Run | list[Run]], bootstrap: dict[str, int]) -> dict[str, Any]:
+    """Every claim's comparisons on the runs given per split (``{"test": Run or [Run, ...], ...}``: several
+    runs of a split are its training seeds), each bootstrapped with that split's ``bootstrap``
+    resamples (its scenario's ``evaluation.bootstrap``).
+
+    Each comparison is decided over the seeds both methods have (:func:`compare`); beside it, how each
+    seed alone decides it (``per_seed``), and each claim's verdict with Holm's correction over its
+    comparisons (``holm_verdict``) and per seed (``per_seed_verdicts``).
+    """
     unknown = sorted(set(runs) - set(SPLITS))
     if unknown:
         raise HarnessError(f"unknown split(s) {', '.join(unknown)}: the splits are {', '.join(SPLITS)}")
+    lists = {split: found if isinstance(found, list) else [found] for split, found in runs.items()}
     out: dict[str, Any] = {"claims": []}
     for claim in CLAIMS:
         found = []
         for c in claim.comparisons:
-            run = runs.get(c.split)
-            d = None
-            if run is not None:
-                seed = int(run.results["scenario"]["seed"])
-                rng = seeding.rng(seed, f"claims/{c.split}/{c.task}/{c.metric}/{c.a}/{c.b}")
-                d = paired(run, c.a, c.b, c.task, c.metric, rng, n=bootstrap[c.split])
+            members = lists.get(c.split)
+            d, per_seed, seeds = None, [], [[], []]
+            if members:
+                seed = int(members[0].results["scenario"]["seed"])
+                stream = f"claims/{c.split}/{c.task}/{c.metric}/{c.a}/{c.b}"
+                side_a, side_b = seeds_of(members, c.a, c.task), seeds_of(members, c.b, c.task)
+                seeds = [[k for k, _ in side_a], [k for k, _ in side_b]]
+                d = compare(side_a, side_b, c.a, c.b, c.task, c.metric, seeding.rng(seed, stream),
+                            n=bootstrap[c.split])  # fmt: skip
+                if len(side_a) > 1 or len(side_b) > 1:
+                    for k, one_a, one_b in _per_seed_pairs(side_a, side_b):
+                        rng = seeding.rng(seed, f"{stream}/seed{k}")
+                        e = compare(one_a, one_b, c.a, c.b, c.task, c.metric, rng, n=bootstrap[c.split])
+                        e = e or {}
+                        one = {"seed": k, "delta": e.get("delta"), "ci": e.get("ci")}
+                        per_seed.append({**one, "verdict": verdict_of(e or None)})
             found.append(
                 {
                     "a": c.a,
@@ -271,11 +340,23 @@ def check(runs: dict[str, Run], bootstrap: dict[str, int]) -> dict[str, Any]:
                     "paper_delta": c.paper_delta(),
                     "delta": None if d is None else d["delta"],
                     "ci": None if d is None else d["ci"],
+                    "p": None if d is None else d.get("p"),
                     "scenes": None if d is None else d["scenes"],
+                    "seeds": seeds,
                     "verdict": verdict_of(d),
+                    "per_seed": per_seed,
                 }
             )
         verdicts = [f["verdict"] for f in found]
+        kept = metrics.holm([f["p"] if f["verdict"] != "not run" else None for f in found])
+        holm_verdicts = [
+            f["verdict"] if f["verdict"] == "not run" else (f["verdict"] if keep else "undecided")
+            for f, keep in zip(found, kept, strict=True)
+        ]
+        by_seed: dict[str, list[str]] = {}
+        for f in found:
+            for one in f["per_seed"]:
+                by_seed.setdefault(str(one["seed"]), []).append(one["verdict"])
         out["claims"].append(
             {
                 "key": claim.key,
@@ -283,6 +364,8 @@ def check(runs: dict[str, Run], bootstrap: dict[str, int]) -> dict[str, Any]:
                 "source": claim.source,
                 "verdict": claim_verdict(verdicts),
                 "counts": {v: verdicts.count(v) for v in VERDICTS},
+                "holm_verdict": claim_verdict(holm_verdicts),
+                "per_seed_verdicts": {k: claim_verdict(v) for k, v in sorted(by_seed.items())},
                 # Point estimates on the paper's side of 0, intervals aside: how an undecided claim leans.
                 "paper_direction": sum(1 for f in found if f["delta"] is not None and f["delta"] > 0),
                 "comparisons": found,
@@ -314,7 +397,7 @@ def _provenance(split: str, run: Run) -> list[str]:
 def _checkpoints(runs: dict[str, Run]) -> dict[tuple[str, str], dict[str, Any]]:
     """Every (method, task) checkpoint entry the runs record (the first run's where several do)."""
     found: dict[tuple[str, str], dict[str, Any]] = {}
-    for run in runs.values():
+    for run in (r for runs_ in runs.values() for r in (runs_ if isinstance(runs_, list) else [runs_])):
         for name, per_task in run.results.get("checkpoints", {}).items():
             if name == "directory" or not isinstance(per_task, dict):
                 continue
@@ -408,8 +491,26 @@ def _data(runs: dict[str, Run]) -> list[str]:
     ]
 
 
-def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
+def _merged_metrics(runs: list[Run], task: str) -> dict[str, dict[str, Any]]:
+    """Each method's metrics on ``task`` over the runs of a split: one run's own, or the mean over the
+    training seeds the runs hold, with the seed-and-scene interval (the leaderboard's rows)."""
+    from harness.evaluation.leaderboard import _rows
+
+    found: dict[str, dict[str, Any]] = {}
+    for row in _rows(runs, task):
+        found.setdefault(row["name"], {**row["metrics"], "seeds": [m["seed"] for m in row["members"]]})
+    return found
+
+
+def _seed_cells(c: dict[str, Any]) -> str:
+    return ", ".join(f"s{k}: {v}" for k, v in c["per_seed_verdicts"].items()) or "– (one seed)"
+
+
+def render(runs: dict[str, Run | list[Run]], checked: dict[str, Any], command: str) -> str:
     """REPRODUCTION.md: our numbers beside the paper's, then the verdict of every claim."""
+    runs = {split: found if isinstance(found, list) else [found] for split, found in runs.items()}
+    merged = {split: {t: _merged_metrics(found, t) for t in TASKS} for split, found in runs.items()}
+    several = any(len(found) > 1 for found in runs.values())
     parts = [
         "# Reproduction: the paper's tables and claims on this benchmark",
         "",
@@ -423,7 +524,8 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
     ]
     for split in SPLITS:
         if split in runs:
-            parts += _provenance(split, runs[split])
+            for run in runs[split]:
+                parts += _provenance(split, run)
         else:
             parts.append(f"- **{split}**: not given; its comparisons are *not run*.")
     parts += ["", "## Data", "", *_data(runs), "", "## Training", "", *_budget(), "", *_training(runs), ""]
@@ -440,7 +542,7 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
             cells = []
             for t in TASKS:
                 f, ap = PAPER_AFFORDANCE[name][(t, split)]
-                m = runs[split].results["metrics"].get(name, {}).get(t) if split in runs else None
+                m = merged[split][t].get(name) if split in runs else None
                 cells += [f"{f:.2f} / {ap:.2f}", _pct_ci(m, "f_score"), _pct_ci(m, "ap")]
             parts.append(f"| {_title(name)} | " + " | ".join(cells) + " |")
         parts.append("")
@@ -456,7 +558,7 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
         for t in TASKS:
             cells.append(f"{PAPER_SMA[t][name]:.2f}")
             for split in SPLITS:
-                m = runs[split].results["metrics"].get(name, {}).get(t) if split in runs else None
+                m = merged[split][t].get(name) if split in runs else None
                 cells.append(_pct_ci(m, "sma"))
         parts.append(f"| {_title(name)} | " + " | ".join(cells) + " |")
     parts += [
@@ -465,14 +567,28 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
         "",
         "A comparison is *confirmed* when the paired 95% interval of the difference lies above 0, "
         "*contradicted* when it lies below, *undecided* otherwise; a claim is confirmed when all its "
-        "comparisons are and contradicted when any is. No correction for the number of comparisons.",
+        "comparisons are and contradicted when any is: the verdict, with no correction for the number "
+        "of comparisons. *With Holm's correction*: the same rule after Holm's step-down correction of "
+        "the claim's comparisons (bootstrap p-values, family-wise 5%): a comparison it does not keep "
+        "counts as undecided.",
         "",
         "*Point estimate on the paper's side* counts the comparisons whose difference is above 0, "
         "whatever its interval: how an undecided claim leans.",
+        *(
+            [
+                "",
+                "Where a split has runs of several training seeds, each comparison is decided over the "
+                "seeds both methods have (mean over seeds, 95% interval from a bootstrap over seeds and "
+                "scenes, seed paired with seed); *each seed alone* is the verdict the claim would get "
+                "from that seed's runs, so a reader sees which verdicts hold across seeds.",
+            ]
+            if several
+            else []
+        ),
         "",
         "| claim | verdict | confirmed | undecided | contradicted | not run "
-        "| point estimate on the paper's side |",
-        "|---|---|---|---|---|---|---|",
+        "| point estimate on the paper's side | with Holm's correction | each seed alone |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for c in checked["claims"]:
         n = c["counts"]
@@ -482,6 +598,8 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
             f"**{c['verdict']}**",
             *(n[v] for v in VERDICTS),
             f"{c['paper_direction']} of {run}",
+            c["holm_verdict"],
+            _seed_cells(c),
         ]
         parts.append("| " + " | ".join(str(x) for x in cells) + " |")
     names = {"f_score": "F", "ap": "AP", "sma": "SMA"}
@@ -492,8 +610,9 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
             "",
             f"Verdict: **{c['verdict']}**. Source: {c['source']}.",
             "",
-            "| comparison | split | task | metric | paper a − b | ours a − b [95%] | scenes | verdict |",
-            "|---|---|---|---|---|---|---|---|",
+            "| comparison | split | task | metric | paper a − b | ours a − b [95%] | scenes | seeds "
+            "| verdict | each seed alone |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for f in c["comparisons"]:
             ours = "–"
@@ -511,20 +630,30 @@ def render(runs: dict[str, Run], checked: dict[str, Any], command: str) -> str:
                 paper,
                 ours,
                 f["scenes"] or "–",
+                " / ".join(str(len([k for k in side if k is not None]) or "–") for side in f["seeds"])
+                if f["seeds"][0] or f["seeds"][1]
+                else "–",
                 f["verdict"],
+                ", ".join(f"s{one['seed']}: {one['verdict']}" for one in f["per_seed"]) or "–",
             ]
             parts.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(parts) + "\n"
 
 
-def write(runs: dict[str, str | Path], out: str | Path, command: str) -> dict[str, Any]:
-    """Check the claims on the run directories given per split; write ``out`` and claims.json beside it."""
+def write(runs: dict[str, str | Path | list[str | Path]], out: str | Path, command: str) -> dict[str, Any]:
+    """Check the claims on the run directories given per split (one, or one per training seed, the
+    first holding every method); write ``out`` and claims.json beside it."""
     if not runs:
         raise HarnessError("no run directory given: pass --test DIR and/or --novel DIR (harness run --out)")
+    from harness.evaluation.leaderboard import group_runs
     from harness.evaluation.report import open_run
 
-    read = {split: read_run(d) for split, d in runs.items()}
-    bootstrap = {split: open_run(d)[2].evaluation.bootstrap for split, d in runs.items()}
+    lists = {split: ds if isinstance(ds, list) else [ds] for split, ds in runs.items()}
+    read = {split: [read_run(d) for d in ds] for split, ds in lists.items()}
+    for found in read.values():
+        if len(group_runs(found)) > 1:
+            raise HarnessError(f"{found[0].directory}: the runs of one split must be runs of one benchmark")
+    bootstrap = {split: open_run(ds[0])[2].evaluation.bootstrap for split, ds in lists.items()}
     checked = check(read, bootstrap)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -209,32 +209,17 @@ def seed_difference(
     """The difference of two methods' means over their seeds, with an interval over seeds and scenes.
 
     ``paired_seeds``: both lists hold the same training seeds in the same order (the same split and
-    batch order), so seed ``s`` of one is drawn with seed ``s`` of the other
-    (:func:`seed_bootstrap` of the per-seed differences); otherwise each method's seeds are drawn
-    on their own, and one draw of the scenes serves both. With one seed each it is
-    :func:`paired_bootstrap`, draw for draw. Returns ``delta``, ``ci``, ``significant`` and
-    ``seeds`` (a's and b's counts).
+    batch order), so seed ``s`` of one is drawn with seed ``s`` of the other (the draws of
+    :func:`seed_bootstrap` of the per-seed differences); otherwise each method's seeds are drawn
+    on their own. One draw of the scenes serves both. With one seed each it is
+    :func:`paired_bootstrap`, draw for draw. Returns ``delta``, ``ci``, ``significant``, ``seeds``
+    (a's and b's counts) and ``p``: the two-sided bootstrap p-value of no difference (twice the
+    smaller share of resampled differences on either side of 0, at most 1), for a correction over
+    several comparisons (:func:`holm`).
     """
-    if paired_seeds:
-        if len(per_seed_a) != len(per_seed_b):
-            raise ValueError("paired seeds need as many seeds on both sides")
-
-        def diff(fa: Callable, fb: Callable) -> Callable[[np.ndarray], float | None]:
-            def value(drawn: np.ndarray) -> float | None:
-                a, b = fa(drawn), fb(drawn)
-                return None if a is None or b is None else float(a - b)
-
-            return value
-
-        out = seed_bootstrap(
-            groups,
-            [diff(a, b) for a, b in zip(per_seed_a, per_seed_b, strict=True)],
-            n=n,
-            rng=rng,
-            level=level,
-        )
-        return {"delta": out["mean"], "ci": out["ci"], "significant": out["significant"],
-                "seeds": [len(per_seed_a), len(per_seed_b)]}  # fmt: skip
+    ka, kb = len(per_seed_a), len(per_seed_b)
+    if paired_seeds and ka != kb:
+        raise ValueError("paired seeds need as many seeds on both sides")
     unique = np.unique(np.asarray(groups))
 
     def mean(fns: list[Callable], drawn: np.ndarray, seeds) -> float | None:
@@ -244,21 +229,40 @@ def seed_difference(
     def draw(k: int):
         return rng.integers(0, k, size=k) if k > 1 else [0]
 
-    ka, kb = len(per_seed_a), len(per_seed_b)
-    a, b = mean(per_seed_a, unique, range(ka)), mean(per_seed_b, unique, range(kb))
+    a = mean(per_seed_a, unique, range(ka)) if unique.size else None
+    b = mean(per_seed_b, unique, range(kb)) if unique.size else None
     out: dict[str, Any] = {"delta": None if a is None or b is None else a - b, "ci": None,
-                           "significant": False, "seeds": [ka, kb]}  # fmt: skip
-    if out["delta"] is None or not unique.size:
+                           "significant": False, "seeds": [ka, kb], "p": None}  # fmt: skip
+    if out["delta"] is None:
         return out
     values = []
     for _ in range(n):
-        sa, sb = draw(ka), draw(kb)
+        sa = draw(ka)
+        sb = sa if paired_seeds else draw(kb)
         drawn = rng.choice(unique, size=unique.size)
         x, z = mean(per_seed_a, drawn, sa), mean(per_seed_b, drawn, sb)
         if x is not None and z is not None:
             values.append(x - z)
     if values:
         alpha = (1.0 - level) / 2.0
-        out["ci"] = [float(np.quantile(values, alpha)), float(np.quantile(values, 1.0 - alpha))]
+        v = np.asarray(values)
+        out["ci"] = [float(np.quantile(v, alpha)), float(np.quantile(v, 1.0 - alpha))]
         out["significant"] = bool(out["ci"][0] > 0 or out["ci"][1] < 0)
+        out["p"] = float(min(1.0, 2 * min(np.mean(v <= 0), np.mean(v >= 0))))
+    return out
+
+
+def holm(p_values: list[float | None], alpha: float = 0.05) -> list[bool]:
+    """Holm's step-down rule over a family of comparisons: which are significant at family-wise ``alpha``.
+
+    The k-th smallest p-value (of m) is tested at alpha / (m - k + 1), stopping at the first that
+    fails; a comparison without a p-value counts in m and is never significant.
+    """
+    m = len(p_values)
+    order = sorted((p, i) for i, p in enumerate(p_values) if p is not None)
+    out = [False] * m
+    for k, (p, i) in enumerate(order):
+        if p > alpha / (m - k):
+            break
+        out[i] = True
     return out

@@ -40,6 +40,15 @@ def _run(skill: dict[str, float], scenes: int = 30, seed: int = 5) -> Run:
     return Run(directory=Path("synthetic"), results=results, predictions=p, rollouts=r)
 
 
+def _seeded(run: Run, seed: int, names: tuple[str, ...] | None = None) -> Run:
+    """``run`` as a run of training seed ``seed``'s checkpoints (of ``names``; every learned method)."""
+    keep = [n for n in run.results["methods"] if names is None or n in names]
+    ck = {n: {t: {"config": {"train": {"seed": seed}}} for t in claims.TASKS} for n in keep if n != "rrt_ca"}
+    results = {**run.results, "methods": keep, "checkpoints": ck}
+    p, r = run.predictions, run.rollouts
+    return Run(Path(f"seed{seed}"), results, p[p["method"].isin(keep)], r[r["method"].isin(keep)])
+
+
 def _by_key(checked: dict) -> dict:
     return {c["key"]: c for c in checked["claims"]}
 
@@ -128,3 +137,38 @@ def test_the_committed_novel_run_gives_a_reproduction_file(tmp_path):
     assert stored == json.loads(json.dumps(checked))
     for claim in stored["claims"]:
         assert sum(claim["counts"].values()) == len(claim["comparisons"])
+
+
+def test_runs_of_several_seeds_decide_over_seeds_and_say_what_each_seed_alone_decides():
+    """Seeds 0 and 1 put Ours far ahead, seed 2 far behind: the claim over seeds is no longer
+    confirmed, and each seed alone says which way it went."""
+    ahead = {n: (0.9 if n == "ours" else 0.1) for n in NAMES}
+    behind = {n: (0.1 if n == "ours" else 0.9) for n in NAMES}
+    learned = tuple(n for n in NAMES if n != "rrt_ca")
+    runs = [_seeded(_run(ahead), 0), _seeded(_run(ahead), 1, learned), _seeded(_run(behind), 2, learned)]
+    found = _by_key(claims.check({"novel": runs}, {"novel": 50}))
+    claim = found["ours_best_novel"]
+    assert claim["per_seed_verdicts"] == {"0": "confirmed", "1": "confirmed", "2": "contradicted"}
+    assert claim["verdict"] != "confirmed"
+    every = [c for k in found.values() for c in k["comparisons"]]
+    vs_rrt = next(c for c in every if c["a"] == "ours" and c["b"] == "rrt_ca" and c["split"] == "novel")
+    assert vs_rrt["seeds"] == [[0, 1, 2], [None]] and [s["seed"] for s in vs_rrt["per_seed"]] == [0, 1, 2]
+    one = next(c for c in claim["comparisons"] if c["b"] == "w2a" and c["metric"] == "ap")
+    assert one["seeds"] == [[0, 1, 2], [0, 1, 2]]
+    mean = np.mean([s["delta"] for s in one["per_seed"]])
+    assert one["delta"] == pytest.approx(mean)  # the mean over seeds of the per-seed differences
+    # a single run of each split is decided as before: no per-seed verdicts
+    single = _by_key(claims.check({"novel": runs[0]}, {"novel": 50}))["ours_best_novel"]
+    assert single["verdict"] == "confirmed" and single["per_seed_verdicts"] == {}
+
+
+def test_holms_correction_only_ever_weakens_a_verdict():
+    for skill in ({n: (0.9 if n == "ours" else 0.1) for n in NAMES}, {n: 0.5 for n in NAMES}):
+        for claim in claims.check({"novel": _run(skill)}, {"novel": 50})["claims"]:
+            if claim["verdict"] == "undecided":
+                assert claim["holm_verdict"] in ("undecided", "contradicted", "not run")
+            if claim["holm_verdict"] == "confirmed":
+                assert claim["verdict"] == "confirmed"
+    strong = _by_key(claims.check({"novel": _run({n: (0.9 if n == "ours" else 0.1) for n in NAMES})},
+                                  {"novel": 50}))  # fmt: skip
+    assert strong["ours_best_novel"]["holm_verdict"] == "confirmed"  # far apart: survives the correction

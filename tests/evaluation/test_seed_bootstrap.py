@@ -76,3 +76,20 @@ def test_a_difference_over_seeds_widens_with_their_spread_and_pairs_what_it_is_t
     assert spread["delta"] == pytest.approx(means[0] - means[1])
     with pytest.raises(ValueError, match="as many seeds"):
         metrics.seed_difference(groups, a, b, paired_seeds=True, n=10, rng=np.random.default_rng(0))
+
+
+def test_paired_seeds_draw_as_the_seed_bootstrap_of_the_per_seed_differences():
+    a = _experiment(np.random.default_rng(1), seeds=3, scenes=40, seed_sd=0.05)
+    b = _experiment(np.random.default_rng(2), seeds=3, scenes=40, seed_sd=0.05)
+    groups = np.arange(40)
+    got = metrics.seed_difference(groups, a, b, paired_seeds=True, n=200, rng=np.random.default_rng(9))
+    diffs = [lambda d, fa=fa, fb=fb: fa(d) - fb(d) for fa, fb in zip(a, b, strict=True)]
+    want = metrics.seed_bootstrap(groups, diffs, n=200, rng=np.random.default_rng(9))
+    assert got["delta"] == pytest.approx(want["mean"]) and got["ci"] == pytest.approx(want["ci"])
+    assert 0 <= got["p"] <= 1
+
+
+def test_holm_steps_down_and_counts_comparisons_without_a_p_value():
+    assert metrics.holm([0.01, 0.04, 0.03]) == [True, False, False]  # 0.01 <= 0.05/3; 0.03 > 0.05/2
+    assert metrics.holm([0.001, 0.02, 0.04]) == [True, True, True]  # 0.05/3, 0.05/2, 0.05/1
+    assert metrics.holm([0.02, None]) == [True, False] and metrics.holm([0.03, None]) == [False, False]
