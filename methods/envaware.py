@@ -291,6 +291,8 @@ class EnvAwareNet(AffordanceNet):
         self.mlp = MLP([self.backbone.feat_dim + 2 * dim, dim, 1])
         self.k = int(config["k"])
         self.mode = str(config["field"])
+        if self.mode != "field":  # Ours w/o OF: the k nearest points' offsets, not the field
+            self.context_name = "nearest-points feature"
         self.lambda_cl = float(config["lambda_cl"])
         self.margin = float(config["margin"])
         # Absent from the paper's configs (and from every checkpoint before them): the paper's choices.

@@ -186,7 +186,8 @@ def _reliance(out: Path, results: dict[str, Any]) -> str:
         )
     return (
         "<p>How far each learned method's scores move when its environment input (the occlusion-field "
-        "feature, O2O's pooled robot-point feature, W2A-R's robot feature) is replaced by its mean over "
+        "feature; for Ours w/o OF the feature of the nearest points; O2O's pooled robot-point feature; "
+        "W2A-R's robot feature) is replaced by its mean over "
         "the scene's labelled points: a method that reads its environment moves.</p>"
         + pd.DataFrame(rows).to_html(index=False, escape=True, border=0)
     )

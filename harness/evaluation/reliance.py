@@ -185,6 +185,8 @@ def _context_name(net: type, results: dict[str, Any], name: str, task: str) -> s
     model = config.get("model") or {}
     if "use_robot" in model:
         return "robot feature" if model["use_robot"] else None
+    if model.get("field", "field") != "field":
+        return "nearest-points feature"
     return net.context_name
 
 
