@@ -16,6 +16,16 @@ This module is left out of both digests (it names them, so it cannot be part of 
 from __future__ import annotations
 
 EQUIVALENT: dict[str, dict[str, str]] = {
+    "c54c2e72c72cb80e": {
+        "same_as": "3539ff5eeb8e3d7a",
+        "change": "every network names the head input that carries the environment (context) and its "
+        "head reads it through one method (the same numbers); LearnedMethod.context_reliance; "
+        "frozen_cloud shared by noise and reliance; OrderedRunner's cores per item; the leaderboard's "
+        "seed rows and metrics.seed_difference and holm; `all` and `learned` as method keywords",
+        "checked": "harness recheck results/reference/test --sample 2 and "
+        "harness recheck results/reference/novel --sample 2: 8 of 8 scene-tasks bit for bit "
+        "(only newer: the code digest and each method's meta.weights)",
+    },
     "3539ff5eeb8e3d7a": {
         "same_as": "224b7779f3fb92e3",
         "change": "cache and result writes through harness.io's per-process temporary names; training "
