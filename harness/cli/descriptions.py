@@ -171,13 +171,14 @@ digest); `--workers` processes.
     "reliance": """\
 Field reliance of a run of a frozen set: for every learned method of the run, each labelled point
 is scored as the run scores it and again with the head's environment input (Ours' occlusion-field
-feature, O2O's pooled robot-point feature, W2A-R's robot feature) replaced by its mean over the
-scene's labelled points. Writes `reliance.json` in the run (per method and task: the mean
-absolute change of the logit and of the score, AP as scored and with the input made uniform, on
-the class-balanced points of the scored scenes) and reports the run again, so that results.json
-(`reliance`) and the page carry it. W2A reads nothing beyond the point's own feature and is
-listed without numbers. `--scenes N` measures the first N scenes of each task. Resumable: logits
-are cached per scene and checkpoint digest under the run's `cache/`.
+feature, Ours w/o OF's nearest-points feature, O2O's pooled robot-point feature) replaced by its
+mean over the scene's labelled points. Writes `reliance.json` in the run (per method and task: the
+mean absolute change of the logit and of the score, AP as scored and with the input made uniform,
+on the class-balanced points of the scored scenes) and reports the run again, so that results.json
+(`reliance`) and the page carry it. W2A reads nothing beyond the point's own feature, and W2A-R
+only R besides, one placement per frozen scene: both are listed without numbers. `--scenes N`
+measures the first N scenes of each task. Resumable: logits are cached per scene and checkpoint
+digest under the run's `cache/`.
 """,
     "curves": """\
 Learning curves that choose the training budget: trains each method, task and seed once in

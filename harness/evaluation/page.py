@@ -186,9 +186,9 @@ def _reliance(out: Path, results: dict[str, Any]) -> str:
         )
     return (
         "<p>How far each learned method's scores move when its environment input (the occlusion-field "
-        "feature; for Ours w/o OF the feature of the nearest points; O2O's pooled robot-point feature; "
-        "W2A-R's robot feature) is replaced by its mean over "
-        "the scene's labelled points: a method that reads its environment moves.</p>"
+        "feature; for Ours w/o OF the feature of the nearest points; O2O's pooled robot-point feature) "
+        "is replaced by its mean over the scene's labelled points: a method that reads its environment "
+        "moves. W2A reads only the point's feature and W2A-R R besides, one placement per scene.</p>"
         + pd.DataFrame(rows).to_html(index=False, escape=True, border=0)
     )
 

@@ -3,7 +3,7 @@
 ``harness reliance RUN`` takes a run of a frozen set and, for every learned method of the run with
 its checkpoint, scores each labelled point twice: as ``harness run`` does, and with the head's
 context feature (``AffordanceNet.context``: Ours' occlusion-field feature, O2O's pooled robot-point
-feature, W2A-R's robot feature) replaced by its mean over the scene's labelled points
+feature) replaced by its mean over the scene's labelled points
 (:meth:`methods.learned.LearnedMethod.context_reliance`). A method that reads its environment
 moves; one whose field is nearly unused barely does. Per method and task it writes
 ``RUN/reliance.json`` (which ``harness report`` and the run's results.json carry as
@@ -14,7 +14,8 @@ moves; one whose field is nearly unused barely does. Per method and task it writ
 - ``ap`` and ``ap_uniform``: AP on the class-balanced subset of the scored scenes' points, as
   scored and with the context replaced.
 
-W2A reads nothing but the point's own feature: it is listed with ``context`` None. Each scene's
+W2A reads nothing but the point's own feature, and W2A-R only R besides, which is one placement in
+every frozen scene (so already uniform within it): both are listed with ``context`` None. Each scene's
 logits are cached per method and checkpoint digest under ``RUN/cache/reliance/`` (ignored by git),
 so an interrupted call resumes; the clouds come from :func:`harness.evaluation.frozen.frozen_cloud`.
 """
@@ -164,7 +165,7 @@ def reliance(
         for name in methods:
             net = method_class(name).net_class
             row: dict[str, Any] = {"context": None}
-            if per_method[name]["scored"]:
+            if per_method[name]["scored"] and _context_name(net, results, name, task) is not None:
                 scored = np.asarray(per_method[name]["scored"], dtype=float)
                 uniform = np.asarray(per_method[name]["uniform"], dtype=float)
                 row = {
@@ -184,7 +185,10 @@ def _context_name(net: type, results: dict[str, Any], name: str, task: str) -> s
     config = (results["checkpoints"].get(name, {}).get(task) or {}).get("config") or {}
     model = config.get("model") or {}
     if "use_robot" in model:
-        return "robot feature" if model["use_robot"] else None
+        # W2A-R's only input beyond the point is R, and a frozen scene has one robot placement: its
+        # robot feature is already uniform within every scene, so it has nothing to measure (0 by
+        # construction), like W2A.
+        return None
     if model.get("field", "field") != "field":
         return "nearest-points feature"
     return net.context_name
