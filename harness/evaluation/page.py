@@ -175,14 +175,13 @@ def _round(value: Any) -> Any:
     return round(value, 3) if isinstance(value, float) else value
 
 
-def _reliance(out: Path, results: dict[str, Any]) -> str:
-    from harness.provenance import display_path
-
+def _reliance(results: dict[str, Any]) -> str:
     rows = reliance_rows(results)
     if not rows:
+        # No path in the text: the page must not change when the run's folder is copied or moved.
         return (
-            "<p class='note'>not measured for this run: <code>python -m harness reliance "
-            f"{_e(display_path(out))}</code> adds it</p>"
+            "<p class='note'>not measured for this run: <code>python -m harness reliance</code> on its "
+            "folder adds it</p>"
         )
     return (
         "<p>How far each learned method's scores move when its environment input (the occlusion-field "
@@ -312,7 +311,7 @@ def write_page(out: Path, results: dict[str, Any], gallery: dict[str, Any] | Non
         "other, paired over scenes (95% bootstrap intervals).</p>" + _csv_table(out, "differences"),
         "<h2 id='breakdown'>By occluder count and category</h2>" + _breakdown(out, results),
         "<h2 id='influence'>Occluder influence</h2>" + _influence(results),
-        "<h2 id='reliance'>Environment reliance</h2>" + _reliance(out, results),
+        "<h2 id='reliance'>Environment reliance</h2>" + _reliance(results),
         "<h2 id='plots'>Plots</h2>"
         + "".join(
             f"<img src='{name}' alt='{name}'>"

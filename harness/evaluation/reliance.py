@@ -31,9 +31,6 @@ import numpy as np
 
 from harness.errors import HarnessError
 
-FILE = "reliance.json"
-"""The diagnostic's file in a run directory."""
-
 
 def _learned(results: dict[str, Any], task: str) -> list[str]:
     """The run's methods that score with a checkpoint for ``task`` (in the run's order)."""
@@ -114,7 +111,7 @@ def reliance(
     ``scenes``: only the first that many scenes of each task (the file says how many of how many).
     """
     from harness.evaluation.labelled import labelled_points
-    from harness.evaluation.report import open_run
+    from harness.evaluation.report import RELIANCE, open_run
     from harness.parallel import OrderedRunner
     from harness.provenance import code_version, resolve_display_path
     from methods.registry import method_class
@@ -176,7 +173,12 @@ def reliance(
     summary["seconds"] = round(time.perf_counter() - started, 1)
     from harness.io import write_atomic
 
-    write_atomic(out / FILE, (json.dumps(summary, indent=1) + "\n").encode())
+    path = out / RELIANCE
+    previous = json.loads(path.read_text()) if path.is_file() else {}
+    numbers = ("methods", "scenes", "command")
+    if all(previous.get(k) == json.loads(json.dumps(summary[k])) for k in numbers):
+        return previous  # the same numbers again: the file keeps the commit and time that made them
+    write_atomic(path, (json.dumps(summary, indent=1) + "\n").encode())
     return summary
 
 
@@ -192,9 +194,3 @@ def _context_name(net: type, results: dict[str, Any], name: str, task: str) -> s
     if model.get("field", "field") != "field":
         return "nearest-points feature"
     return net.context_name
-
-
-def read(directory: str | Path) -> dict[str, Any] | None:
-    """A run directory's reliance.json, or None when the diagnostic has not been run on it."""
-    path = Path(directory) / FILE
-    return json.loads(path.read_text()) if path.is_file() else None

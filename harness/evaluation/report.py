@@ -364,15 +364,14 @@ def write_all(
     Where ``out`` already holds these very numbers, the files keep their provenance
     (:func:`with_kept_provenance`).
     """
-    from harness.evaluation import reliance
     from harness.evaluation.gallery import write_gallery
     from harness.evaluation.page import write_page
     from harness.evaluation.tables import write_plots, write_tables
     from harness.io import write_atomic
 
-    found = reliance.read(out)
-    if found is not None:
-        results["reliance"] = found
+    if (out / RELIANCE).is_file():  # harness reliance's diagnostic, made after the run: its numbers
+        found = json.loads((out / RELIANCE).read_text())
+        results["reliance"] = {k: found[k] for k in ("methods", "scenes", "command") if k in found}
     names = tuple(results["methods"])
     preds = predictions(names, per_task, scenario)
     preds.to_parquet(out / "predictions.parquet", index=False)
@@ -389,6 +388,10 @@ def write_all(
         write_recording(path, results, per_task, scenario, out, replays=replays)
     write_page(out, results, drawn)
 
+
+RELIANCE = "reliance.json"
+"""The field-reliance diagnostic's file in a run directory (``harness reliance``), carried into
+results.json as ``reliance`` whenever the run is reported."""
 
 PROVENANCE = ("git", "command", "created", "seconds", "versions")
 """results.json's keys that say how and when its numbers were made, not what they are."""
