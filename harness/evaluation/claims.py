@@ -37,7 +37,7 @@ import numpy as np
 from harness import seeding
 from harness.errors import HarnessError
 from harness.evaluation import metrics
-from harness.evaluation.leaderboard import Run, read_run
+from harness.evaluation.leaderboard import Run, compare, read_run
 from harness.evaluation.tables import _pct, resolution, sizing
 from methods.curves import BUDGET
 from methods.registry import METHODS
@@ -191,61 +191,6 @@ CLAIMS: tuple[Claim, ...] = (
     ),
 )
 """The paper's claims this benchmark checks (the reference issue lists them)."""
-
-
-def _metric_fn(run: Run, name: str, task: str, metric: str) -> tuple[np.ndarray, Any] | None:
-    """(scene of each row, the metric of drawn scenes) of ``name`` on ``task`` in ``run``: F-score and AP
-    on the balanced labelled points, SMA pooled over the rollouts of the drawn scenes (the definitions
-    of :func:`harness.evaluation.report.differences`); None when the method has no value there."""
-    if metric == "sma":
-        r = run.rollouts
-        r = r[(r["method"] == name) & (r["task"] == task)]
-        if r.empty:
-            return None
-        groups, wins = r["scene"].to_numpy(), r["label"].to_numpy(dtype=float)
-        rows = metrics.rows_of(groups)
-        return groups, lambda d: metrics.sma(wins[rows(d)])
-    p = run.predictions
-    p = p[(p["method"] == name) & (p["task"] == task) & p["balanced"]]
-    if p.empty:
-        return None
-    groups, y, s = p["scene"].to_numpy(), p["label"].to_numpy(), p["score"].to_numpy(dtype=float)
-    rows = metrics.rows_of(groups)
-    fn = metrics.f_score if metric == "f_score" else metrics.average_precision
-    return groups, lambda d: fn(y[rows(d)], s[rows(d)])
-
-
-def compare(
-    side_a: list[tuple[int | None, Run]],
-    side_b: list[tuple[int | None, Run]],
-    a: str,
-    b: str,
-    task: str,
-    metric: str,
-    rng: np.random.Generator,
-    *,
-    n: int,
-) -> dict[str, Any] | None:
-    """``a - b`` in ``metric`` on ``task``: each side a list of (training seed, run that scored it).
-
-    Over seeds and scenes (:func:`harness.evaluation.metrics.seed_difference`), seed paired with seed
-    when both sides hold the same seeds, on the scenes both are defined on; with one run each, the
-    paired scene bootstrap. None when either side has no value.
-    """
-    fa = [_metric_fn(run, a, task, metric) for _, run in side_a]
-    fb = [_metric_fn(run, b, task, metric) for _, run in side_b]
-    if not fa or not fb or any(f is None for f in fa + fb):
-        return None
-    shared = np.intersect1d(
-        np.unique(np.concatenate([f[0] for f in fa])), np.unique(np.concatenate([f[0] for f in fb]))
-    )
-    if shared.size == 0:
-        return None
-    seeds_a, seeds_b = [k for k, _ in side_a], [k for k, _ in side_b]
-    out = metrics.seed_difference(
-        shared, [f[1] for f in fa], [f[1] for f in fb], paired_seeds=seeds_a == seeds_b, n=n, rng=rng
-    )
-    return {**out, "scenes": int(shared.size)} if out["delta"] is not None else None
 
 
 def paired(

@@ -165,33 +165,67 @@ def _run_rows(runs: list[Run], task: str) -> list[dict[str, Any]]:
     return rows
 
 
-def _per_seed(member: dict[str, Any], task: str, metric: str) -> tuple[np.ndarray, Any] | None:
-    """(scene of each row, metric of drawn scenes) of one seed's run: AP or F on its balanced points, or
-    SMA on its rollouts; None when it has none."""
-    name, run = member["name"], member["run"]
+def metric_fn(run: Run, name: str, task: str, metric: str) -> tuple[np.ndarray, Any] | None:
+    """(scene of each row, the metric of drawn scenes) of ``name`` on ``task`` in ``run``: F-score and AP
+    on the balanced labelled points, SMA pooled over the rollouts of the drawn scenes (the definitions
+    of :func:`harness.evaluation.report.differences`); None when the method has no value there."""
     if metric == "sma":
-        frame = run.rollouts[(run.rollouts["method"] == name) & (run.rollouts["task"] == task)]
-        if frame.empty:
+        r = run.rollouts
+        r = r[(r["method"] == name) & (r["task"] == task)]
+        if r.empty:
             return None
-        y = frame["label"].to_numpy(dtype=float)
-        rows = metrics.rows_of(frame["scene"].to_numpy())
-        return frame["scene"].to_numpy(), lambda drawn: metrics.sma(y[rows(drawn)])
+        groups, wins = r["scene"].to_numpy(), r["label"].to_numpy(dtype=float)
+        rows = metrics.rows_of(groups)
+        return groups, lambda d: metrics.sma(wins[rows(d)])
     p = run.predictions
-    frame = p[(p["method"] == name) & (p["task"] == task) & p["balanced"]]
-    if frame.empty:
+    p = p[(p["method"] == name) & (p["task"] == task) & p["balanced"]]
+    if p.empty:
         return None
-    y, score = frame["label"].to_numpy(), frame["score"].to_numpy()
-    rows = metrics.rows_of(frame["scene"].to_numpy())
-    fn = metrics.average_precision if metric == "ap" else metrics.f_score
-    return frame["scene"].to_numpy(), lambda drawn: fn(y[rows(drawn)], score[rows(drawn)])
+    groups, y, s = p["scene"].to_numpy(), p["label"].to_numpy(), p["score"].to_numpy(dtype=float)
+    rows = metrics.rows_of(groups)
+    fn = metrics.f_score if metric == "f_score" else metrics.average_precision
+    return groups, lambda d: fn(y[rows(d)], s[rows(d)])
+
+
+def compare(
+    side_a: list[tuple[int | None, Run]],
+    side_b: list[tuple[int | None, Run]],
+    a: str,
+    b: str,
+    task: str,
+    metric: str,
+    rng: np.random.Generator,
+    *,
+    n: int,
+) -> dict[str, Any] | None:
+    """``a - b`` in ``metric`` on ``task``: each side a list of (training seed, run that scored it).
+
+    Over seeds and scenes (:func:`harness.evaluation.metrics.seed_difference`), seed paired with seed
+    when both sides hold the same seeds, on the scenes both are defined on; with one run each, the
+    paired scene bootstrap. None when either side has no value.
+    """
+    fa = [metric_fn(run, a, task, metric) for _, run in side_a]
+    fb = [metric_fn(run, b, task, metric) for _, run in side_b]
+    if not fa or not fb or any(f is None for f in fa + fb):
+        return None
+    shared = np.intersect1d(
+        np.unique(np.concatenate([f[0] for f in fa])), np.unique(np.concatenate([f[0] for f in fb]))
+    )
+    if shared.size == 0:
+        return None
+    seeds_a, seeds_b = [k for k, _ in side_a], [k for k, _ in side_b]
+    out = metrics.seed_difference(
+        shared, [f[1] for f in fa], [f[1] for f in fb], paired_seeds=seeds_a == seeds_b, n=n, rng=rng
+    )
+    return {**out, "scenes": int(shared.size)} if out["delta"] is not None else None
 
 
 def _seed_metrics(members: list[dict[str, Any]], task: str) -> dict[str, Any]:
     """A row's metrics over its seeds: the mean and the seed-and-scene interval of F, AP and SMA."""
     rng = seeding.rng(members[0]["run"].results["scenario"]["seed"], f"leaderboard/seeds/{task}")
     out = dict(members[0]["metrics"])
-    for key, metric in (("f_score", "f"), ("ap", "ap"), ("sma", "sma")):
-        found = [_per_seed(m, task, metric) for m in members]
+    for key, metric in (("f_score", "f_score"), ("ap", "ap"), ("sma", "sma")):
+        found = [metric_fn(m["run"], m["name"], task, metric) for m in members]
         if any(f is None for f in found):
             out[key], out[f"{key}_ci"] = None, None
             continue
@@ -244,21 +278,13 @@ def _paired(a: dict[str, Any], b: dict[str, Any], task: str, rng: np.random.Gene
 def _paired_seeds(
     a: dict[str, Any], b: dict[str, Any], task: str, rng: np.random.Generator
 ) -> dict[str, Any]:
-    """a - b over seeds and scenes: AP and SMA, seed paired with seed where both rows hold the same."""
-    seeds_a, seeds_b = ([m["seed"] for m in r["members"]] for r in (a, b))
-    out: dict[str, Any] = {"ap": None, "sma": None}
-    for metric in ("ap", "sma"):
-        fa = [_per_seed(m, task, metric) for m in a["members"]]
-        fb = [_per_seed(m, task, metric) for m in b["members"]]
-        if any(f is None for f in fa + fb):
-            continue
-        groups = np.intersect1d(*(np.unique(np.concatenate([f[0] for f in side])) for side in (fa, fb)))
-        got = metrics.seed_difference(
-            groups, [f[1] for f in fa], [f[1] for f in fb], paired_seeds=seeds_a == seeds_b,
-            n=BOOTSTRAP, rng=rng,
-        )  # fmt: skip
-        out[metric] = {"delta": got["delta"], "ci": got["ci"], "seeds": got["seeds"]}
-    return out
+    """a - b over seeds and scenes: AP and SMA (:func:`compare`), seed paired with seed where both rows
+    hold the same seeds."""
+    sides = [[(m["seed"], m["run"]) for m in r["members"]] for r in (a, b)]
+    return {
+        metric: compare(*sides, a["name"], b["name"], task, metric, rng, n=BOOTSTRAP)
+        for metric in ("ap", "sma")
+    }
 
 
 def _pct(value: float | None, ci: list[float] | None = None, *, sign: bool = False) -> str:
