@@ -96,7 +96,8 @@ class TargetConfig(StrictModel):
     shape_ids: list[NonNegativeInt] | None = None
     """Explicit shape ids to cycle through (default: every id of the split, drawn at random)."""
     folders: list[Path] | None = None
-    """PartNet-Mobility-style folders (``mobility.urdf``, optional ``semantics.txt``) to use as the
+    """PartNet-Mobility-style folders (``mobility.urdf``, optional ``semantics.txt``) or MuJoCo MJCF files
+    (``*.xml``, read by :mod:`harness.assets.mjcf`) to use as the
     targets instead of the procedural library, cycled through scene by scene; a relative path is
     relative to the scenario file that names it. ``categories``, ``split`` and ``shape_ids`` are
     then not used; ``scale`` scales the folder's object (PartNet-Mobility objects come in a
@@ -113,15 +114,16 @@ class TargetConfig(StrictModel):
 
         out = []
         for path in value:
-            if not path.is_dir():
+            if not path.is_dir() and not (path.is_file() and path.suffix.lower() == ".xml"):
                 raise ValueError(
-                    f"target folder '{path}' does not exist; point it at a PartNet-Mobility folder"
+                    f"target folder '{path}' does not exist; point it at a PartNet-Mobility folder "
+                    "or an MJCF file"
                 )
             try:
                 model = load_target_folder(path)
             except (TargetFolderError, OSError, ValueError) as err:
                 raise ValueError(f"target folder '{path}' cannot be used: {err}") from None
-            if not model.joints:
+            if not any(j.movable for j in model.joints.values()):
                 raise ValueError(f"target folder '{path}' has no movable joint to push or pull")
             out.append(path.resolve())
         return out

@@ -80,8 +80,8 @@ def scaled_folder(folder: Path, scale: float) -> Path:
                     limit.set(attr, times(limit.get(attr)))
     with replacing_dir(out, complete=lambda p: (p / urdf.name).is_file()) as tmp:
         for extra in ("meta.json", "semantics.txt", "result.json", "mobility_v2.json"):
-            if (folder / extra).is_file():
-                shutil.copy2(folder / extra, tmp / extra)
+            if (urdf.parent / extra).is_file():  # an MJCF file's converted folder, else the folder
+                shutil.copy2(urdf.parent / extra, tmp / extra)
         (tmp / urdf.name).write_bytes(ET.tostring(root, encoding="utf-8", xml_declaration=True))
     return out
 

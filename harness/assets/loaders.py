@@ -294,6 +294,11 @@ def _find_urdf(folder: Path) -> Path:
         return folder
     if not folder.exists():
         raise FileNotFoundError(f"target folder {folder} does not exist")
+    from harness.assets.mjcf import mjcf_folder, mjcf_of
+
+    mjcf = mjcf_of(folder)
+    if mjcf is not None:  # an MJCF file (or a folder of one): its converted folder in the asset cache
+        return mjcf_folder(mjcf) / "mobility.urdf"
     if not folder.is_dir():
         raise TargetFolderError(f"target folder {folder} is not a directory")
     if (folder / "mobility.urdf").is_file():
@@ -311,7 +316,8 @@ def _find_urdf(folder: Path) -> Path:
 def load_target_folder(path: Path | str) -> TargetModel:
     """Read a target folder (ours or real PartNet-Mobility) into a :class:`TargetModel`.
 
-    ``path`` is the folder, or a URDF file inside it.
+    ``path`` is the folder, or a URDF file inside it, or an MJCF file (or a folder holding one), read
+    through its converted folder (:mod:`harness.assets.mjcf`).
 
     Raises FileNotFoundError for a missing folder, URDF or mesh, and :class:`TargetFolderError`
     (a ValueError) for a malformed URDF (XML syntax, unknown links, cycles), each naming the file.

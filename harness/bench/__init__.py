@@ -218,6 +218,20 @@ def markers(name: str) -> tuple[str, str]:
     return f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
 
 
+def section_head(name: str, title: str, command: str) -> list[str]:
+    """The first lines of section ``name``: its begin marker, ``## title``, the command and the machine."""
+    from harness.provenance import machine
+
+    return [
+        markers(name)[0],
+        f"## {title}",
+        "",
+        f"Command: `{command}`  ",
+        f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        "",
+    ]
+
+
 def splice(text: str, name: str, section: str) -> str:
     """``text`` with its section ``name`` replaced by ``section`` (appended when it has none)."""
     begin, end = markers(name)

@@ -9,12 +9,10 @@ cache.
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 from typing import Any
 
-from harness.bench import markers
-from harness.provenance import machine
+from harness.bench import markers, section_head
 
 
 def _copy_sources(src: Path, dst: Path, shapes: int | None) -> int:
@@ -122,14 +120,13 @@ def bench_assets(folder: str, *, shapes: int = 60, workers: int = 2) -> dict[str
 
 def assets_markdown(r: dict[str, Any], command: str) -> str:
     """The BENCHMARKS.md section of :func:`bench_assets`."""
-    begin, end = markers("assets")
+    end = markers("assets")[1]
     lines = [
-        begin,
-        "## An outside occluder folder (scene 0 on first use, from the cache, and `assets prepare`)",
-        "",
-        f"Command: `{command}`  ",
-        f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
-        "",
+        *section_head(
+            "assets",
+            "An outside occluder folder (scene 0 on first use, from the cache, and `assets prepare`)",
+            command,
+        ),
         f"Scene 0 of scenarios/novel.yaml with its occluders from the first {r['shapes']} shapes of the "
         "folder, drawn, settled and observed in a fresh process; *occluder library* is the time spent "
         "indexing the folder and loading (decomposing) the drawn shapes, the rest is the scene itself "

@@ -7,13 +7,11 @@ same scenes of novel.yaml with that folder's occluders and with the procedural o
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
 from harness import seeding
-from harness.bench import markers
-from harness.provenance import machine
+from harness.bench import markers, section_head
 
 OUTSIDE_SCENES, OUTSIDE_POINTS, OUTSIDE_SHAPES = 12, 10, 60
 """``bench --only outside``: scenes and labelled push points of novel.yaml, and shapes in the folder."""
@@ -104,14 +102,13 @@ def bench_outside(folder: str | None, *, workers: int = 2) -> dict[str, Any]:
 
 def outside_markdown(r: dict[str, Any], command: str) -> str:
     """The BENCHMARKS.md section of :func:`bench_outside`."""
-    begin, end = markers("outside")
+    end = markers("outside")[1]
     lines = [
-        begin,
-        "## Outside occluders under the size rule (push influence, the same scenes with either occluders)",
-        "",
-        f"Command: `{command}`  ",
-        f"Machine: {machine()}; generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
-        "",
+        *section_head(
+            "outside",
+            "Outside occluders under the size rule (push influence, the same scenes with either occluders)",
+            command,
+        ),
         f"The outside folder: {sum(r['shapes'].values())} shapes "
         f"({', '.join(f'{k} {v}' for k, v in r['shapes'].items())}), the benchmark's novel shapes drawn "
         "uniformly and written as URDF files 10-25 cm tall (one collision mesh per convex part, used as "

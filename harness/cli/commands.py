@@ -163,7 +163,12 @@ def cmd_assets(args: argparse.Namespace) -> int:
 
 def _assets_prepare(args: argparse.Namespace) -> int:
     from harness.assets.prepare import prepare
+    from harness.assets.targets_report import target_paths
     from harness.scenario import mesh_folder_of
+
+    targets = target_paths(args.path)
+    if targets is not None:
+        return _targets_report(args, targets)
 
     summary = prepare(
         mesh_folder_of(args.path),
@@ -187,6 +192,34 @@ def _assets_prepare(args: argparse.Namespace) -> int:
         for line in summary["unusable_files"]:
             print(f"  unusable file (skipped): {line}")
     return 0
+
+
+def _targets_report(args: argparse.Namespace, targets: list) -> int:
+    """``assets prepare`` on targets: each file's links, handles, size and reach
+    (:mod:`harness.assets.targets_report`)."""
+    from harness.assets.loaders import TargetFolderError
+    from harness.assets.targets_report import report_lines, target_report
+    from harness.scenario import load_scenario
+
+    scenario_file = args.scenario or (args.path if str(args.path).endswith((".yaml", ".yml")) else None)
+    scenario = load_scenario(scenario_file or "scenarios/test.yaml")
+    reports, failed = [], 0
+    for path in targets:
+        try:
+            reports.append(target_report(path, scenario))
+        except (TargetFolderError, OSError) as exc:
+            failed += 1
+            reports.append({"file": str(path), "error": str(exc)})
+    if args.json:
+        print(json.dumps(reports))
+    else:
+        print(f"robot ranges and target.scale of {scenario_file or 'scenarios/test.yaml'}")
+        for r in reports:
+            if "error" in r:
+                print(f"{r['file']}: cannot be a target: {r['error']}", file=sys.stderr)
+            else:
+                print("\n".join(report_lines(r)))
+    return 2 if failed else 0
 
 
 def _benchmark_scene(path: str, index: int):

@@ -82,8 +82,20 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_assets)
     asub = p.add_subparsers(dest="assets_action")
-    q = asub.add_parser("prepare", help="decompose every shape of a mesh folder ahead of time (resumable)")
-    q.add_argument("path", help="a mesh folder, or a scenario whose occluders come from one")
+    q = asub.add_parser(
+        "prepare",
+        help="decompose every shape of a mesh folder ahead of time (resumable); on targets, report each",
+    )
+    q.add_argument(
+        "path",
+        help="a mesh folder, or a scenario whose occluders come from one; or targets: an MJCF file, a "
+        "PartNet-Mobility folder, a folder of either, or a scenario with target.folders",
+    )
+    q.add_argument(
+        "--scenario",
+        help="targets: the scenario whose robot ranges and target.scale the report uses (default "
+        "the scenario given as path, else scenarios/test.yaml)",
+    )
     q.add_argument("--workers", type=int, default=1, help="local Ray workers (1: inline)")
     q.add_argument("--address", help="Ray cluster address")
     q.add_argument(
