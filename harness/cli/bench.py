@@ -108,6 +108,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
         _splice_benchmarks("outside", section)
         print(json.dumps(result, default=str) if args.json else section)
         return 0
+    if args.only == "mjcf":
+        from harness.bench import mjcf
+
+        result = mjcf.bench_mjcf(workers=args.workers)
+        command = f"python -m harness bench --only mjcf --workers {args.workers}"
+        section = mjcf.mjcf_markdown(result, command)
+        _splice_benchmarks("mjcf", section)
+        print(json.dumps(result, default=str) if args.json else section)
+        return 0
     if args.only == "assets":
         if not args.folder:
             raise HarnessError("--only assets needs --folder PATH (an outside mesh folder)")

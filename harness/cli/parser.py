@@ -43,6 +43,7 @@ BENCH_SECTIONS = (
     "settle",
     "world",
     "outside",
+    "mjcf",
     "pipeline",
     "dense",
     "training",
@@ -399,7 +400,9 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
         "with an outside occluder folder against the same scenes' own occluders; --folder, or one written) "
         "or pipeline (a frozen scene's time split on --scenes novel scenes, and the reference pipeline "
         "in hours) or dense (dense scoring of one 10 000-point scene by commit --base against this checkout) "
-        "or training (each learned method's training step, eager and through torch.compile, --threads)",
+        "or training (each learned method's training step, eager and through torch.compile, --threads) "
+        "or mjcf (the Franka Kitchen's MJCF furniture, fetched with pip, against test.yaml's procedural "
+        "cabinets: influence, free-space success and harness failures, push and pull)",
     )
     p.add_argument(
         "--scenario", default="scenarios/train_multi.yaml", help="--only settle/world: the scenario measured"

@@ -29,8 +29,9 @@ def balance(labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.sort(np.concatenate(pick)).astype(np.int64)
 
 
-def f_score(labels: np.ndarray, scores: np.ndarray) -> float | None:
-    """F1 of the positive class with predictions ``scores > 0.5``; None for an empty set.
+def f_score(labels: np.ndarray, scores: np.ndarray, threshold: float = THRESHOLD) -> float | None:
+    """F1 of the positive class with predictions ``scores > threshold`` (0.5, the paper's); None for an
+    empty set.
 
     Computed as scikit-learn's binary F1 with ``zero_division=0`` does (2 tp / (2 tp + fp + fn)),
     in numpy: the bootstraps call it tens of thousands of times, where scikit-learn's input
@@ -40,7 +41,7 @@ def f_score(labels: np.ndarray, scores: np.ndarray) -> float | None:
     labels = np.asarray(labels)
     if labels.size == 0:
         return None
-    predicted = np.asarray(scores) > THRESHOLD
+    predicted = np.asarray(scores) > threshold
     positive = labels == 1
     tp = int(np.count_nonzero(predicted & positive))
     denominator = (

@@ -19,7 +19,7 @@ def _frame() -> pd.DataFrame:
                     {"run": f"{method}_push_s{seed}.{weights}", "method": method, "task": "push",
                      "seed": seed, "weights": weights, "threads": 1, "val_ap": 0.7, "set": "test",
                      "n_balanced": 100, "scenes": 10, "ap": ap + shift, "f": ap - 0.2, "best_f": ap,
-                     "above_half": 0.3}
+                     "above_half": 0.3, "f_cal": ap - 0.1, "val_threshold": 0.3}
                 )  # fmt: skip
     return pd.DataFrame(rows)
 
@@ -49,6 +49,7 @@ def test_verdict_runs_pairs_every_measured_method_and_the_tables_are_written(tmp
     write_tables(_frame(), tmp_path, command="harness noise ...", seconds=1.0, scene_widths={"test": 0.025})
     text = (tmp_path / "noise.md").read_text()
     assert "## Runs a verdict needs" in text and "| test | last | 1 | ours vs w2a_r |" in text
+    assert "F val. mean" in text and "| 0.300 |" in text  # the calibrated F and each run's threshold
     assert len(pd.read_csv(tmp_path / "runs.csv")) == 16 and len(pd.read_csv(tmp_path / "spread.csv")) == 4
 
 
@@ -60,6 +61,8 @@ def test_run_metrics_reads_f_at_half_and_the_best_f():
     m = run_metrics(labels, scores)
     assert m["ap"] == pytest.approx(1.0) and m["best_f"] == pytest.approx(1.0)
     assert m["f"] == pytest.approx(2 / 3) and m["above_half"] == pytest.approx(0.25)
+    assert m["f_cal"] is None  # no validation threshold
+    assert run_metrics(labels, scores, 0.35)["f_cal"] == pytest.approx(1.0)  # both positives above 0.35
 
 
 def test_validation_ranks_are_the_spearman_correlation_over_runs():
