@@ -38,6 +38,15 @@ def _digest(obs: Observation) -> bytes:
     return digest + len(obs).to_bytes(8, "little")
 
 
+def validation_threshold(ckpt: dict[str, Any], weights: str | None) -> float | None:
+    """The score threshold that maximised F on the checkpoint's own validation split, for ``weights``, at
+    its last epoch (the calibrated threshold; None for a checkpoint trained before it was kept)."""
+    history = ckpt.get("history") or [{}]
+    found = ((history[-1].get("validation") or {}).get(weights or "last") or {}).get("best_f") or {}
+    threshold = found.get("threshold")
+    return None if threshold is None else float(threshold)
+
+
 class LearnedMethod(Method):
     """A :class:`Method` backed by an :class:`AffordanceNet` and a checkpoint."""
 
@@ -83,6 +92,7 @@ class LearnedMethod(Method):
             "finished": c.get("finished"),
             "val_ap": c.get("val_ap"),
             "weights": c.get("scored_weights"),
+            "threshold": validation_threshold(c, c.get("scored_weights")),
             "data": [d.get("dir") for d in c.get("data", [])],
             "data_info": c.get("data_info"),
             "iterations": c.get("iteration"),

@@ -145,6 +145,14 @@ def aggregate(
         ]
         out["influence"][task] = _influence(scenes)
         for name in names:
+            used = [s["methods"][name] for s in scenes if name in s.get("methods", {})]
+            used = [e for e in used if not e.get("missing")]
+            threshold = None
+            if used and (used[0].get("inputs") or {}).get("checkpoint"):
+                meta = dict(used[0].get("meta") or {})
+                meta.update(used[0]["inputs"])
+                out["checkpoints"].setdefault(name, {})[task] = meta
+                threshold = meta.get("threshold")
             m = out["metrics"].setdefault(name, {})
             m[task] = _method_metrics(
                 name,
@@ -153,13 +161,8 @@ def aggregate(
                 labelled,
                 ev.bootstrap,
                 seeding.rng(scenario.seed, f"eval/bootstrap/{task}", 0),
+                threshold,
             )
-            used = [s["methods"][name] for s in scenes if name in s.get("methods", {})]
-            used = [e for e in used if not e.get("missing")]
-            if used and (used[0].get("inputs") or {}).get("checkpoint"):
-                meta = dict(used[0].get("meta") or {})
-                meta.update(used[0]["inputs"])
-                out["checkpoints"].setdefault(name, {})[task] = meta
             out["breakdown"].setdefault(name, {})[task] = {
                 str(c): _method_metrics(
                     name,
@@ -256,7 +259,10 @@ def _method_metrics(
     labelled: pd.DataFrame,
     bootstrap: int,
     rng: np.random.Generator | None,
+    threshold: float | None = None,
 ) -> dict[str, Any]:
+    """F, AP and SMA of one method (with scene-bootstrap intervals when ``bootstrap``); ``threshold``: its
+    checkpoint's calibrated threshold, at which ``f_cal`` is read beside F at 0.5 (None: no f_cal)."""
     entries = [s["methods"].get(name, {}) for s in scenes if not s.get("failed")]
     missing = sorted({e["missing"] for e in entries if e.get("missing")})
     res: dict[str, Any] = {
@@ -266,6 +272,9 @@ def _method_metrics(
         "ap": None,
         "sma": None,
         "f_score_ci": None,
+        "f_cal": None,
+        "f_cal_ci": None,
+        "f_cal_threshold": threshold,
         "ap_ci": None,
         "sma_ci": None,
         "n_labelled": int(len(labelled)),
@@ -281,6 +290,8 @@ def _method_metrics(
         y = bal["label"].to_numpy()
         res["f_score"] = metrics.f_score(y, scores)
         res["ap"] = metrics.average_precision(y, scores)
+        if threshold is not None:
+            res["f_cal"] = metrics.f_score(y, scores, threshold)
         if bootstrap and rng is not None:
             groups = bal["scene"].to_numpy()
             res["f_score_ci"] = metrics.bootstrap_ci(
@@ -289,6 +300,7 @@ def _method_metrics(
             res["ap_ci"] = metrics.bootstrap_ci(
                 groups, lambda i: metrics.average_precision(y[i], scores[i]), n=bootstrap, rng=rng
             )
+
     rollouts = [
         (s["scene"], r["point"], r["label"])
         for s in scenes
@@ -302,6 +314,12 @@ def _method_metrics(
         res["n_sma_points"] = len({(g, p) for g, p, _ in rollouts})
         if bootstrap and rng is not None:
             res["sma_ci"] = metrics.bootstrap_ci(groups, lambda i: metrics.sma(wins[i]), n=bootstrap, rng=rng)
+    if res["f_cal"] is not None and bootstrap and rng is not None:
+        # Drawn last, so that every other interval draws what it drew before the calibrated F existed.
+        y, groups = bal["label"].to_numpy(), bal["scene"].to_numpy()
+        res["f_cal_ci"] = metrics.bootstrap_ci(
+            groups, lambda i: metrics.f_score(y[i], scores[i], threshold), n=bootstrap, rng=rng
+        )
     return res
 
 

@@ -29,6 +29,9 @@ def _pct(value: float | None, ci: list[float] | None = None) -> str:
 def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
     """The affordance (F-score / AP) and SMA tables as DataFrames (rows: methods).
 
+    Where a method's checkpoint holds its calibrated threshold (the F-maximising one on its own
+    validation split), the affordance table adds ``<task> F at val. threshold`` beside F at 0.5.
+
     The SMA table has a ``<task> trials`` column per task: how many rollouts the value is over
     and how many distinct (scene, point) pairs they tried.
     """
@@ -58,6 +61,10 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
                 if r["f_score"] is not None
                 else "– (no scores)"
             )
+            if r.get("f_cal") is not None:
+                a[f"{task} F at val. threshold"] = (
+                    f"{_pct(r['f_cal'], r.get('f_cal_ci'))} (at {r['f_cal_threshold']:.2f})"
+                )
             s[task] = _pct(r["sma"], r["sma_ci"]) + lead(name, task, "sma")
             s[f"{task} trials"] = f"{r.get('n_sma', 0)} ({r.get('n_sma_points', 0)} points)"
         aff_rows.append(a)
@@ -69,7 +76,11 @@ def tables(results: dict[str, Any]) -> dict[str, pd.DataFrame]:
         aff_rows.append({k: v or "–" for k, v in trivial.items()})
     order = ["method", *tasks, *(f"{t} trials" for t in tasks)]
     sma = pd.DataFrame(sma_rows)
-    return {"affordance": pd.DataFrame(aff_rows), "sma": sma[[c for c in order if c in sma]]}
+    affordance = pd.DataFrame(aff_rows)
+    # The calibrated F (each checkpoint's validation threshold) follows the tasks, where any method has it.
+    calibrated = [f"{t} F at val. threshold" for t in tasks if f"{t} F at val. threshold" in affordance]
+    affordance = affordance[["method", *tasks, *calibrated]].fillna("–")
+    return {"affordance": affordance, "sma": sma[[c for c in order if c in sma]]}
 
 
 ALL_SUCCESS = "(success at every point)"

@@ -199,3 +199,51 @@ def test_a_results_file_with_the_same_numbers_keeps_its_provenance(results, tmp_
     assert report.with_kept_provenance(changed, tmp_path) is changed
     (tmp_path / "results.json").write_text("{ truncated")
     assert report.with_kept_provenance(again, tmp_path) is again
+
+
+def test_the_calibrated_f_is_read_at_the_checkpoints_validation_threshold():
+    """A checkpoint that keeps its validation threshold gets F at it beside F at 0.5; one without, none."""
+    from harness.evaluation import metrics
+
+    scenario = load_scenario(SCENARIOS / "smoke.yaml").model_copy(update={"scenes": 2})
+    rng = np.random.default_rng(1)
+    per_task = {"push": []}
+    for index in range(2):
+        scores = (rng.random(8) * 0.6).tolist()  # all below 0.5 for most points: F at 0.5 is low
+        methods = {
+            "random": {"missing": None, "scores": rng.random(8).tolist(), "sma": []},
+            "ours": {
+                "missing": None,
+                "scores": scores,
+                "sma": [],
+                "meta": {"threshold": 0.2},
+                "inputs": {"checkpoint": "checkpoints/ours_push.pt"},
+            },
+        }
+        per_task["push"].append(labelled_scene(index, [k % 2 for k in range(8)], methods))
+    results = report.aggregate(
+        scenario, ("random", "ours"), per_task, checkpoints=ROOT / "checkpoints", seconds=1.0
+    )
+    preds = report.predictions(("ours",), per_task, scenario)
+    bal = preds[preds["balanced"]]
+    m = results["metrics"]["ours"]["push"]
+    assert m["f_cal_threshold"] == 0.2
+    assert m["f_cal"] == pytest.approx(metrics.f_score(bal["label"].to_numpy(), bal["score"].to_numpy(), 0.2))
+    assert m["f_cal"] != m["f_score"] and m["f_cal_ci"] is not None
+    assert results["metrics"]["random"]["push"]["f_cal"] is None
+    table = tables.tables(results)["affordance"]
+    assert list(table.columns) == ["method", "push", "push F at val. threshold"]
+    assert table.loc[table["method"] == "Random", "push F at val. threshold"].item() == "–"
+    assert "(at 0.20)" in table.loc[table["method"] == "Ours", "push F at val. threshold"].item()
+
+
+def test_validation_threshold_is_the_scored_weights_last_epoch():
+    from methods.learned import validation_threshold
+
+    ckpt = {
+        "history": [
+            {"validation": {"last": {"best_f": {"threshold": 0.3}}, "swa": {"best_f": {"threshold": 0.4}}}}
+        ]
+    }
+    assert validation_threshold(ckpt, "swa") == 0.4 and validation_threshold(ckpt, None) == 0.3
+    assert validation_threshold({"history": [{"val_ap": 0.7}]}, "last") is None
