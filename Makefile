@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint venv reference-data
+.PHONY: demo test test-integration lint venv reference-data
 
 venv: $(STAMP)
 
@@ -28,7 +28,12 @@ demo: $(STAMP)
 # The suite runs on every core (at most 4 workers); a test file stays on one worker, and the files
 # that share a session run name one group (tests/conftest.py), so nothing is simulated twice.
 test: $(STAMP)
-	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
+	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadgroup -m "not integration"
+
+# The slow end-to-end tier (tests marked integration: compiled training, the device script, concurrent
+# caches, tiny learning-curve and train-set runs, plugins); CI runs it after `make test`.
+test-integration: $(STAMP)
+	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadgroup -m integration
 
 # The long pole of the reference results: collects whatever is missing of the six reference
 # datasets under data/reference/, resuming from the committed shards (hours; see its README).

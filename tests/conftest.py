@@ -82,6 +82,15 @@ FIRST = ("smoke", "collect", "tests/methods/test_methods.py", "tests/interaction
 """The longest groups, started first so that they do not end the run alone."""
 
 
+def pytest_configure(config) -> None:
+    """Markers registered here, not in pyproject.toml (whose bytes are part of the scene-code digest)."""
+    config.addinivalue_line(
+        "markers",
+        "integration: a slow end-to-end check of a path the fast tier also covers in part; "
+        "`make test-integration` runs these, and CI runs both tiers",
+    )
+
+
 def _group(nodeid: str) -> str:
     path = nodeid.split("::")[0]
     return SHARED.get(path, path)

@@ -37,6 +37,7 @@ def test_auto_compiles_long_runs_only_and_an_unknown_mode_is_named():
         compile_wanted("fast", cpu, 10)
 
 
+@pytest.mark.integration
 @pytest.mark.skipif(not compiler_found(torch.device("cpu")), reason="no C++ compiler for TorchInductor")
 def test_compiled_training_is_deterministic_and_agrees_with_eager(tmp_path):
     data = synthetic_data(n_scenes=3, per_scene=4)
@@ -55,6 +56,7 @@ def test_compiled_training_is_deterministic_and_agrees_with_eager(tmp_path):
     assert first["history"][0]["train_loss"] == pytest.approx(eager["history"][0]["train_loss"], rel=1e-3)
 
 
+@pytest.mark.integration
 @pytest.mark.skipif(not compiler_found(torch.device("cpu")), reason="no C++ compiler for TorchInductor")
 @pytest.mark.parametrize("name", ["w2a_r", "ours"])
 def test_a_compiled_step_computes_the_eager_loss_and_gradients(name):

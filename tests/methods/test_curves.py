@@ -35,6 +35,7 @@ def test_one_method_still_learning_keeps_the_budget_growing():
     assert not budget["flattened"] and budget["budget_iterations"] == 2000  # the largest measured
 
 
+@pytest.mark.integration
 def test_a_tiny_run_writes_table_plot_and_budget_and_resumes(tmp_path, monkeypatch):
     """Two epochs of one batch on the demo data (whose split is far below the 300 a real curve needs)."""
     out = tmp_path / "curves"

@@ -7,11 +7,14 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from harness.bench.training import synthetic_observation
 from methods.checkpoints import read_checkpoint
 from methods.registry import method_class
 from tests.conftest import ROOT
+
+pytestmark = pytest.mark.integration
 
 
 def _script(tmp_path, **env) -> subprocess.CompletedProcess:

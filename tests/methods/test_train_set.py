@@ -41,6 +41,7 @@ def test_a_missing_dataset_is_named_before_anything_trains(tmp_path):
                   runs=tmp_path / "runs", workers=1, progress=False)  # fmt: skip
 
 
+@pytest.mark.integration
 def test_a_tiny_set_trains_exports_and_a_second_call_trains_nothing(tmp_path):
     """Two seeds of Ours push on the demo data, one batch each, inline; then the same call again."""
     kwargs = dict(methods=["ours"], tasks=["push"], seeds=[0, 1], data_root=ROOT / "data",
