@@ -260,7 +260,7 @@ def check(runs: dict[str, Run | list[Run]], bootstrap: dict[str, int]) -> dict[s
         found = []
         for c in claim.comparisons:
             members = lists.get(c.split)
-            d, per_seed, seeds = None, [], [[], []]
+            d, per_seed, seeds, calibrated = None, [], [[], []], None
             if members:
                 seed = int(members[0].results["scenario"]["seed"])
                 stream = f"claims/{c.split}/{c.task}/{c.metric}/{c.a}/{c.b}"
@@ -268,6 +268,9 @@ def check(runs: dict[str, Run | list[Run]], bootstrap: dict[str, int]) -> dict[s
                 seeds = [[k for k, _ in side_a], [k for k, _ in side_b]]
                 d = compare(side_a, side_b, c.a, c.b, c.task, c.metric, seeding.rng(seed, stream),
                             n=bootstrap[c.split])  # fmt: skip
+                if c.metric == "f_score":  # the same comparison at each checkpoint's calibrated threshold
+                    rng = seeding.rng(seed, f"{stream}/calibrated")
+                    calibrated = compare(side_a, side_b, c.a, c.b, c.task, "f_cal", rng, n=bootstrap[c.split])
                 if len(side_a) > 1 or len(side_b) > 1:
                     for k, one_a, one_b in _per_seed_pairs(side_a, side_b):
                         rng = seeding.rng(seed, f"{stream}/seed{k}")
@@ -290,6 +293,14 @@ def check(runs: dict[str, Run | list[Run]], bootstrap: dict[str, int]) -> dict[s
                     "seeds": seeds,
                     "verdict": verdict_of(d),
                     "per_seed": per_seed,
+                    # F comparisons: the verdict at the calibrated thresholds (None without them).
+                    "calibrated": None
+                    if calibrated is None
+                    else {
+                        "delta": calibrated["delta"],
+                        "ci": calibrated["ci"],
+                        "verdict": verdict_of(calibrated),
+                    },
                 }
             )
         verdicts = [f["verdict"] for f in found]
@@ -451,6 +462,17 @@ def _seed_cells(c: dict[str, Any]) -> str:
     return ", ".join(f"s{k}: {v}" for k, v in c["per_seed_verdicts"].items()) or "– (one seed)"
 
 
+def _calibrated_cell(f: dict[str, Any]) -> str:
+    """An F comparison read at each checkpoint's calibrated threshold: its difference and whether its
+    verdict agrees with F at 0.5's ("–" for other metrics or without thresholds)."""
+    cal = f.get("calibrated")
+    if not cal or cal["delta"] is None:
+        return "–"
+    ci = f" [{100 * cal['ci'][0]:+.1f}, {100 * cal['ci'][1]:+.1f}]" if cal.get("ci") else ""
+    agrees = "agrees" if cal["verdict"] == f["verdict"] else f"differs: {cal['verdict']}"
+    return f"{100 * cal['delta']:+.2f}{ci}, {agrees}"
+
+
 def render(runs: dict[str, Run | list[Run]], checked: dict[str, Any], command: str) -> str:
     """REPRODUCTION.md: our numbers beside the paper's, then the verdict of every claim."""
     runs = {split: found if isinstance(found, list) else [found] for split, found in runs.items()}
@@ -548,6 +570,8 @@ def render(runs: dict[str, Run | list[Run]], checked: dict[str, Any], command: s
         ]
         parts.append("| " + " | ".join(str(x) for x in cells) + " |")
     names = {"f_score": "F", "ap": "AP", "sma": "SMA"}
+    # The calibrated column appears once any checkpoint of the runs keeps its validation threshold.
+    calibrated_any = any(f.get("calibrated") for c in checked["claims"] for f in c["comparisons"])
     for c in checked["claims"]:
         parts += [
             "",
@@ -556,8 +580,8 @@ def render(runs: dict[str, Run | list[Run]], checked: dict[str, Any], command: s
             f"Verdict: **{c['verdict']}**. Source: {c['source']}.",
             "",
             "| comparison | split | task | metric | paper a − b | ours a − b [95%] | scenes | seeds "
-            "| verdict | each seed alone |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| verdict | each seed alone |" + (" F at val. thresholds |" if calibrated_any else ""),
+            "|---|---|---|---|---|---|---|---|---|---|" + ("---|" if calibrated_any else ""),
         ]
         for f in c["comparisons"]:
             ours = "–"
@@ -581,6 +605,8 @@ def render(runs: dict[str, Run | list[Run]], checked: dict[str, Any], command: s
                 f["verdict"],
                 ", ".join(f"s{one['seed']}: {one['verdict']}" for one in f["per_seed"]) or "–",
             ]
+            if calibrated_any:
+                cells.append(_calibrated_cell(f))
             parts.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(parts) + "\n"
 

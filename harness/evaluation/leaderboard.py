@@ -183,6 +183,11 @@ def metric_fn(run: Run, name: str, task: str, metric: str) -> tuple[np.ndarray, 
         return None
     groups, y, s = p["scene"].to_numpy(), p["label"].to_numpy(), p["score"].to_numpy(dtype=float)
     rows = metrics.rows_of(groups)
+    if metric == "f_cal":  # F at the checkpoint's validation threshold, where its run recorded one
+        threshold = ((run.results.get("checkpoints") or {}).get(name) or {}).get(task, {}).get("threshold")
+        if threshold is None:
+            return None
+        return groups, lambda d: metrics.f_score(y[rows(d)], s[rows(d)], float(threshold))
     fn = metrics.f_score if metric == "f_score" else metrics.average_precision
     return groups, lambda d: fn(y[rows(d)], s[rows(d)])
 

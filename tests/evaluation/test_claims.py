@@ -172,3 +172,25 @@ def test_holms_correction_only_ever_weakens_a_verdict():
     strong = _by_key(claims.check({"novel": _run({n: (0.9 if n == "ours" else 0.1) for n in NAMES})},
                                   {"novel": 50}))  # fmt: skip
     assert strong["ours_best_novel"]["holm_verdict"] == "confirmed"  # far apart: survives the correction
+
+
+def test_f_comparisons_are_also_read_at_the_calibrated_thresholds():
+    """With thresholds kept in the checkpoints, each F comparison is decided again at them and the file
+    says whether that agrees; without thresholds there is no such column."""
+    run = _run({n: (0.9 if n == "ours" else 0.1) for n in NAMES})
+    plain = claims.check({"novel": run}, {"novel": 100})
+    assert all(f["calibrated"] is None for c in plain["claims"] for f in c["comparisons"])
+    ck = {n: {t: {"threshold": 0.5} for t in claims.TASKS} for n in NAMES if n != "rrt_ca"}
+    ck["ours"] = {t: {"threshold": 0.999} for t in claims.TASKS}  # Ours calls nothing a success there
+    calibrated = Run(run.directory, {**run.results, "checkpoints": ck}, run.predictions, run.rollouts)
+    checked = claims.check({"novel": calibrated}, {"novel": 100})
+    rows = [f for c in checked["claims"] for f in c["comparisons"] if f["delta"] is not None]
+    assert all(
+        (f["calibrated"] is not None) == (f["metric"] == "f_score") for f in rows if f["b"] != "rrt_ca"
+    )
+    f_rows = [f for f in rows if f["metric"] == "f_score" and f["a"] == "ours" and f["b"] != "rrt_ca"]
+    assert f_rows and all(f["verdict"] == "confirmed" for f in f_rows)
+    assert all(f["calibrated"]["verdict"] == "contradicted" for f in f_rows)
+    assert claims._calibrated_cell(f_rows[0]).endswith("differs: contradicted")
+    ap_row = next(f for f in rows if f["metric"] == "ap")
+    assert claims._calibrated_cell(ap_row) == "–"
