@@ -659,6 +659,7 @@ def cmd_noise(args: argparse.Namespace) -> int:
         out=args.out,
         workers=args.workers,
         scenes=args.scenes,
+        weights=[w.strip() for w in args.weights.split(",") if w.strip()],
         command=command,
         progress=not args.quiet,
     )

@@ -259,6 +259,11 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p.add_argument("--task", choices=["push", "pull"], required=True)
     p.add_argument("--sets", nargs="+", default=["benchmarks/test", "benchmarks/novel"], help="frozen sets")
     p.add_argument("--out", default="results/reference/noise", help="folder of the tables")
+    p.add_argument(
+        "--weights",
+        default="last,ema,swa",
+        help="comma-separated weights of each checkpoint to score (default every one: last,ema,swa)",
+    )
     p.add_argument("--workers", type=int, default=1, help="processes (Ray) that score scenes")
     p.add_argument("--scenes", type=int, help="only the first N scenes of each set (a quick look)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -55,9 +55,16 @@ class Run:
         return f"{Path(self.path).stem}.{self.weights}"
 
 
-def runs_of(paths: list[str | Path], task: str) -> list[Run]:
-    """Every (checkpoint, weights) pair the checkpoints hold; HarnessError for another task's file."""
+def runs_of(paths: list[str | Path], task: str, weights: list[str] | None = None) -> list[Run]:
+    """Every (checkpoint, weights) pair the checkpoints hold, of ``weights`` (default all); HarnessError
+    for another task's file or an unknown weights name."""
+    from harness.errors import unknown
     from methods.checkpoints import WEIGHTS, read_checkpoint, weights_of
+
+    wanted = list(WEIGHTS) if weights is None else weights
+    bad = [w for w in wanted if w not in WEIGHTS]
+    if bad:
+        raise HarnessError(unknown("weights", bad[0], WEIGHTS))
 
     runs = []
     for path in paths:
@@ -65,7 +72,7 @@ def runs_of(paths: list[str | Path], task: str) -> list[Run]:
         if ckpt.get("task") != task:
             raise HarnessError(f"{path}: a {ckpt.get('task')} checkpoint; pass {task} checkpoints or --task")
         sha = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-        runs += [Run(str(path), w, sha) for w in WEIGHTS if weights_of(ckpt, w) is not None]
+        runs += [Run(str(path), w, sha) for w in WEIGHTS if w in wanted and weights_of(ckpt, w) is not None]
     keys = [r.key for r in runs]
     if len(set(keys)) != len(keys):
         raise HarnessError(
@@ -165,6 +172,7 @@ def noise(
     out: str | Path,
     workers: int = 1,
     scenes: int | None = None,
+    weights: list[str] | None = None,
     reference_runs: str | Path = "results/reference",
     command: str = "",
     progress: bool = True,
@@ -172,6 +180,7 @@ def noise(
     """Score ``checkpoints`` on ``sets`` (module docstring); write the tables to ``out``; return the runs.
 
     ``scenes``: only the first that many scenes of each set (a quick look; the tables say how many).
+    ``weights``: which weights of each checkpoint to score (default every one it holds).
     ``reference_runs``: the folder of each set's reference run (``<folder>/<set name>/results.json``),
     whose widest scene-only paired AP half-width enters the runs a verdict needs.
     """
@@ -180,7 +189,7 @@ def noise(
     from harness.parallel import OrderedRunner
 
     out = Path(out)
-    runs = runs_of(list(checkpoints), task)
+    runs = runs_of(list(checkpoints), task, weights)
     if not runs:
         raise HarnessError("no checkpoints given: pass the training checkpoints to score")
     started = time.perf_counter()

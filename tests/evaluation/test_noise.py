@@ -75,3 +75,21 @@ def test_validation_ranks_are_the_spearman_correlation_over_runs():
     assert row["runs"] == 4 and row["spearman"] == pytest.approx(1.0)
     frame["val_ap"] = -frame["ap"]
     assert validation_ranks(frame)["spearman"].max() == pytest.approx(-1.0)
+
+
+def test_runs_of_scores_the_weights_asked_for_and_names_an_unknown_one():
+    from pathlib import Path
+
+    from harness.errors import HarnessError
+    from harness.evaluation.noise import runs_of
+
+    ckpt = Path(__file__).resolve().parents[2] / "results/reference/noise/checkpoints/ours_push_s0.pt"
+    assert [r.weights for r in runs_of([ckpt], "push")] == ["last", "ema", "swa"]
+    assert [r.key for r in runs_of([ckpt], "push", ["last", "swa"])] == [
+        "ours_push_s0.last",
+        "ours_push_s0.swa",
+    ]
+    with pytest.raises(HarnessError, match="unknown weights 'average'"):
+        runs_of([ckpt], "push", ["average"])
+    with pytest.raises(HarnessError, match="a push checkpoint; pass pull checkpoints"):
+        runs_of([ckpt], "pull")
