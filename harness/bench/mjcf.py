@@ -22,6 +22,7 @@ from typing import Any
 
 from harness.bench import markers, section_head
 from harness.errors import HarnessError
+from harness.shipped import shipped_dir
 
 KITCHEN_WHEEL = "gymnasium-robotics==1.4.2"
 """The PyPI package whose wheel ships the kitchen's MJCF furniture."""
@@ -78,7 +79,7 @@ def fetch_kitchen(dest: Path | str = KITCHEN_DIR) -> Path:
             (staging / "kitchen_assets").rename(assets)
             shutil.rmtree(staging, ignore_errors=True)
     folders = "\n".join(f"    - kitchen_assets/{o}.xml" for o in KITCHEN_OBJECTS)
-    test = Path("scenarios/test.yaml").resolve()
+    test = shipped_dir("scenarios") / "test.yaml"
     scenario.write_text(
         "# Written by harness.bench.mjcf.fetch_kitchen: test.yaml, the Franka Kitchen's MJCF furniture.\n"
         f"include: {test}\nname: kitchen_mjcf\ntarget:\n  folders:\n{folders}\n"
@@ -95,7 +96,7 @@ def cabinets_scenario(dest: Path | str = KITCHEN_DIR) -> Path:
     path = Path(dest) / "test_cabinets.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(
-        f"include: {Path('scenarios/test.yaml').resolve()}\nname: test_cabinets\n"
+        f"include: {shipped_dir('scenarios') / 'test.yaml'}\nname: test_cabinets\n"
         "target:\n  categories: [cabinet]\n"
     )
     return path

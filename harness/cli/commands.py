@@ -122,6 +122,12 @@ def cmd_assets(args: argparse.Namespace) -> int:
 
     if getattr(args, "assets_action", None) == "prepare":
         return _assets_prepare(args)
+    if getattr(args, "assets_action", None) == "fetch":
+        from harness.bench.mjcf import fetch_kitchen
+
+        scenario = fetch_kitchen(args.dest)
+        print(f"{args.set}: {scenario.parent}, scenario {scenario} (`assets prepare` on it: each file)")
+        return 0
     occluders = {name: dict(info.counts) for name, info in CATEGORIES.items()}
     targets = {name: dict(counts) for name, counts in SPLIT_COUNTS.items()}
     folders = [folder_counts(mesh_folder_of(f)) for f in args.folder or []]

@@ -61,6 +61,17 @@ failed. `assets prepare` decomposes a whole mesh folder ahead of time, on N Ray 
 progress bar (rate, time left, failures): a killed `prepare` resumes where it stopped (the cache
 is its state); shapes that fail or run past `--timeout` are listed and skipped by every scene
 (`--retry-failed` tries them again).
+
+`assets prepare` on targets (an MJCF file, a PartNet-Mobility folder, a folder of either, or a
+scenario with `target.folders`) reports each file instead: its movable parts with their joints and
+ranges, the handles found and by which rule (named in the file, declared in a `targets.yaml`
+beside it, or by geometry), the movable surface, its size at the scenario's `target.scale`, and
+the share of its movable surface the Panda reaches from the scenario's robot ranges, with a
+`target.scale` or `robot.x_range` that brings it within reach when too little is (`--scenario`
+picks the ranges; default the scenario given, else scenarios/test.yaml). `assets fetch
+franka-kitchen` downloads the Franka Kitchen's MJCF furniture (hinged and sliding cabinet doors, a
+microwave) from the gymnasium-robotics wheel on PyPI into data/external/franka_kitchen/, with a
+scenario of test.yaml whose targets they are.
 """,
     "scene": """\
 Builds, settles and observes scene I; prints assets, occluders, robot positions and points per
@@ -296,7 +307,10 @@ that section, and exits 1 if any label changed. `--only assets --folder PATH` me
 occluder folder: scene 0 over its first 60 shapes on first use and from the cache (against the
 procedural scene), and `assets prepare` of those and of the whole folder. The committed figures
 used the 1 000 URDFs of `pybullet_data/random_urdfs` from the pybullet 3.2.7 wheel
-(`pip download pybullet==3.2.7 --no-deps`, then unzip that folder).
+(`pip download pybullet==3.2.7 --no-deps`, then unzip that folder). `--only mjcf` fetches the
+Franka Kitchen's MJCF furniture (`assets fetch franka-kitchen`) and measures occluder influence,
+free-space success and harness failures, push and pull, on the first 12 scenes of its scenario
+and of test.yaml's procedural cabinets.
 
 `--only settle [--scenario S] [--scenes 100]` settles draft 0 of each scene with the released
 code's rule (5 000 consecutive still steps) and with the current one, and counts the scenes whose

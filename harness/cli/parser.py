@@ -109,6 +109,13 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     q.add_argument("--json", action="store_true", help="print the summary as JSON")
     q.add_argument("--quiet", action="store_true", help="no progress bar")
     q.set_defaults(func=cmd_assets)
+    q = asub.add_parser(
+        "fetch",
+        help="download a public asset set that the benchmark measures (franka-kitchen: MJCF furniture)",
+    )
+    q.add_argument("set", choices=["franka-kitchen"], help="the set")
+    q.add_argument("--dest", default="data/external/franka_kitchen", help="where to put it")
+    q.set_defaults(func=cmd_assets)
 
     p = sub.add_parser("scene", help="build, settle and observe one scene")
     p.add_argument("scenario", help="scenario YAML file, or a frozen set's directory")
