@@ -229,7 +229,7 @@ def _seed_metrics(members: list[dict[str, Any]], task: str) -> dict[str, Any]:
     """A row's metrics over its seeds: the mean and the seed-and-scene interval of F, AP and SMA."""
     rng = seeding.rng(members[0]["run"].results["scenario"]["seed"], f"leaderboard/seeds/{task}")
     out = dict(members[0]["metrics"])
-    for key, metric in (("f_score", "f_score"), ("ap", "ap"), ("sma", "sma")):
+    for key, metric in (("f_score", "f_score"), ("ap", "ap"), ("sma", "sma"), ("f_cal", "f_cal")):
         found = [metric_fn(m["run"], m["name"], task, metric) for m in members]
         if any(f is None for f in found):
             out[key], out[f"{key}_ci"] = None, None
@@ -340,6 +340,9 @@ def table(runs: list[Run], task: str, seed: int) -> pd.DataFrame:
                 "method": r["method"],
                 "seeds": _seeds_text(r),
                 "F-score": _pct(m["f_score"], m["f_score_ci"]),
+                "F at val. threshold": _pct(m.get("f_cal"), m.get("f_cal_ci"))
+                if m.get("f_cal") is not None
+                else "–",
                 "AP": _pct(m["ap"], m["ap_ci"]),
                 "AP vs best other": _diff_text(ap_diff, best_ap["method"]) if ap_diff else "–",
                 "SMA": _pct(m["sma"], m["sma_ci"]),
@@ -354,7 +357,11 @@ def table(runs: list[Run], task: str, seed: int) -> pd.DataFrame:
                 "git": r["git"],
             }
         )
-    return pd.DataFrame(out)
+    frame = pd.DataFrame(out)
+    # The calibrated F (checkpoints that keep their validation threshold) only where some row has one.
+    if len(frame) and (frame["F at val. threshold"] == "–").all():
+        frame = frame.drop(columns="F at val. threshold")
+    return frame
 
 
 def leaderboard(directories: list[str | Path], out: str | Path) -> dict[str, Any]:
