@@ -144,7 +144,7 @@ class MjcfModel:
     """The model file and every file it includes (their bytes key the converted folder)."""
     notes: list[str] = field(default_factory=list)
     """What was left out (textures, planes, loose objects...), one line each."""
-    meshes_missing: list[str] = field(default_factory=list)
+    textures_missing: list[str] = field(default_factory=list)
 
 
 def _floats(text: str | None, where: str, what: str) -> np.ndarray | None:
@@ -338,7 +338,7 @@ class _Reader:
             bodies=self.bodies,
             files=self.files,
             notes=self.notes,
-            meshes_missing=self.missing,
+            textures_missing=self.missing,
         )
 
     def _children(self, elem: ET.Element, link: str, frame: np.ndarray, childclass: str, body: str) -> None:
