@@ -19,6 +19,9 @@ REACH_GRID = 3
 """Robot positions per range axis (x and y) over which the reach share is averaged."""
 REACH_OK = 0.5
 """A target whose mean reach share is below this gets a scale to try."""
+HAND_TCP_M = 0.1034
+"""The Panda hand's fingertip centre beyond its flange (Franka's datasheet): the reach to a point is
+the flange's reach (:data:`harness.world.figures.PANDA_REACH`) plus this."""
 
 
 def _movable_points(model, n: int) -> np.ndarray:
@@ -34,7 +37,7 @@ def _movable_points(model, n: int) -> np.ndarray:
 
 def reach_share(points: np.ndarray, bounds: np.ndarray, scenario) -> dict[str, float]:
     """Mean, min and max over a grid of the scenario's robot positions of the share of ``points``
-    (the movable surface, in the scene frame) within the Panda's reach of its shoulder."""
+    (the movable surface, in the scene frame) within the Panda's fingertip reach of its shoulder."""
     from harness.world.figures import PANDA_REACH, SHOULDER_HEIGHT
 
     if not len(points):
@@ -51,7 +54,7 @@ def reach_share(points: np.ndarray, bounds: np.ndarray, scenario) -> dict[str, f
     shares = []
     for x, y in bases:
         d = np.linalg.norm(points - np.array([x, y, SHOULDER_HEIGHT]), axis=1)
-        shares.append(float(np.mean(d <= PANDA_REACH)))
+        shares.append(float(np.mean(d <= PANDA_REACH + HAND_TCP_M)))
     return {"share": float(np.mean(shares)), "min": float(min(shares)), "max": float(max(shares))}
 
 

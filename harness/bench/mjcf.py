@@ -30,8 +30,9 @@ KITCHEN_OBJECTS = ("hingecabinet", "slidecabinet", "microwave")
 """The kitchen models with doors (the oven's parts are knobs and burners; the kettle is loose)."""
 KITCHEN_DIR = Path("data") / "external" / "franka_kitchen"
 """Where :func:`fetch_kitchen` puts the set (ignored by git)."""
-KITCHEN_X_RANGE = (1.7, 2.0)
-"""The kitchen scenario's ``robot.x_range`` (test.yaml's 2.3-2.6 leaves the deep cabinets out of reach)."""
+KITCHEN_X_RANGE = (2.0, 2.3)
+"""The kitchen scenario's ``robot.x_range``: the fix `harness assets prepare` gives for the cabinets at
+test.yaml's 2.3-2.6, from which the Panda reaches 14-15% of their doors."""
 MJCF_SCENES, MJCF_POINTS = 12, 10
 """``bench --only mjcf``: scenes and labelled points per task of each scenario."""
 _PREFIX = "gymnasium_robotics/envs/assets/kitchen_franka/kitchen_assets/"
@@ -84,8 +85,8 @@ def fetch_kitchen(dest: Path | str = KITCHEN_DIR) -> Path:
         "# Written by harness.bench.mjcf.fetch_kitchen: test.yaml, the Franka Kitchen's MJCF furniture.\n"
         f"include: {test}\nname: kitchen_mjcf\ntarget:\n  folders:\n{folders}\n"
         # The cabinets are 0.77 m deep with their handles: from test.yaml's 2.3-2.6 x the front distance
-        # the Panda reaches 1% of their doors. `harness assets prepare` on this file suggests either a
-        # smaller scale or this range; the range keeps the furniture at its real size.
+        # the Panda reaches 14-15% of their doors. `harness assets prepare` suggests either scale 0.85
+        # or this range; the range keeps the furniture at its real size.
         f"robot:\n  x_range: {list(KITCHEN_X_RANGE)}\n"
     )
     return scenario
