@@ -291,6 +291,35 @@ def runs_needed(
     return max(1, math.ceil(1.96**2 * (sd_a**2 + sd_b**2) / room))
 
 
+def weights_compared(table: pd.DataFrame) -> pd.DataFrame:
+    """Per set and thread count, each weights against the last iterate over the methods measured with
+    several runs: the pooled between-run AP sd (sqrt of the mean of the methods' variances), its ratio
+    to the last iterate's, and the mean AP (over methods) minus the last iterate's."""
+    rows = []
+    measured = table[table["ap_sd"].notna()]
+    for (set_name, threads), group in measured.groupby(["set", "threads"], sort=True):
+        last = group[group["weights"] == "last"]
+        if last.empty:
+            continue
+        last_sd = float(np.sqrt(np.mean(last["ap_sd"].to_numpy(dtype=float) ** 2)))
+        for weights, part in group.groupby("weights", sort=False):
+            same = part[part["method"].isin(last["method"])]
+            pooled = float(np.sqrt(np.mean(same["ap_sd"].to_numpy(dtype=float) ** 2)))
+            base = last.set_index("method").loc[same["method"], "ap_mean"].to_numpy(dtype=float)
+            rows.append(
+                {
+                    "set": set_name,
+                    "threads": threads,
+                    "weights": weights,
+                    "methods": ",".join(sorted(same["method"])),
+                    "pooled_sd": pooled,
+                    "sd_ratio": pooled / last_sd if last_sd > 0 else None,
+                    "ap_mean_vs_last": float(np.mean(same["ap_mean"].to_numpy(dtype=float) - base)),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
 def verdict_runs(table: pd.DataFrame, scene_widths: dict[str, float]) -> pd.DataFrame:
     """Per set, weights and thread count, for every pair of methods measured (a method with itself: two
     methods of its spread): the runs per method a paired AP interval of +-3 points needs
@@ -380,6 +409,24 @@ def write_tables(
             f"{pct(r.f_sd)} | {pct(r.f_min)}-{pct(r.f_max)} | {pct(r.f_cal_mean)} | {pct(r.f_cal_sd)} | "
             f"{pct(r.best_f_mean)} |"
         )
+    compared = weights_compared(table)
+    if len(compared):
+        lines += [
+            "",
+            "## Weights compared",
+            "",
+            "Pooled over the methods with several runs: the between-run AP sd (square root of the mean of "
+            "their variances), its ratio to the last iterate's, and the mean AP minus the last iterate's.",
+            "",
+            "| set | threads | weights | methods | pooled AP sd | ratio to last | AP mean − last |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in compared.itertuples(index=False):
+            ratio = "" if r.sd_ratio is None or pd.isna(r.sd_ratio) else f"{r.sd_ratio:.2f}"
+            lines.append(
+                f"| {r.set} | {r.threads} | {r.weights} | {r.methods} | {pct(r.pooled_sd)} | {ratio} | "
+                f"{100 * r.ap_mean_vs_last:+.2f} |"
+            )
     needs = verdict_runs(table, scene_widths or {})
     if len(needs):
         lines += [

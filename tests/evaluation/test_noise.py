@@ -93,3 +93,18 @@ def test_runs_of_scores_the_weights_asked_for_and_names_an_unknown_one():
         runs_of([ckpt], "push", ["average"])
     with pytest.raises(HarnessError, match="a push checkpoint; pass pull checkpoints"):
         runs_of([ckpt], "pull")
+
+
+def test_weights_compared_pools_the_methods_variances_against_the_last_iterate():
+    from harness.evaluation.noise import weights_compared
+
+    frame = _frame()
+    frame.loc[frame["weights"] == "ema", "ap"] = frame.loc[frame["weights"] == "ema", "seed"] * 0.0 + 0.75
+    compared = weights_compared(spread(frame)).set_index("weights")
+    last_sd = pd.Series([0.70, 0.77, 0.74, 0.73]).std(ddof=1), pd.Series([0.74, 0.75, 0.73, 0.76]).std(ddof=1)
+    assert compared.loc["last", "pooled_sd"] == pytest.approx(
+        math.sqrt((last_sd[0] ** 2 + last_sd[1] ** 2) / 2)
+    )
+    assert compared.loc["last", "sd_ratio"] == pytest.approx(1.0)
+    assert compared.loc["ema", "pooled_sd"] == pytest.approx(0.0) and compared.loc["ema", "sd_ratio"] == 0.0
+    assert compared.loc["ema", "ap_mean_vs_last"] == pytest.approx(0.75 - (0.735 + 0.745) / 2)
