@@ -85,9 +85,11 @@ def differences(found: dict[str, Any], expected: dict[str, Any]) -> list[str]:
     return out
 
 
-SCORED_WEIGHTS = "last"
-"""Which of a training checkpoint's weights the harness scores with (docs/PROTOCOL.md section 8):
-``last`` (the last iterate, the paper's) or one of :data:`methods.averaging.AVERAGES`."""
+SCORED_WEIGHTS = "swa"
+"""Which of a training checkpoint's weights the harness scores with (docs/PROTOCOL.md section 8): the
+uniform average of the last epoch's steps, adopted on the training-noise study's numbers
+(results/reference/noise/); a checkpoint trained before the averages were kept scores with its last
+iterate (:func:`scored_weights`)."""
 
 WEIGHTS = ("last", "ema", "swa")
 """The weights a checkpoint may hold: the last iterate and the averages of :mod:`methods.averaging`."""
@@ -111,30 +113,39 @@ def scored_weights(ckpt: dict[str, Any], path: str | Path) -> tuple[str, dict[st
     """(name, state dict) of the weights the harness scores ``ckpt`` with.
 
     A checkpoint exported with one weights chosen (``weights`` in its header) scores with those;
-    any other with :data:`SCORED_WEIGHTS`, which a checkpoint trained before the averages existed
-    may lack: then a HarnessError says so.
+    any other with :data:`SCORED_WEIGHTS`. One trained before the averages were kept (no averages at
+    all: the shipped checkpoints of the first protocol) scores with its last iterate, as it always did,
+    and its metadata says so (``weights: last``); one that keeps averages but not the protocol's is
+    refused with a HarnessError.
     """
     name = ckpt.get("weights") or SCORED_WEIGHTS
+    if not ckpt.get("weights") and not (ckpt.get("state") or {}).get("averages"):
+        name = "last"
     found = weights_of(ckpt, name)
     if found is None:
         raise HarnessError(
-            f"{path}: no '{name}' weights in this checkpoint (the protocol scores with '{SCORED_WEIGHTS}'; "
-            "it was trained before the weight averages were kept): retrain it with `harness train`"
+            f"{path}: no '{name}' weights in this checkpoint (the protocol scores with '{SCORED_WEIGHTS}', "
+            "and it keeps other averages only): retrain it with `harness train`"
         )
     return name, found
 
 
 def export_weights(
-    path: str | Path, *, half: bool = True, weights: str | None = None, out: str | Path | None = None
+    path: str | Path,
+    *,
+    half: bool = True,
+    weights: str | None = None,
+    out: str | Path | None = None,
+    averages: tuple[str, ...] | None = None,
 ) -> Path:
     """Shrink a finished checkpoint for shipping: weights only, optionally float16; returns the file.
 
     The optimiser and scheduler state (two thirds of the file with Adam) are dropped, and float
     weights are stored in half precision (``load_state_dict`` casts them back to float32). The
     checkpoint keeps its metadata and records ``exported``; it can score but not resume training.
-    ``weights`` None keeps the last iterate and every average; a name of :data:`WEIGHTS` keeps
-    those weights alone, as the model, and records ``weights`` (what :func:`scored_weights` then
-    scores). ``out`` None rewrites ``path`` in place.
+    ``weights`` None keeps the last iterate and the averages named in ``averages`` (None: every one);
+    a name of :data:`WEIGHTS` keeps those weights alone, as the model, and records ``weights`` (what
+    :func:`scored_weights` then scores). ``out`` None rewrites ``path`` in place.
     """
     path = Path(path)
     ckpt = read_checkpoint(path)
@@ -146,9 +157,13 @@ def export_weights(
 
     if weights is None:
         state: dict[str, Any] = {"model": cast(ckpt["state"]["model"])}
-        averages = ckpt["state"].get("averages")
-        if averages:
-            state["averages"] = {n: {**a, "model": cast(a["model"])} for n, a in averages.items()}
+        kept = {
+            n: a
+            for n, a in (ckpt["state"].get("averages") or {}).items()
+            if averages is None or n in averages
+        }
+        if kept:
+            state["averages"] = {n: {**a, "model": cast(a["model"])} for n, a in kept.items()}
     else:
         chosen = weights_of(ckpt, weights)
         if chosen is None:

@@ -2,7 +2,8 @@
 
 Each job is one ordinary :func:`methods.training.train` of one method, task and seed on one thread,
 into its own training state ``RUNS/<method>_<task>_s<seed>.pt`` (resumable, never committed), and
-ends by exporting its checkpoint weights-only in float16 with its log (the summary ``harness
+ends by exporting its checkpoint weights-only in float16 (its last iterate and the protocol's average,
+:data:`methods.checkpoints.SCORED_WEIGHTS`) with its log (the summary ``harness
 train`` prints) to where the seed layout puts it (:func:`export_path`): seed 0 into the checkpoint
 folder itself, seed ``K`` into ``<folder>/seed<K>/``, each ``<method>_<task>.pt`` beside
 ``<method>_<task>.log``. A job whose export is there and was trained as asked is skipped, so a
@@ -138,7 +139,7 @@ def train_job(
     """Train (or resume) job ``index`` on ``threads`` threads and export it; returns what it did."""
     import torch
 
-    from methods.checkpoints import export_weights
+    from methods.checkpoints import SCORED_WEIGHTS, export_weights
     from methods.curves import dataset_for
     from methods.training import train
 
@@ -165,7 +166,8 @@ def train_job(
         compile_mode=compile_mode,
     )
     target.parent.mkdir(parents=True, exist_ok=True)
-    export_weights(run, out=target)
+    # The last iterate and the protocol's average (methods.checkpoints.SCORED_WEIGHTS), not the others.
+    export_weights(run, out=target, averages=tuple(w for w in (SCORED_WEIGHTS,) if w != "last"))
     from harness.io import write_atomic
 
     write_atomic(target.with_suffix(".log"), (json.dumps(summary, default=str) + "\n").encode())

@@ -582,13 +582,19 @@ def cmd_stats(args: argparse.Namespace) -> int:
 
 
 def _grid(args: argparse.Namespace) -> dict[str, list]:
-    """``--methods``, ``--tasks`` and ``--seeds`` (comma lists) as the lists a training grid takes."""
+    """``--methods`` (``learned``: every built-in learned method), ``--tasks`` and ``--seeds`` (comma
+    lists) as the lists a training grid takes."""
+    from methods.registry import METHODS
+
     try:
         seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     except ValueError as exc:
         raise HarnessError(f"--seeds {args.seeds!r}: a comma list of integers, e.g. 0,1") from exc
+    methods: list[str] = []
+    for m in (m.strip() for m in args.methods.split(",") if m.strip()):
+        methods += [n for n in METHODS if METHODS[n].needs_training] if m == "learned" else [m]
     return {
-        "methods": [m.strip() for m in args.methods.split(",") if m.strip()],
+        "methods": methods,
         "tasks": [t.strip() for t in args.tasks.split(",") if t.strip()],
         "seeds": seeds,
     }

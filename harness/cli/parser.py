@@ -226,7 +226,9 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     p = sub.add_parser(
         "train-set", help="train methods x tasks x seeds as independent resumable jobs, and export each"
     )
-    p.add_argument("--methods", required=True, help="comma list of learned methods")
+    p.add_argument(
+        "--methods", required=True, help="comma list of learned methods (learned: every built-in one)"
+    )
     p.add_argument("--tasks", default="push,pull", help="comma list")
     p.add_argument("--seeds", required=True, help="comma list of training seeds, e.g. 1,2")
     p.add_argument("--data", default="data/reference", help="the folder of the six datasets")

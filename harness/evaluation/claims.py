@@ -413,6 +413,33 @@ def _budget() -> list[str]:
     ]
 
 
+NOISE = "results/reference/noise/spread.csv"
+"""The training-noise study's spread table (``harness noise``), read into the Training section."""
+
+
+def _noise() -> list[str]:
+    """How far runs of one method land apart (the noise study), in a sentence, or nothing without it."""
+    import pandas as pd
+
+    from harness.provenance import ROOT
+
+    path = ROOT / NOISE
+    if not path.is_file():
+        return []
+    table = pd.read_csv(path)
+    table = table[(table["threads"] == 1) & table["ap_sd"].notna()]
+    cells = [
+        f"{_title(r.method)} {r.task} {r.weights} on {r.set} {100 * r.ap_sd:.1f}"
+        for r in table.sort_values(["method", "weights", "set"]).itertuples(index=False)
+    ]
+    return [
+        "Training noise ([noise/noise.md](noise/noise.md), `harness noise`): between-run sd of AP in "
+        f"points over {int(table['runs'].max())} seeds, {'; '.join(cells)}. A verdict below rests on the "
+        "checkpoints of the Runs above: where each method has one seed, another seed can move a difference "
+        "by that much."
+    ]
+
+
 def _data(runs: dict[str, Run]) -> list[str]:
     """One line per dataset the checkpoints trained on, from its manifest where it is on this disk."""
     from harness.provenance import ROOT
@@ -496,6 +523,9 @@ def render(runs: dict[str, Run | list[Run]], checked: dict[str, Any], command: s
         else:
             parts.append(f"- **{split}**: not given; its comparisons are *not run*.")
     parts += ["", "## Data", "", *_data(runs), "", "## Training", "", *_budget(), "", *_training(runs), ""]
+    noise = _noise()
+    if noise:
+        parts += [*noise, ""]
     for split in SPLITS:
         title = "test shapes of the training categories" if split == "test" else "novel categories"
         parts += [

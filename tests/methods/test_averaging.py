@@ -121,10 +121,17 @@ def test_a_checkpoint_without_the_protocols_weights_is_refused_clearly(run, tmp_
     from methods.registry import method_class
 
     ckpt = read_checkpoint(run)
-    del ckpt["state"]["averages"]
+    averages = ckpt["state"].pop("averages")
     old = tmp_path / "old.pt"
     torch.save(ckpt, old)
     monkeypatch.setattr(checkpoints, "SCORED_WEIGHTS", "ema")
+    # Trained before the averages were kept (no averages at all): its last iterate, said so.
+    legacy = method_class("ours").load(old)
+    assert _equal(legacy.net.state_dict(), ckpt["state"]["model"])
+    assert legacy.checkpoint_meta["weights"] == "last"
+    # Averages, but not the protocol's: refused.
+    ckpt["state"]["averages"] = {"swa": averages["swa"]}
+    torch.save(ckpt, old)
     with pytest.raises(HarnessError, match="no 'ema' weights.*retrain it"):
         method_class("ours").load(old)
     with pytest.raises(HarnessError, match="unknown weights|allowed"):
