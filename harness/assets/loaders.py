@@ -25,14 +25,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from harness.assets.types import LinkGeometry
+from harness.assets.types import LinkGeometry, TargetFolderError
 
 MOVABLE_JOINT_TYPES = ("revolute", "prismatic", "continuous")
 """URDF joint types whose child link is a movable part."""
-
-
-class TargetFolderError(ValueError):
-    """A target folder or its URDF is malformed (the message names the file)."""
 
 
 @dataclass
@@ -294,7 +290,7 @@ def _find_urdf(folder: Path) -> Path:
         return folder
     if not folder.exists():
         raise FileNotFoundError(f"target folder {folder} does not exist")
-    from harness.assets.mjcf import mjcf_folder, mjcf_of
+    from harness.assets.mjcf import mjcf_folder, mjcf_of  # a layer above: it reads MJCF into this format
 
     mjcf = mjcf_of(folder)
     if mjcf is not None:  # an MJCF file (or a folder of one): its converted folder in the asset cache

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from harness.assets.loaders import TargetFolderError
+from harness.assets.types import TargetFolderError
 
 MJCF_VERSION = 1
 """Version of the conversion; a change makes every converted folder anew."""

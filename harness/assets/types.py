@@ -62,3 +62,7 @@ class LinkGeometry:
     """Whether the link hangs from a revolute or prismatic joint (a door or a drawer)."""
     semantic: str = ""
     """PartNet-Mobility semantic label of the link (``door``, ``drawer``, ``base``...)."""
+
+
+class TargetFolderError(ValueError):
+    """A target folder, its URDF or an MJCF file is malformed (the message names the file)."""

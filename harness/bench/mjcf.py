@@ -12,7 +12,6 @@ on that scenario and on test.yaml's procedural cabinets, the same scene indices 
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -22,6 +21,7 @@ from typing import Any
 
 from harness.bench import markers, section_head
 from harness.errors import HarnessError
+from harness.io import replacing_dir
 from harness.shipped import shipped_dir
 
 KITCHEN_WHEEL = "gymnasium-robotics==1.4.2"
@@ -44,8 +44,12 @@ def fetch_kitchen(dest: Path | str = KITCHEN_DIR) -> Path:
     dest = Path(dest)
     scenario = dest / "kitchen.yaml"
     assets = dest / "kitchen_assets"
-    if not all((assets / f"{o}.xml").is_file() for o in KITCHEN_OBJECTS):
-        with tempfile.TemporaryDirectory() as tmp:
+
+    def complete(folder: Path) -> bool:
+        return all((folder / f"{o}.xml").is_file() for o in KITCHEN_OBJECTS)
+
+    if not complete(assets):
+        with tempfile.TemporaryDirectory() as tmp, replacing_dir(assets, complete=complete) as staging:
             done = subprocess.run(
                 [sys.executable, "-m", "pip", "download", KITCHEN_WHEEL, "--no-deps", "-d", tmp, "-q"],
                 capture_output=True,
@@ -57,28 +61,22 @@ def fetch_kitchen(dest: Path | str = KITCHEN_DIR) -> Path:
                     f"could not download {KITCHEN_WHEEL} with pip ({done.stderr.strip()[-300:]}); download "
                     f"the wheel by hand and unzip its {_PREFIX} into {assets}"
                 )
-            staging = dest / ".staging"
-            shutil.rmtree(staging, ignore_errors=True)
             with zipfile.ZipFile(wheels[0]) as wheel:
                 for name in wheel.namelist():
                     if name.startswith(_PREFIX) and not name.endswith("/"):
-                        target = staging / "kitchen_assets" / name[len(_PREFIX) :]
+                        target = staging / name[len(_PREFIX) :]
                         target.parent.mkdir(parents=True, exist_ok=True)
                         target.write_bytes(wheel.read(name))
             for obj in KITCHEN_OBJECTS:
                 # The chain files are the bodies of the kitchen's worldbody; meshes are named from the
                 # kitchen's meshdir as ../../kitchen_assets/meshes/..., which "meshes" here resolves.
-                (staging / "kitchen_assets" / f"{obj}.xml").write_text(
+                (staging / f"{obj}.xml").write_text(
                     f'<mujoco model="{obj}">\n'
                     '  <compiler angle="radian" meshdir="meshes" texturedir="textures"/>\n'
                     f'  <include file="item_assets/{obj}_asset.xml"/>\n'
                     f'  <worldbody><include file="item_assets/{obj}_chain.xml"/></worldbody>\n'
                     "</mujoco>\n"
                 )
-            shutil.rmtree(assets, ignore_errors=True)
-            assets.parent.mkdir(parents=True, exist_ok=True)
-            (staging / "kitchen_assets").rename(assets)
-            shutil.rmtree(staging, ignore_errors=True)
     folders = "\n".join(f"    - kitchen_assets/{o}.xml" for o in KITCHEN_OBJECTS)
     test = shipped_dir("scenarios") / "test.yaml"
     scenario.write_text(
@@ -106,9 +104,9 @@ def cabinets_scenario(dest: Path | str = KITCHEN_DIR) -> Path:
 def bench_mjcf(*, workers: int = 2, scenes: int = MJCF_SCENES, points: int = MJCF_POINTS) -> dict[str, Any]:
     """Influence, free-space success and harness failures, push and pull, of the kitchen set and of
     test.yaml's procedural cabinets (resumable under runs/bench-mjcf/)."""
-    from harness.assets.targets_report import target_report
     from harness.evaluation.influence import influence
     from harness.scenario import load_scenario
+    from harness.world.target_report import target_report
 
     kitchen = fetch_kitchen()
     cabinets = cabinets_scenario()

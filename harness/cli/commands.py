@@ -169,8 +169,8 @@ def cmd_assets(args: argparse.Namespace) -> int:
 
 def _assets_prepare(args: argparse.Namespace) -> int:
     from harness.assets.prepare import prepare
-    from harness.assets.targets_report import target_paths
     from harness.scenario import mesh_folder_of
+    from harness.world.target_report import target_paths
 
     targets = target_paths(args.path)
     if targets is not None:
@@ -202,10 +202,10 @@ def _assets_prepare(args: argparse.Namespace) -> int:
 
 def _targets_report(args: argparse.Namespace, targets: list) -> int:
     """``assets prepare`` on targets: each file's links, handles, size and reach
-    (:mod:`harness.assets.targets_report`)."""
+    (:mod:`harness.world.target_report`)."""
     from harness.assets.loaders import TargetFolderError
-    from harness.assets.targets_report import report_lines, target_report
     from harness.scenario import load_scenario
+    from harness.world.target_report import report_lines, target_report
 
     scenario_file = args.scenario or (args.path if str(args.path).endswith((".yaml", ".yml")) else None)
     scenario = load_scenario(scenario_file or "scenarios/test.yaml")

@@ -185,8 +185,8 @@ def test_includes_and_scenario_folders(tmp_path, cache):
 
 
 def test_report(tmp_path, cache, capsys):
-    from harness.assets.targets_report import target_paths, target_report
     from harness.cli import main
+    from harness.world.target_report import target_paths, target_report
 
     path = _write(tmp_path / "src", "cabinet.xml", CABINET)
     assert target_paths(tmp_path / "src") == [path] and target_paths(path) == [path]

@@ -52,7 +52,8 @@ def trained(tmp_path_factory):
 @pytest.mark.parametrize("name", LEARNED)
 def test_method_fits_a_separable_toy_problem(trained, name):
     path, data, summary = trained[name]
-    method = method_class(name).load(path, task="push", device="cpu")
+    # The last iterate: the toy run has one epoch, so its SWA averages the first, unfitted steps too.
+    method = method_class(name).load(path, task="push", device="cpu", weights="last")
     scores = predict_rows(method.net, data, data.train, torch.device("cpu"))
     assert average_precision(data.samples.label[data.train], scores) >= 0.95
     assert summary["epochs_done"] == 1 and summary["method"] == name
