@@ -62,6 +62,7 @@ PRESENTATION = (
     "harness/bench/assets.py",
     "harness/bench/dense.py",
     "harness/bench/influence.py",
+    "harness/bench/mjcf.py",
     "harness/bench/outside.py",
     "harness/bench/pipeline.py",
     "harness/bench/training.py",
@@ -77,6 +78,7 @@ PRESENTATION = (
     "harness/evaluation/noise.py",
     "harness/evaluation/reliance.py",
     "harness/evaluation/page.py",
+    "harness/world/target_report.py",
     "methods/curves.py",
     "methods/train_set.py",
 )

@@ -208,7 +208,9 @@ def _targets_report(args: argparse.Namespace, targets: list) -> int:
     from harness.world.target_report import report_lines, target_report
 
     scenario_file = args.scenario or (args.path if str(args.path).endswith((".yaml", ".yml")) else None)
-    scenario = load_scenario(scenario_file or "scenarios/test.yaml")
+    from harness.shipped import shipped_dir
+
+    scenario = load_scenario(scenario_file or shipped_dir("scenarios") / "test.yaml")
     reports, failed = [], 0
     for path in targets:
         try:

@@ -88,8 +88,9 @@ def target_report(path: str | Path, scenario=None, scale: float | None = None) -
     apply (default scenarios/test.yaml's); ``scale`` overrides the scenario's (its lower end)."""
     from harness.assets.library import target_model
     from harness.scenario import load_scenario
+    from harness.shipped import shipped_dir
 
-    scenario = scenario or load_scenario("scenarios/test.yaml")
+    scenario = scenario or load_scenario(shipped_dir("scenarios") / "test.yaml")
     scale = float(scale if scale is not None else scenario.target.scale[0])
     model = target_model("", -1, str(Path(path).resolve()), scale)
     meta = model.meta or {}
