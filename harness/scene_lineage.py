@@ -16,7 +16,7 @@ This module is left out of both digests (it names them, so it cannot be part of 
 from __future__ import annotations
 
 EQUIVALENT: dict[str, dict[str, str]] = {
-    "1c30dd09c4c8489a": {
+    "800f9e36bf0115ca": {
         "same_as": "c54c2e72c72cb80e",
         "change": "MJCF targets (harness.assets.mjcf) read through the target loader and scaled folders; "
         "the scenario's target.folders take MJCF files; metrics.f_score takes a threshold; learned "
@@ -24,11 +24,11 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "the protocol scores SWA, and a checkpoint trained before the averages (every shipped one) "
         "scores with its last iterate as before; train-set and export keep the last iterate and SWA; "
         "TargetFolderError moved to assets.types; bench/mjcf.py and world/target_report.py are "
-        "presentation (they run in no scene)",
+        "presentation (they run in no scene); a clearer refusal of a checkpoint without SWA",
         "checked": "harness recheck results/reference/test --sample 2 and "
         "harness recheck results/reference/novel --sample 2: 8 of 8 scene-tasks bit for bit "
         "(only newer: the code digest and each method's meta.weights and meta.threshold); rechecked "
-        "at each of the sitting's three digests",
+        "at each of the sitting's four digests",
     },
     "c54c2e72c72cb80e": {
         "same_as": "3539ff5eeb8e3d7a",

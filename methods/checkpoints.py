@@ -125,7 +125,9 @@ def scored_weights(ckpt: dict[str, Any], path: str | Path) -> tuple[str, dict[st
     if found is None:
         raise HarnessError(
             f"{path}: no '{name}' weights in this checkpoint (the protocol scores with '{SCORED_WEIGHTS}', "
-            "and it keeps other averages only): retrain it with `harness train`"
+            "and it keeps other averages only: an unfinished training, whose SWA begins with its last "
+            "epoch, or a mid-run snapshot): finish or retrain it with `harness train`, or export the "
+            "weights to score (`harness checkpoints --export FILE --weights last --out OUT`)"
         )
     return name, found
 

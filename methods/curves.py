@@ -433,7 +433,9 @@ def export_reference(
             ckpt["trained_as"] = {"profile": ckpt.get("profile"), "run": snap.name, "budget": str(path)}
             ckpt["profile"] = REFERENCE_PROFILE
             atomic_save(ckpt, target)
-            written.append(export_weights(target))
+            # A learning curve reads, and its budget is chosen on, the last iterate: that is what the
+            # export scores (a snapshot mid-run holds no SWA of its own budget's last epoch).
+            written.append(export_weights(target, weights="last"))
             _write_log(ckpt, target)
     return written
 
