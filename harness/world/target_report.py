@@ -117,11 +117,10 @@ def target_report(path: str | Path, scenario=None, scale: float | None = None) -
     if reach["share"] < REACH_OK:
         fixes = []
         for s in np.round(np.arange(scale - 0.05, 0.19, -0.05), 2):
-            smaller = target_model("", -1, str(Path(path).resolve()), float(s))
-            if (
-                reach_share(_movable_points(smaller, REACH_SAMPLES), smaller.bounds, scenario)["share"]
-                >= REACH_OK
-            ):
+            # A target scaled by f about its origin and stood on the ground again is these points and
+            # bounds times f (the lift scales with it): no scaled copy of the folder is written to try.
+            f = float(s) / scale
+            if reach_share(points * f, model.bounds * f, scenario)["share"] >= REACH_OK:
                 fixes.append(f"target.scale: [{s:g}, {s:g}]")
                 break
         fixes += _closer_robot(points, model.bounds, scenario)
